@@ -1,0 +1,85 @@
+"""Run a toolkit command as a real ``@hydra.main`` application (multirun and launchers work).
+
+Before handing over to Hydra, the overrides are checked: an unknown group choice or key, or a
+value that the plant/task/case dataclasses refuse, ends the command with one line on stderr and
+exit code 2 (``R2R_DEBUG=1`` shows the traceback).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Any, Callable, Sequence
+
+import typer
+
+from r2r_toolkit.config import ConfigError, compose, config_dir, group_options, validate
+
+EXIT_USAGE = 2
+
+
+def fail(message: str) -> None:
+    """Print ``error: <message>`` (one line) and exit with code 2."""
+    typer.echo(f"error: {message}", err=True)
+    raise SystemExit(EXIT_USAGE)
+
+
+def _groups() -> list[str]:
+    return sorted(p.name for p in config_dir().iterdir() if p.is_dir() and not p.name.startswith("_"))
+
+
+def check_overrides(config_name: str, overrides: Sequence[str], multirun: bool) -> None:
+    """Validate group choices of every override, then (single run) compose and validate."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    hydra_flags = [o for o in overrides if o.startswith("-")]
+    plain = [o for o in overrides if not o.startswith("-")]
+    try:
+        parsed = OverridesParser.create().parse_overrides(plain)
+    except Exception as err:  # Hydra's parser errors are multi-line
+        fail(f"bad override: {str(err).splitlines()[0]}")
+    groups = _groups()
+    for ov in parsed:
+        key = ov.key_or_group
+        if key in groups and not ov.is_delete():
+            values = list(ov.sweep_string_iterator()) if ov.is_sweep_override() else [ov.get_value_element_as_str()]
+            valid = group_options(key)
+            for value in values:
+                if value not in valid:
+                    fail(f"{key}={value}: unknown choice; valid: {', '.join(valid)}")
+    if multirun or hydra_flags:
+        return
+    try:
+        cfg = compose(config_name, [o for o in plain if not o.startswith("hydra.")])
+    except Exception as err:
+        fail(str(err).strip().splitlines()[0])
+    try:
+        validate(cfg)
+    except ConfigError as err:
+        fail(str(err))
+
+
+def run_hydra(config_name: str, task: Callable[[Any], Any], overrides: Sequence[str],
+              multirun: bool = False, prog: str = "r2r") -> None:
+    """Run ``task(cfg)`` under ``@hydra.main`` with ``overrides`` (``-m`` for multirun)."""
+    import hydra
+
+    overrides = list(overrides)
+    check_overrides(config_name, overrides, multirun)
+
+    @hydra.main(config_path=str(config_dir()), config_name=config_name, version_base="1.3")
+    def _app(cfg) -> Any:
+        try:
+            validate(cfg)
+            return task(cfg)
+        except ConfigError as err:
+            if os.environ.get("R2R_DEBUG"):
+                raise
+            fail(str(err))
+
+    argv = sys.argv
+    sys.argv = [prog] + (["--multirun"] if multirun else []) + overrides
+    try:
+        _app()
+    finally:
+        sys.argv = argv

@@ -1,0 +1,56 @@
+"""The ``r2r`` command line: Typer commands that hand their overrides to Hydra."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import typer
+
+app = typer.Typer(
+    help="r2r-toolkit: multi-section roll-to-roll tension control. Every command takes Hydra "
+    "overrides (key=value, group=choice); -m runs a Hydra multirun sweep.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+HYDRA_ARGS = {"allow_extra_args": True, "ignore_unknown_options": True}
+
+
+@app.callback()
+def _root() -> None:
+    """r2r-toolkit command line."""
+
+
+@app.command(context_settings=HYDRA_ARGS)
+def plant(ctx: typer.Context) -> None:
+    """Print a plant's nominal equilibrium, feed-forward torques, poles and controllability.
+
+    Example: r2r plant plant=six_section tension=25
+    """
+    from r2r_cli.hydra_app import check_overrides
+    from r2r_cli.plant_cmd import print_plant
+
+    from r2r_toolkit.config import compose
+
+    check_overrides("inspect_plant", ctx.args, multirun=False)
+    print_plant(compose("inspect_plant", ctx.args))
+
+
+def main() -> None:
+    """Console-script entry point; errors are one line unless R2R_DEBUG=1."""
+    try:
+        app()
+    except KeyboardInterrupt:
+        typer.echo("interrupted", err=True)
+        sys.exit(130)
+    except Exception as err:  # last resort: one line, not a traceback
+        if os.environ.get("R2R_DEBUG"):
+            raise
+        typer.echo(f"error: {type(err).__name__}: {err}", err=True)
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()

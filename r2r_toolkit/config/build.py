@@ -1,0 +1,92 @@
+"""Turn composed configs into the toolkit's validated objects, with one-line errors."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from r2r_toolkit.plant import PlantConfigError, PlantParams
+from r2r_toolkit.task import ReferenceConfigError, ReferenceSchedule, TaskConfigError, TaskSpec
+
+
+class ConfigError(ValueError):
+    """A configuration value is not allowed; the message is one line naming field and value."""
+
+
+def to_plain(node: Any) -> Any:
+    """A resolved plain-Python copy of a config node (dicts and lists)."""
+    if isinstance(node, (DictConfig,)) or OmegaConf.is_config(node):
+        return OmegaConf.to_container(node, resolve=True)
+    return node
+
+
+def _per_element(value: Any) -> Any:
+    return tuple(float(x) for x in value) if isinstance(value, (list, tuple)) else float(value)
+
+
+def plant_from_cfg(cfg: Any) -> PlantParams:
+    """:class:`PlantParams` from a ``plant`` node."""
+    d = dict(to_plain(cfg))
+    d.pop("name", None)
+    try:
+        for key in ("R", "J", "f_b", "L"):
+            if key in d:
+                d[key] = _per_element(d[key])
+        return PlantParams(**d)
+    except PlantConfigError as err:
+        raise ConfigError(f"plant.{err}") from None
+    except TypeError as err:
+        raise ConfigError(f"plant: {err}") from None
+
+
+def task_from_cfg(cfg: Any) -> TaskSpec:
+    """:class:`TaskSpec` from a ``task`` node."""
+    from r2r_toolkit.task import RewardSpec
+
+    d = dict(to_plain(cfg))
+    reward = dict(d.pop("reward", {}) or {})
+    try:
+        reward = RewardSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in reward.items()})
+        return TaskSpec(reward=reward, **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+    except TaskConfigError as err:
+        raise ConfigError(f"task.{err}") from None
+    except TypeError as err:
+        raise ConfigError(f"task: {err}") from None
+
+
+def reference_from_cfg(cfg: Any, plant: PlantParams, task: TaskSpec):
+    """A validated reference (schedule or distribution) from a ``reference`` node."""
+    from r2r_toolkit.envs.factory import reference_from_dict
+
+    try:
+        ref = reference_from_dict(to_plain(cfg))
+        if isinstance(ref, ReferenceSchedule):
+            ref.validate(plant.n_sections, task.reward.tension_bounds)
+        else:
+            ref.validate(task.reward.tension_bounds)
+        return ref
+    except (ReferenceConfigError, TypeError) as err:
+        raise ConfigError(f"reference.{err}" if "=" in str(err).split(":")[0] else f"reference: {err}") from None
+
+
+def validate(cfg: Any) -> None:
+    """Build every part of a composed config that the toolkit knows, raising ConfigError."""
+    plant = plant_from_cfg(cfg.plant) if "plant" in cfg else PlantParams()
+    task = task_from_cfg(cfg.task) if "task" in cfg else TaskSpec()
+    if "case" in cfg and cfg.case is not None:
+        try:
+            reference_from_cfg(cfg.case.reference, plant, task)
+        except ConfigError as err:
+            raise ConfigError(f"case.{err}") from None
+        n = int(cfg.case.n_episodes)
+        if n < 1:
+            raise ConfigError(f"case.n_episodes={n}: must be >= 1")
+        sec = cfg.case.get("stepped_section")
+        if sec is not None and not 1 <= int(sec) <= plant.n_sections:
+            raise ConfigError(f"case.stepped_section={sec}: must be in 1..{plant.n_sections}")
+
+
+def env_kwargs(cfg: Any) -> dict:
+    """Keyword arguments for :func:`r2r_toolkit.envs.factory.build_line_task` from a config."""
+    return {"plant": plant_from_cfg(cfg.plant), "task": task_from_cfg(cfg.task)}

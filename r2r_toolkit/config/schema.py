@@ -1,0 +1,126 @@
+"""Structured-config schemas, registered with Hydra's ConfigStore.
+
+They give every config group its typed fields, so a misspelt key or a value of the wrong type
+fails when Hydra composes the config. Range checks (N >= 1, EA > T, L > 0, ...) live in the
+dataclasses of the plant and task, and :func:`r2r_toolkit.config.validate` runs them right after
+composition, so a bad value stops the command with a one-line message before any work starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, List, Optional
+
+from hydra.core.config_store import ConfigStore
+
+
+@dataclass
+class PlantSchema:
+    """The web line (see :class:`r2r_toolkit.plant.PlantParams`; SI units)."""
+
+    name: str = "three_section"
+    n_sections: int = 3
+    E: float = 200e6  # Young's modulus [Pa]
+    A: float = 1.2e-5  # cross-section [m^2]
+    R: Any = 0.04  # roller radius [m], scalar or one per roller
+    J: Any = 0.95  # roller inertia [kg m^2], scalar or one per roller
+    f_b: Any = 10.0  # friction [N m s/rad], scalar or one per roller
+    L: Any = 1.0  # span length [m], scalar or one per span
+    dt: float = 0.01  # control period [s]
+    T_in: float = 0.0  # tension entering span 1 [N]
+    T_out: float = 0.0  # tension beyond the last roller [N]
+    integrator: str = "euler"  # euler | rk4
+    substeps: int = 1
+
+
+@dataclass
+class RewardSchema:
+    """The paper's reward weights (see :class:`r2r_toolkit.task.RewardSpec`)."""
+
+    w_T: float = 100.0
+    w_v: float = 1000.0
+    w_c: float = 0.1
+    w_s: float = 0.5
+    w_viol: float = 100.0
+    w_succ: float = 1.0
+    scale: float = 0.01
+    tension_bounds: List[float] = field(default_factory=lambda: [10.0, 50.0])
+    success_tension: float = 0.5
+    success_velocity: float = 0.001
+    effort_signal: str = "smoothed"
+    violation: str = "hinge"
+
+
+@dataclass
+class TaskSchema:
+    """The MDP options (see :class:`r2r_toolkit.task.TaskSpec`)."""
+
+    max_steps: int = 500
+    action_mode: str = "residual"
+    u_scale: float = 2.0
+    ema_beta: float = 0.7
+    noise_std: float = 0.05
+    noise_on: str = "torque"
+    T_nominal: float = 30.0
+    T_range: float = 40.0
+    v_nominal: float = 0.01
+    v_range: float = 0.02
+    error_gain: float = 1.0
+    tension_hard_limits: List[float] = field(default_factory=lambda: [0.0, 200.0])
+    velocity_hard_limits: List[float] = field(default_factory=lambda: [-0.1, 0.5])
+    obs_clip: float = 50.0
+    init_tension_std: float = 0.0
+    init_velocity_std: float = 0.0
+    reward: RewardSchema = field(default_factory=RewardSchema)
+
+
+@dataclass
+class StepSchema:
+    """A reference step (see :class:`r2r_toolkit.task.ReferenceStep`)."""
+
+    time: float = 0.5
+    value: float = 40.0
+    section: int = 1
+    target: str = "tension"
+
+
+@dataclass
+class ScheduleSchema:
+    """A deterministic reference: initial values plus steps."""
+
+    tension: Any = 30.0
+    v0: float = 0.01
+    steps: List[StepSchema] = field(default_factory=list)
+
+
+@dataclass
+class MetricWindowSchema:
+    """Windows and bands of the step metrics (the paper does not define them)."""
+
+    settling_band_pct: float = 2.0  # settling band, % of the step size
+    rise_low_pct: float = 10.0
+    rise_high_pct: float = 90.0
+    adjacent_band: float = 0.1  # band [N] for the adjacent sections' disturbance settling
+
+
+@dataclass
+class CaseSchema:
+    """A test case: a reference, an episode count and the seed of its noise."""
+
+    name: str = "nominal"
+    description: str = ""
+    reference: ScheduleSchema = field(default_factory=ScheduleSchema)
+    n_episodes: int = 10
+    seed: int = 2024
+    stepped_section: Optional[int] = None  # 1-based, for step metrics
+    noise: bool = True
+    metrics: MetricWindowSchema = field(default_factory=MetricWindowSchema)
+    paper: Any = None  # the paper's numbers for this case, keyed by controller then metric
+
+
+def register() -> None:
+    """Store the schemas as ``<group>/base_<group>`` so group files can extend them."""
+    cs = ConfigStore.instance()
+    cs.store(group="plant", name="base_plant", node=PlantSchema)
+    cs.store(group="task", name="base_task", node=TaskSchema)
+    cs.store(group="case", name="base_case", node=CaseSchema)

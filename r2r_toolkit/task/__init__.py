@@ -1,0 +1,26 @@
+"""The paper's task: references, observation, reward, action mapping, batched core."""
+
+from r2r_toolkit.task.line_task import TERMINATION_REASONS, ActionError, LineTask, StepResult
+from r2r_toolkit.task.observation import (
+    LOCAL_OBS_SIZE,
+    centralised_observation,
+    local_observation,
+    observation_size,
+)
+from r2r_toolkit.task.references import (
+    Reference,
+    ReferenceConfigError,
+    ReferenceDistribution,
+    ReferenceSchedule,
+    ReferenceStep,
+)
+from r2r_toolkit.task.reward import RewardTerms, line_reward, local_reward, reward_terms
+from r2r_toolkit.task.spec import RewardSpec, TaskConfigError, TaskSpec
+
+__all__ = [
+    "LOCAL_OBS_SIZE", "TERMINATION_REASONS", "ActionError", "LineTask", "Reference",
+    "ReferenceConfigError", "ReferenceDistribution", "ReferenceSchedule", "ReferenceStep",
+    "RewardSpec", "RewardTerms", "StepResult", "TaskConfigError", "TaskSpec",
+    "centralised_observation", "line_reward", "local_observation", "local_reward",
+    "observation_size", "reward_terms",
+]

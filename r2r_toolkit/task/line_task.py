@@ -1,0 +1,178 @@
+"""The paper's MDP over a batch of lines: the one core behind every environment.
+
+:class:`LineTask` owns no randomness of its own: every draw comes from the generator handed to
+:meth:`LineTask.reset`, and the whole episode's reference and noise are drawn there, so the
+noise sequence does not depend on the actions (every controller sees the same disturbances).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from r2r_toolkit.plant import Plant, PlantParams, feedforward_torque, steady_state_velocity
+from r2r_toolkit.task.observation import centralised_observation, observation_size
+from r2r_toolkit.task.references import Reference, ReferenceDistribution, ReferenceSchedule
+from r2r_toolkit.task.reward import RewardTerms, line_reward, local_reward, reward_terms
+from r2r_toolkit.task.spec import TaskSpec
+
+TERMINATION_REASONS = ("", "non_finite_state", "tension_limit", "velocity_limit")
+
+
+class ActionError(ValueError):
+    """An action is NaN, infinite, of the wrong shape or outside [-1, 1]."""
+
+
+@dataclass
+class StepResult:
+    """What one batched step returns (every array has leading dimension B)."""
+
+    obs: np.ndarray  # (B, 7N+1) float32
+    reward: np.ndarray  # (B,) line reward
+    local_reward: np.ndarray  # (B, N)
+    terminated: np.ndarray  # (B,) bool
+    truncated: np.ndarray  # (B,) bool
+    termination: np.ndarray  # (B,) int index into TERMINATION_REASONS
+    torque: np.ndarray  # (B, N) applied torque [N m]
+    terms: RewardTerms
+
+
+class LineTask:
+    """B independent lines running the paper's task, vectorised over the batch.
+
+    Parameters
+    ----------
+    plant : PlantParams
+    spec : TaskSpec
+    reference : ReferenceSchedule or ReferenceDistribution
+        Used at every reset; :meth:`set_reference` replaces it (a curriculum does this).
+    n_envs : int
+        Batch size B.
+    """
+
+    ACTION_TOLERANCE = 1e-6
+
+    def __init__(self, plant: PlantParams, spec: TaskSpec, reference: Reference, n_envs: int = 1):
+        self.params = plant
+        self.plant = Plant(plant)
+        self.spec = spec
+        self.n = plant.n_sections
+        self.n_envs = n_envs
+        self.obs_size = observation_size(self.n)
+        self.set_reference(reference)
+        B, K, N = n_envs, spec.max_steps, self.n
+        self.T = np.zeros((B, N))
+        self.v = np.zeros((B, N))
+        self.a_filt = np.zeros((B, N))
+        self.a_prev_raw = np.zeros((B, N))
+        self.k = np.zeros(B, dtype=np.int64)
+        self.T_ref = np.zeros((B, K, N))
+        self.v0 = np.zeros((B, K))
+        self.v_ref = np.zeros((B, K, N))
+        self.u_ff = np.zeros((B, K, N))
+        self.noise = np.zeros((B, K, N))
+        self._rows = np.arange(B)
+
+    # ------------------------------------------------------------------ references
+    def set_reference(self, reference: Reference) -> None:
+        """Validate ``reference`` and use it from the next reset on."""
+        bounds = self.spec.reward.tension_bounds
+        if isinstance(reference, ReferenceSchedule):
+            reference.validate(self.n, bounds)
+            self._schedule = reference.build(self.n, self.spec.max_steps, self.params.dt)
+        elif isinstance(reference, ReferenceDistribution):
+            reference.validate(bounds)
+            self._schedule = None
+        else:
+            raise TypeError(f"reference: expected a ReferenceSchedule or ReferenceDistribution, got {reference!r}")
+        self.reference = reference
+
+    # ------------------------------------------------------------------ reset / step
+    def reset(self, rng: np.random.Generator, mask: Optional[np.ndarray] = None) -> np.ndarray:
+        """Start new episodes for the envs in ``mask`` (all when ``None``); return all obs."""
+        idx = self._rows if mask is None else np.flatnonzero(mask)
+        m = len(idx)
+        if m:
+            K, N, s = self.spec.max_steps, self.n, self.spec
+            if self._schedule is not None:
+                T_ref = np.broadcast_to(self._schedule[0], (m, K, N))
+                v0 = np.broadcast_to(self._schedule[1], (m, K))
+            else:
+                T_ref, v0 = self.reference.sample(rng, m, N, K)
+            v_ref = steady_state_velocity(self.params, T_ref, v0)
+            self.T_ref[idx], self.v0[idx], self.v_ref[idx] = T_ref, v0, v_ref
+            self.u_ff[idx] = feedforward_torque(self.params, T_ref, v_ref)
+            self.noise[idx] = s.noise_std * rng.standard_normal((m, K, N)) if s.noise_std > 0 else 0.0
+            T0, vv0 = T_ref[:, 0].copy(), v_ref[:, 0].copy()
+            if s.init_tension_std > 0:
+                T0 += s.init_tension_std * rng.standard_normal((m, N))
+            if s.init_velocity_std > 0:
+                vv0 += s.init_velocity_std * rng.standard_normal((m, N))
+            self.T[idx], self.v[idx] = T0, vv0
+            if s.action_mode == "residual":
+                self.a_filt[idx] = 0.0
+            else:  # the best an absolute actuator can do to hold the start
+                self.a_filt[idx] = np.clip(self.u_ff[idx, 0] / s.u_scale, -1.0, 1.0)
+            self.a_prev_raw[idx] = self.a_filt[idx]
+            self.k[idx] = 0
+        return self.observation()
+
+    def observation(self) -> np.ndarray:
+        """Current centralised observations, shape (B, 7N + 1)."""
+        kk = np.minimum(self.k, self.spec.max_steps - 1)
+        r = self._rows
+        return centralised_observation(
+            self.spec, self.T, self.v, self.T_ref[r, kk], self.v_ref[r, kk], self.a_filt,
+            self.k / self.spec.max_steps,
+        )
+
+    def check_action(self, action) -> np.ndarray:
+        """Return ``action`` as a (B, N) float array or raise :class:`ActionError`."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (self.n_envs, self.n):
+            raise ActionError(f"action shape {a.shape}: expected {(self.n_envs, self.n)}")
+        if not np.all(np.isfinite(a)):
+            raise ActionError(f"action {a.tolist()}: contains NaN or inf")
+        if np.any(np.abs(a) > 1.0 + self.ACTION_TOLERANCE):
+            raise ActionError(f"action {a.tolist()}: outside the action space [-1, 1]")
+        return np.clip(a, -1.0, 1.0)
+
+    def step(self, action) -> StepResult:
+        """Apply normalised actions (B, N) in [-1, 1] for one control period."""
+        a = self.check_action(action)
+        s, r = self.spec, self._rows
+        k = np.minimum(self.k, s.max_steps - 1)
+        w = self.noise[r, k]
+        a_in = a + w if s.noise_on == "action" else a
+        a_filt_old = self.a_filt
+        a_filt = s.ema_beta * a_in + (1.0 - s.ema_beta) * a_filt_old
+        applied = a_filt + w if s.noise_on == "torque" else a_filt
+        torque = s.u_scale * applied
+        if s.action_mode == "residual":
+            torque = torque + self.u_ff[r, k]
+        T, v = self.plant.step(self.T, self.v, self.v0[r, k], torque)
+        if s.reward.effort_signal == "smoothed":
+            terms = reward_terms(s.reward, T, v, self.T_ref[r, k], self.v_ref[r, k], a_filt, a_filt_old)
+        else:
+            terms = reward_terms(s.reward, T, v, self.T_ref[r, k], self.v_ref[r, k], a, self.a_prev_raw)
+        reward = line_reward(s.reward, terms)
+        local = local_reward(s.reward, terms)
+        termination = self._termination(T, v)
+        bad = termination > 0
+        reward = np.where(np.isfinite(reward), reward, -s.reward.scale * s.reward.w_viol * 1e3)
+        local = np.where(np.isfinite(local), local, -s.reward.scale * s.reward.w_viol * 1e3)
+        self.T, self.v, self.a_filt, self.a_prev_raw = T, v, a_filt, a
+        self.k = self.k + 1
+        truncated = (self.k >= s.max_steps) & ~bad
+        return StepResult(self.observation(), reward, local, bad, truncated, termination, torque, terms)
+
+    def _termination(self, T, v) -> np.ndarray:
+        s = self.spec
+        code = np.zeros(self.n_envs, dtype=np.int64)
+        (tlo, thi), (vlo, vhi) = s.tension_hard_limits, s.velocity_hard_limits
+        code[np.any((T < tlo) | (T > thi), axis=-1)] = 2
+        code[np.any((v < vlo) | (v > vhi), axis=-1)] = 3
+        code[~(np.all(np.isfinite(T), axis=-1) & np.all(np.isfinite(v), axis=-1))] = 1
+        return code
