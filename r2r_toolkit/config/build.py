@@ -74,6 +74,12 @@ def validate(cfg: Any) -> None:
     """Build every part of a composed config that the toolkit knows, raising ConfigError."""
     plant = plant_from_cfg(cfg.plant) if "plant" in cfg else PlantParams()
     task = task_from_cfg(cfg.task) if "task" in cfg else TaskSpec()
+    limit = max(task.tension_hard_limits[1], task.reward.tension_bounds[1])
+    if plant.EA <= limit:
+        raise ConfigError(
+            f"plant.E={plant.E:g}: web stiffness E*A = {plant.EA:g} N must exceed the largest "
+            f"tension the task allows ({limit:g} N, task.tension_hard_limits / reward.tension_bounds)"
+        )
     if "case" in cfg and cfg.case is not None:
         try:
             reference_from_cfg(cfg.case.reference, plant, task)

@@ -60,6 +60,9 @@ class LineTask:
         self.spec = spec
         self.n = plant.n_sections
         self.n_envs = n_envs
+        if plant.EA <= spec.tension_hard_limits[1]:
+            raise ValueError(f"EA={plant.EA:g} N: must exceed tension_hard_limits upper "
+                             f"{spec.tension_hard_limits[1]:g} N (steady state needs T < EA)")
         self.obs_size = observation_size(self.n)
         self.set_reference(reference)
         B, K, N = n_envs, spec.max_steps, self.n
