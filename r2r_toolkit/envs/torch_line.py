@@ -1,0 +1,256 @@
+"""The paper's task over thousands of lines at once, in torch, on any device.
+
+:class:`TorchLineTask` is the torch twin of :class:`r2r_toolkit.task.LineTask`: the same
+plant core (:func:`r2r_toolkit.plant.dynamics.step`, called with tensors), the same MDP
+(residual/absolute action, EMA, per-episode noise, the paper's reward, hard-limit termination,
+time-limit truncation) on a batch of shape ``(num_envs, N)``.
+
+Episodes are drawn exactly as the numpy core draws them: :meth:`TorchLineTask.reset` runs
+:meth:`LineTask.reset` on a scratch numpy task for the envs being reset (same generator, same
+draw order) and moves the episode (references, feed-forward torques, noise, start state) to the
+device. So for the same generator both cores see the same references and noise, and the only
+torch code of the task is the per-step part below: observation, reward terms and termination,
+kept in this module and tested against the numpy functions (``tests/test_torch_env.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Optional
+
+import numpy as np
+import torch
+
+from r2r_toolkit.plant import PlantParams
+from r2r_toolkit.plant.dynamics import coefficients
+from r2r_toolkit.plant.dynamics import step as plant_step
+from r2r_toolkit.task import (
+    LineTask,
+    Reference,
+    RewardSpec,
+    RewardTerms,
+    TaskSpec,
+    line_reward,
+    local_reward,
+    observation_size,
+)
+
+# ---------------------------------------------------------------------------------------------
+# torch versions of the per-step task functions (numpy originals in r2r_toolkit.task)
+# ---------------------------------------------------------------------------------------------
+
+
+def torch_centralised_observation(spec: TaskSpec, T, v, T_ref, v_ref, prev_action, progress
+                                  ) -> torch.Tensor:
+    """Torch twin of :func:`r2r_toolkit.task.centralised_observation`.
+
+    Parameters
+    ----------
+    T, v, T_ref, v_ref, prev_action : Tensor (B, N)
+        Tensions [N], velocities [m/s], their references and a~_{t-1}.
+    progress : Tensor (B,)
+        k / max_steps.
+
+    Returns
+    -------
+    Tensor (B, 7N + 1), float32, clipped to +-obs_clip and free of NaN.
+    """
+    s = spec
+    obs = torch.cat([
+        (T - s.T_nominal) / s.T_range,
+        (v - s.v_nominal) / s.v_range,
+        (T_ref - s.T_nominal) / s.T_range,
+        (v_ref - s.v_nominal) / s.v_range,
+        s.error_gain * (T_ref - T) / s.T_range,
+        s.error_gain * (v_ref - v) / s.v_range,
+        prev_action,
+        progress[..., None].to(T.dtype),
+    ], dim=-1)
+    obs = torch.nan_to_num(obs, nan=0.0, posinf=s.obs_clip, neginf=-s.obs_clip)
+    return obs.clamp(-s.obs_clip, s.obs_clip).to(torch.float32)
+
+
+def torch_local_observation(obs: torch.Tensor, n: int) -> torch.Tensor:
+    """Torch twin of :func:`r2r_toolkit.task.local_observation`: (B, 7N+1) -> (B, N, 12)."""
+    B = obs.shape[0]
+    blocks = obs[:, : 7 * n].reshape(B, 7, n)
+    T, v, Tr, vr, eT, ev, a = (blocks[:, j] for j in range(7))
+    pad = obs.new_zeros((B, 1))
+    Tp = torch.cat([pad, T, pad], dim=1)
+    ep = torch.cat([pad, eT, pad], dim=1)
+    feats = [Tp[:, :-2], T, Tp[:, 2:], ep[:, :-2], eT, ep[:, 2:], v, Tr, vr, ev, a,
+             obs[:, -1:].expand(B, n)]
+    return torch.stack(feats, dim=-1)
+
+
+def torch_reward_terms(spec: RewardSpec, T, v, T_ref, v_ref, u, u_prev) -> RewardTerms:
+    """Torch twin of :func:`r2r_toolkit.task.reward_terms` (each term of Eq. 4, shape (B, N)).
+
+    :func:`r2r_toolkit.task.line_reward` and :func:`r2r_toolkit.task.local_reward` then work on
+    the returned tensors unchanged.
+    """
+    eT, ev = T - T_ref, v - v_ref
+    lo, hi = spec.tension_bounds
+    outside = (lo - T).clamp(min=0.0) + (T - hi).clamp(min=0.0)
+    viol = outside if spec.violation == "hinge" else (outside > 0).to(T.dtype)
+    success = (eT.abs() < spec.success_tension) & (ev.abs() < spec.success_velocity)
+    return RewardTerms(eT**2, ev**2, u**2, (u - u_prev) ** 2, viol, success)
+
+
+@dataclass
+class TorchStepResult:
+    """What one batched torch step returns (leading dimension B on every tensor)."""
+
+    obs: torch.Tensor  # (B, 7N+1) float32, observation after the step (before any reset)
+    reward: torch.Tensor  # (B,) line reward
+    local_reward: torch.Tensor  # (B, N)
+    terminated: torch.Tensor  # (B,) bool
+    truncated: torch.Tensor  # (B,) bool
+    termination: torch.Tensor  # (B,) int64 index into r2r_toolkit.task.TERMINATION_REASONS
+    torque: torch.Tensor  # (B, N) applied torque [N m]
+    terms: RewardTerms
+
+
+class TorchLineTask:
+    """B independent lines running the paper's task as torch tensors on one device.
+
+    Parameters
+    ----------
+    plant : PlantParams
+    spec : TaskSpec
+    reference : ReferenceSchedule or ReferenceDistribution
+        Used at every reset; :meth:`set_reference` replaces it (a curriculum does this).
+    num_envs : int
+        Batch size B.
+    device : str or torch.device
+        Where the state lives (``"cpu"``, ``"cuda"``...).
+    dtype : torch.dtype
+        Floating type of the state and the episode data (float32 for speed, float64 for
+        bit-level comparisons with the numpy core). Observations are float32 either way.
+
+    Notes
+    -----
+    Memory: the whole episode (references, feed-forward torque, noise) is stored per env,
+    about 4 K N B values (K = max_steps): ~400 MB at B = 16384, N = 3, float32.
+    """
+
+    def __init__(self, plant: PlantParams, spec: TaskSpec, reference: Reference, num_envs: int = 1,
+                 device: Any = "cpu", dtype: torch.dtype = torch.float32) -> None:
+        if num_envs < 1:
+            raise ValueError(f"num_envs={num_envs}: must be >= 1")
+        self.params, self.spec = plant, spec
+        self.n = plant.n_sections
+        self.num_envs = int(num_envs)
+        self.device = torch.device(device)
+        self.dtype = dtype
+        self.obs_size = observation_size(self.n)
+        # validation of the reference is the numpy core's (one place for the rules)
+        self._scratch: Optional[LineTask] = None
+        self.set_reference(reference)
+        B, K, N = self.num_envs, spec.max_steps, self.n
+        z = lambda *shape: torch.zeros(shape, dtype=dtype, device=self.device)  # noqa: E731
+        self.T, self.v, self.a_filt, self.a_prev_raw = z(B, N), z(B, N), z(B, N), z(B, N)
+        self.k = torch.zeros(B, dtype=torch.long, device=self.device)
+        self.T_ref, self.v_ref, self.u_ff, self.noise = z(B, K, N), z(B, K, N), z(B, K, N), z(B, K, N)
+        self.v0 = z(B, K)
+        self._rows = torch.arange(B, device=self.device)
+        self._c = coefficients(plant, like=self.T)
+
+    # ------------------------------------------------------------------ references
+    def set_reference(self, reference: Reference) -> None:
+        """Validate ``reference`` (as :class:`LineTask` does) and use it from the next reset on."""
+        self._scratch = LineTask(self.params, self.spec, reference, n_envs=1)
+        self.reference = reference
+
+    # ------------------------------------------------------------------ reset / step
+    def reset(self, rng: np.random.Generator, mask: Optional[Any] = None) -> torch.Tensor:
+        """Start new episodes for the envs in ``mask`` (all when ``None``); return all obs.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            Every draw of the new episodes comes from it, in the numpy core's order.
+        mask : bool array or tensor (B,), optional
+        """
+        if mask is None:
+            idx = np.arange(self.num_envs)
+        else:
+            m = mask.detach().cpu().numpy() if isinstance(mask, torch.Tensor) else np.asarray(mask)
+            idx = np.flatnonzero(m)
+        if len(idx):
+            line = self._scratch
+            if line.n_envs != len(idx):
+                line = LineTask(self.params, self.spec, self.reference, n_envs=len(idx))
+                self._scratch = line
+            line.reset(rng)
+            ti = torch.as_tensor(idx, device=self.device)
+            put = lambda a: torch.as_tensor(a, dtype=self.dtype).to(self.device)  # noqa: E731
+            self.T_ref[ti], self.v_ref[ti], self.u_ff[ti] = put(line.T_ref), put(line.v_ref), put(line.u_ff)
+            self.noise[ti], self.v0[ti] = put(line.noise), put(line.v0)
+            self.T[ti], self.v[ti] = put(line.T), put(line.v)
+            self.a_filt[ti], self.a_prev_raw[ti] = put(line.a_filt), put(line.a_prev_raw)
+            self.k[ti] = 0
+        return self.observation()
+
+    def _at_k(self):
+        k = self.k.clamp(max=self.spec.max_steps - 1)
+        return self._rows, k
+
+    def observation(self) -> torch.Tensor:
+        """Current centralised observations, shape (B, 7N + 1), float32."""
+        r, k = self._at_k()
+        return torch_centralised_observation(
+            self.spec, self.T, self.v, self.T_ref[r, k], self.v_ref[r, k], self.a_filt,
+            self.k.to(self.dtype) / self.spec.max_steps,
+        )
+
+    def step(self, action: torch.Tensor) -> TorchStepResult:
+        """Apply normalised actions (B, N) for one control period (clipped to [-1, 1]).
+
+        Unlike the numpy core this does not raise on out-of-range actions: a Gaussian PPO
+        policy samples outside the box and the env clips, as Isaac Lab tasks do. NaN actions
+        raise ``ValueError``.
+        """
+        if action.shape != (self.num_envs, self.n):
+            raise ValueError(f"action shape {tuple(action.shape)}: expected {(self.num_envs, self.n)}")
+        a = action.to(device=self.device, dtype=self.dtype)
+        if torch.isnan(a).any():
+            raise ValueError("action: contains NaN")
+        a = a.clamp(-1.0, 1.0)
+        s = self.spec
+        r, k = self._at_k()
+        w = self.noise[r, k]
+        a_in = a + w if s.noise_on == "action" else a
+        a_filt_old = self.a_filt
+        a_filt = s.ema_beta * a_in + (1.0 - s.ema_beta) * a_filt_old
+        applied = a_filt + w if s.noise_on == "torque" else a_filt
+        torque = s.u_scale * applied
+        if s.action_mode == "residual":
+            torque = torque + self.u_ff[r, k]
+        p = self.params
+        T, v = plant_step(self.T, self.v, self.v0[r, k], torque, self._c, p.dt, p.integrator, p.substeps)
+        T_ref, v_ref = self.T_ref[r, k], self.v_ref[r, k]
+        if s.reward.effort_signal == "smoothed":
+            terms = torch_reward_terms(s.reward, T, v, T_ref, v_ref, a_filt, a_filt_old)
+        else:
+            terms = torch_reward_terms(s.reward, T, v, T_ref, v_ref, a, self.a_prev_raw)
+        penalty = -s.reward.scale * s.reward.w_viol * 1e3
+        reward = line_reward(s.reward, terms)
+        local = local_reward(s.reward, terms)
+        reward = torch.where(torch.isfinite(reward), reward, torch.full_like(reward, penalty))
+        local = torch.where(torch.isfinite(local), local, torch.full_like(local, penalty))
+        termination = self._termination(T, v)
+        bad = termination > 0
+        self.T, self.v, self.a_filt, self.a_prev_raw = T, v, a_filt, a
+        self.k = self.k + 1
+        truncated = (self.k >= s.max_steps) & ~bad
+        return TorchStepResult(self.observation(), reward, local, bad, truncated, termination, torque, terms)
+
+    def _termination(self, T: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+        s = self.spec
+        (tlo, thi), (vlo, vhi) = s.tension_hard_limits, s.velocity_hard_limits
+        code = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
+        code = torch.where(((T < tlo) | (T > thi)).any(-1), 2, code)
+        code = torch.where(((v < vlo) | (v > vhi)).any(-1), 3, code)
+        finite = torch.isfinite(T).all(-1) & torch.isfinite(v).all(-1)
+        return torch.where(finite, code, 1)
