@@ -38,6 +38,38 @@ def plant(ctx: typer.Context) -> None:
     print_plant(compose("inspect_plant", ctx.args))
 
 
+def _split_multirun(args: list[str]) -> tuple[list[str], bool]:
+    multirun = any(a in ("-m", "--multirun") for a in args)
+    return [a for a in args if a not in ("-m", "--multirun")], multirun
+
+
+@app.command("eval", context_settings=HYDRA_ARGS)
+def eval_(ctx: typer.Context) -> None:
+    """Score controllers on a seeded test case; write metrics.json, CSV, npz and figures.
+
+    Examples: r2r eval case=nominal controller=lqr;  r2r eval controller=lqr,mpc,pi -m;
+    r2r eval case=step controllers=[lqr,mpc,pi,feedforward]
+    """
+    from r2r_cli.eval_cmd import run_eval
+    from r2r_cli.hydra_app import run_hydra
+
+    overrides, multirun = _split_multirun(list(ctx.args))
+    run_hydra("eval", run_eval, overrides, multirun=multirun)
+
+
+@app.command(context_settings=HYDRA_ARGS)
+def tune(ctx: typer.Context) -> None:
+    """Grid-search a baseline's weights on the nominal case (conf/tune.yaml); write tune.csv.
+
+    Example: r2r tune controller=lqr
+    """
+    from r2r_cli.eval_cmd import run_tune
+    from r2r_cli.hydra_app import run_hydra
+
+    overrides, multirun = _split_multirun(list(ctx.args))
+    run_hydra("tune", run_tune, overrides, multirun=multirun)
+
+
 def main() -> None:
     """Console-script entry point; errors are one line unless R2R_DEBUG=1."""
     try:

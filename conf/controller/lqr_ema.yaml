@@ -1,0 +1,10 @@
+# LQR designed on the model augmented with the env's EMA filter state a~_{t-1}.
+_target_: r2r_toolkit.controllers.lqr.LQRController
+_partial_: true
+q_tension: 1000.0
+q_velocity: 1.0
+r: 0.1
+augment_ema: true
+integral: false
+q_integral: 0.0
+q_filter: 0.0

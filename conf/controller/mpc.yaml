@@ -1,0 +1,14 @@
+# 10-step linear MPC (cvxpy + Clarabel), terminal cost from the Riccati solution, EMA modelled.
+# Tuned defaults: see docs/evaluation.md, "Tuning" (r2r tune controller=mpc).
+_target_: r2r_toolkit.controllers.mpc.MPCController
+_partial_: true
+horizon: 10
+tension_bounds: [10.0, 50.0]
+q_tension: 1000.0
+q_velocity: 1.0
+r: 0.1
+augment_ema: true
+integral: false
+q_integral: 0.0
+q_filter: 0.0
+solver: CLARABEL

@@ -1,0 +1,71 @@
+"""Build controllers from Hydra ``controller`` nodes (``_target_`` + ``_partial_: true``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from omegaconf import OmegaConf
+
+from r2r_toolkit.controllers.base import Controller
+from r2r_toolkit.plant import PlantParams
+from r2r_toolkit.task import TaskSpec
+
+
+class ControllerConfigError(ValueError):
+    """A controller option is missing or not allowed (one-line message)."""
+
+
+def controller_options() -> list[str]:
+    """Names of the configs in ``conf/controller/``."""
+    from r2r_toolkit.config import group_options
+
+    return group_options("controller")
+
+
+def load_controller_node(root: Any, name: str) -> Any:
+    """``conf/controller/<name>.yaml`` placed as ``root.controller`` of a copy of ``root``.
+
+    Interpolations such as ``${checkpoint}`` resolve against ``root``.
+    """
+    from r2r_toolkit.config import config_dir
+
+    valid = controller_options()
+    if name not in valid:
+        raise ControllerConfigError(f"controllers={name}: unknown controller; valid: {', '.join(valid)}")
+    node = OmegaConf.load(config_dir() / "controller" / f"{name}.yaml")
+    if "defaults" in node:
+        node.pop("defaults")
+    cfg = OmegaConf.create(OmegaConf.to_container(root, resolve=False))
+    OmegaConf.set_struct(cfg, False)
+    cfg.controller = node
+    return cfg.controller
+
+
+def build_controller(node: Any, plant: PlantParams, spec: TaskSpec, name: str) -> Controller:
+    """Instantiate a controller node and give it the result name ``name``.
+
+    Raises
+    ------
+    ControllerConfigError
+        A needed checkpoint is null or missing, or a parameter is refused.
+    """
+    import os
+
+    from hydra.utils import instantiate
+
+    if "checkpoint" in node:
+        ckpt = node.checkpoint
+        if ckpt is None:
+            raise ControllerConfigError(f"checkpoint=null: controller {name} needs checkpoint=PATH")
+        if not os.path.exists(str(ckpt)):
+            raise ControllerConfigError(f"checkpoint={ckpt}: no such file")
+    try:
+        factory = instantiate(node)
+        ctrl = factory(plant=plant, spec=spec)
+    except ControllerConfigError:
+        raise
+    except Exception as err:  # Hydra wraps constructor errors; keep the first line
+        msg = str(err).strip().splitlines()[-1] if str(err).strip() else type(err).__name__
+        raise ControllerConfigError(f"controller {name}: {msg}") from None
+    ctrl.name = name
+    return ctrl

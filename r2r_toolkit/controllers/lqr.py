@@ -1,0 +1,169 @@
+"""Discrete-time LQR in deviation coordinates around the current reference's equilibrium.
+
+Design model
+------------
+The plant is linearised at the nominal point (``design_tension`` on every span, inlet
+``design_v0``) and discretised with explicit Euler, as the simulator integrates. The state is
+scaled like the observation, ``x = [(T - T_ref) / T_range, (v - v_ref) / v_range]``, so the
+weights are dimensionless. The input is the normalised residual a (the env adds the feed-forward
+torque of the current reference): torque = u_ff + u_scale * a~ with the EMA filter
+a~_t = beta a_t + (1 - beta) a~_{t-1}.
+
+* ``augment_ema=False``: the filter is ignored, x+ = A x + B u_scale a.
+* ``augment_ema=True``: the state holds a~_{t-1} (read from the observation), and
+  x+ = A x + B u_scale (beta a + (1 - beta) a~_{t-1}), a~+ = beta a + (1 - beta) a~_{t-1}.
+* ``integral=True`` adds one integrator per span, s+ = s + dt (T - T_ref) / T_range (reset when
+  the reference of that span changes), for offset-free tracking when the model is wrong. Because
+  the env's feed-forward torque is the exact nonlinear equilibrium torque of the current
+  reference, the integral-free law already has zero steady-state error on the nominal plant.
+
+The cost is sum_k x_k' Q x_k + a_k' R a_k, Q = diag(q_tension I, q_velocity I, q_integral I,
+q_filter I), R = r I, solved with :func:`scipy.linalg.solve_discrete_are`; the action is
+clip(-K z, -1, 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from r2r_toolkit.controllers.base import Controller
+from r2r_toolkit.plant import PlantParams, discretize, linearize_at_reference
+from r2r_toolkit.task import TaskSpec
+
+
+@dataclass(frozen=True)
+class DesignModel:
+    """The (possibly augmented) discrete model the LQR and MPC are designed on.
+
+    Attributes
+    ----------
+    A : (nz, nz), B : (nz, N)
+        z+ = A z + B a with z = [x_scaled (2N), integrators (N if integral), a~_{t-1} (N if ema)].
+    Q : (nz, nz), R : (N, N)
+        Stage cost weights.
+    P : (nz, nz)
+        Riccati solution (terminal cost of the MPC).
+    K : (N, nz)
+        LQR gain, a = -K z.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    P: np.ndarray
+    K: np.ndarray
+    n: int
+    integral: bool
+    augment_ema: bool
+
+
+def _check_weight(name: str, value: float, positive: bool = False) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value < 0 or (positive and value == 0):
+        raise ValueError(f"controller.{name}={value}: must be {'> 0' if positive else '>= 0'}")
+    return value
+
+
+def design(plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocity: float = 1.0,
+           r: float = 1.0, augment_ema: bool = False, integral: bool = False, q_integral: float = 0.0,
+           q_filter: float = 0.0, design_tension: float = 30.0, design_v0: float = 0.01) -> DesignModel:
+    """Build the design model and solve the discrete algebraic Riccati equation.
+
+    Parameters
+    ----------
+    plant, spec
+        Line and task (u_scale, ema_beta, T_range, v_range, dt are used).
+    q_tension, q_velocity, q_integral, q_filter : float
+        Weights (>= 0) on the scaled tension and velocity deviations, the integrators and the
+        filter state.
+    r : float
+        Weight (> 0) on the normalised residual action.
+    augment_ema, integral : bool
+        Model the EMA filter; add integral action.
+    design_tension, design_v0 : float
+        Linearisation point [N], [m/s].
+    """
+    from scipy.linalg import solve_discrete_are
+
+    q_tension, q_velocity = _check_weight("q_tension", q_tension), _check_weight("q_velocity", q_velocity)
+    r = _check_weight("r", r, positive=True)
+    q_integral, q_filter = _check_weight("q_integral", q_integral), _check_weight("q_filter", q_filter)
+    n = plant.n_sections
+    lin = discretize(linearize_at_reference(plant, np.full(n, float(design_tension)), float(design_v0)),
+                     plant.dt, "euler")
+    S = np.diag(np.r_[np.full(n, 1.0 / spec.T_range), np.full(n, 1.0 / spec.v_range)])
+    A = S @ lin.A @ np.linalg.inv(S)
+    B = S @ lin.B * spec.u_scale
+    q_diag = [np.full(n, q_tension), np.full(n, q_velocity)]
+    if integral:
+        nz = 3 * n
+        Ai = np.zeros((nz, nz))
+        Ai[:2 * n, :2 * n] = A
+        Ai[2 * n:, :n] = plant.dt * np.eye(n)
+        Ai[2 * n:, 2 * n:] = np.eye(n)
+        A, B = Ai, np.vstack([B, np.zeros((n, n))])
+        q_diag.append(np.full(n, q_integral))
+    if augment_ema:
+        beta = spec.ema_beta
+        nx = A.shape[0]
+        Aa = np.zeros((nx + n, nx + n))
+        Aa[:nx, :nx] = A
+        Aa[:nx, nx:] = B * (1.0 - beta)
+        Aa[nx:, nx:] = (1.0 - beta) * np.eye(n)
+        B = np.vstack([B * beta, beta * np.eye(n)])
+        A = Aa
+        q_diag.append(np.full(n, q_filter))
+    Q = np.diag(np.concatenate(q_diag))
+    R = r * np.eye(n)
+    P = solve_discrete_are(A, B, Q, R)
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    return DesignModel(A, B, Q, R, P, K, n, bool(integral), bool(augment_ema))
+
+
+class LQRController(Controller):
+    """Discrete LQR on the nominal linearisation (see the module docstring for the model).
+
+    Parameters
+    ----------
+    plant, spec
+        As for every :class:`Controller`.
+    q_tension, q_velocity, r, augment_ema, integral, q_integral, q_filter
+        See :func:`design`.
+    """
+
+    name = "lqr"
+
+    def __init__(self, plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocity: float = 1.0,
+                 r: float = 1.0, augment_ema: bool = False, integral: bool = False,
+                 q_integral: float = 0.0, q_filter: float = 0.0, name: str | None = None) -> None:
+        super().__init__(plant, spec)
+        self.model = design(plant, spec, q_tension, q_velocity, r, augment_ema, integral, q_integral, q_filter)
+        if name:
+            self.name = name
+        self.reset()
+
+    def reset(self) -> None:
+        self._s = np.zeros(self.n)
+        self._last_ref: np.ndarray | None = None
+
+    def state(self, obs: np.ndarray) -> np.ndarray:
+        """The design state z of one observation (updates the integrators)."""
+        d = self.decode(obs)
+        s = self.spec
+        x = np.r_[(d.T - d.T_ref) / s.T_range, (d.v - d.v_ref) / s.v_range]
+        parts = [x]
+        if self.model.integral:
+            if self._last_ref is not None:
+                self._s[np.abs(d.T_ref - self._last_ref) > 1e-9] = 0.0
+            self._last_ref = d.T_ref.copy()
+            parts.append(self._s.copy())
+            self._s = self._s + self.plant.dt * x[: self.n]
+        if self.model.augment_ema:
+            parts.append(d.prev_action)
+        return np.concatenate(parts)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.clip(-self.model.K @ self.state(obs), -1.0, 1.0)
