@@ -1,0 +1,124 @@
+"""Batched MLPs: every weight carries a leading group axis, so G networks run as one bmm chain.
+
+The actor of E runs is one :class:`BatchedMLP` with G = E; the two critics of E runs are one
+with G = 2E (group ``2 e + c`` is critic ``c`` of run ``e``). Weights are stored input-major,
+``W[g]`` of shape (in, out) (the transpose of ``torch.nn.Linear.weight``), so a layer is
+``torch.baddbmm(b, x, W)``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional, Sequence
+
+import torch
+from torch.nn import functional as F
+
+ACTIVATIONS = {"elu": F.elu, "relu": F.relu, "tanh": torch.tanh}
+
+LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # SB3's clamp of the actor's log-std
+_HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
+_TANH_EPS = 1e-6  # SB3's TanhBijector epsilon in log(1 - tanh(x)^2 + eps)
+
+
+class BatchedMLP:
+    """G independent MLPs of the same shape, as tensors with a leading group axis.
+
+    Parameters
+    ----------
+    groups : int
+        Number of networks G.
+    sizes : sequence of int
+        Layer widths ``[in, hidden..., out]``.
+    activation : {"elu", "relu", "tanh"}
+        Applied after every hidden layer (not after the output layer).
+    dtype : torch.dtype
+    """
+
+    def __init__(self, groups: int, sizes: Sequence[int], activation: str = "elu",
+                 dtype: torch.dtype = torch.float32):
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"activation={activation!r}: allowed {', '.join(ACTIVATIONS)}")
+        self.groups, self.sizes, self.activation = int(groups), tuple(int(s) for s in sizes), activation
+        self._act = ACTIVATIONS[activation]
+        self.weights = [torch.zeros(groups, a, b, dtype=dtype, requires_grad=True)
+                        for a, b in zip(self.sizes[:-1], self.sizes[1:])]
+        self.biases = [torch.zeros(groups, 1, b, dtype=dtype, requires_grad=True) for b in self.sizes[1:]]
+
+    def parameters(self) -> list[torch.Tensor]:
+        """Weights then biases, layer by layer (a fixed order for optimisers and checkpoints)."""
+        return [t for pair in zip(self.weights, self.biases) for t in pair]
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Map ``x`` (G, B, in) to (G, B, out)."""
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            x = torch.baddbmm(b, x, w)
+            if i < last:
+                x = self._act(x)
+        return x
+
+    __call__ = forward
+
+    @torch.no_grad()
+    def orthogonal_init(self, generators: Sequence[torch.Generator], hidden_gain: float, out_gain: float,
+                        groups_per_generator: int = 1, out_chunks: int = 1) -> None:
+        """Orthogonal weights (as ``nn.init.orthogonal_`` on each (out, in) matrix), zero biases.
+
+        Group ``g`` draws from ``generators[g // groups_per_generator]``, layer by layer within a
+        group, so one run's initial weights do not depend on how many runs share the batch.
+        The output layer is initialised as ``out_chunks`` separate matrices (the actor's mean
+        and log-std heads, two ``nn.Linear`` in SB3).
+        """
+        for g in range(self.groups):
+            gen = generators[g // groups_per_generator]
+            for i, w in enumerate(self.weights):
+                last = i == len(self.weights) - 1
+                gain = out_gain if last else hidden_gain
+                for cols in torch.arange(w.shape[2]).chunk(out_chunks if last else 1):
+                    m = torch.empty(len(cols), w.shape[1], dtype=torch.float32)
+                    torch.nn.init.orthogonal_(m, gain=gain, generator=gen)
+                    w[g][:, cols] = m.t()
+        for b in self.biases:
+            b.zero_()
+
+    def state(self) -> list[torch.Tensor]:
+        """Detached copies of the parameters."""
+        return [p.detach().clone() for p in self.parameters()]
+
+    @torch.no_grad()
+    def load(self, tensors: Sequence[torch.Tensor]) -> None:
+        """Copy ``tensors`` (as :meth:`state` returns them) into the parameters."""
+        for p, t in zip(self.parameters(), tensors):
+            p.copy_(t)
+
+
+def squashed_gaussian(out: torch.Tensor, eps: Optional[torch.Tensor], n_act: int
+                      ) -> tuple[torch.Tensor, Optional[torch.Tensor]]:
+    """Actions and log-probabilities of SB3's tanh-squashed diagonal Gaussian.
+
+    Parameters
+    ----------
+    out : torch.Tensor
+        Actor output (G, B, 2 n_act): mean then (unclamped) log-std.
+    eps : torch.Tensor or None
+        Standard normal noise (G, B, n_act) of the reparameterisation; ``None`` for the
+        deterministic action ``tanh(mean)`` (then no log-prob).
+    n_act : int
+
+    Returns
+    -------
+    action : torch.Tensor
+        (G, B, n_act) in (-1, 1).
+    log_prob : torch.Tensor or None
+        (G, B): ``sum_i log N(u_i; mean_i, std_i) - sum_i log(1 - tanh(u_i)^2 + 1e-6)``.
+    """
+    mean = out[..., :n_act]
+    if eps is None:
+        return torch.tanh(mean), None
+    log_std = out[..., n_act:].clamp(LOG_STD_MIN, LOG_STD_MAX)
+    u = mean + log_std.exp() * eps
+    a = torch.tanh(u)
+    log_prob = (-0.5 * eps.square() - log_std - _HALF_LOG_2PI).sum(-1)
+    log_prob = log_prob - torch.log(1.0 - a.square() + _TANH_EPS).sum(-1)
+    return a, log_prob

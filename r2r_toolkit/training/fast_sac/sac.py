@@ -1,0 +1,220 @@
+"""The paper's SAC update (SB3's ``SAC.train`` step for step) over E runs at once.
+
+One :meth:`BatchedSAC.update` is, for every run e independently:
+
+1. actions and log-probs of the current actor on the batch's observations (reparameterised
+   with noise ``eps[0]``); temperature loss ``-(log_alpha (log_prob - N).detach()).mean()``
+   and one Adam step of ``log_alpha`` (alpha used below is the value *before* this step);
+2. target ``y = r + (1 - done) gamma (min_c Q'_c(s', a') - alpha log pi(a'|s'))`` with
+   ``a'`` from the current actor (noise ``eps[1]``), ``done`` true only on termination
+   (a time-out bootstraps);
+3. critic loss ``0.5 sum_c mean (Q_c(s, a) - y)^2``, one Adam step of both critics;
+4. actor loss ``mean(alpha log_prob - min_c Q_c(s, a_pi))`` through the *updated* critics
+   and the actions of step 1, one Adam step of the actor;
+5. Polyak update of the target critics, ``Q' <- (1 - tau) Q' + tau Q``.
+
+Runs share nothing but tensors: each run's losses are means over its own batch and the
+total loss is their sum, so every run's gradients equal those of a run alone.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import torch
+
+from r2r_toolkit.training.fast_sac.nets import BatchedMLP, squashed_gaussian
+
+
+@dataclass(frozen=True)
+class SACHyper:
+    """Hyper-parameters of the update (the paper's values by default).
+
+    Parameters
+    ----------
+    obs_dim, act_dim : int
+        Observation and action sizes (7N + 1 and N on the web line).
+    net_arch : tuple of int
+        Hidden widths of the actor and of both critics.
+    activation : str
+        ``elu`` | ``relu`` | ``tanh``.
+    learning_rate : float
+        Adam step size of actor, critics and log-temperature.
+    gamma : float
+        Discount.
+    tau : float
+        Polyak factor of the target critics (every update).
+    target_entropy : float or None
+        ``None``: ``-act_dim``.
+    init_log_alpha : float
+        Initial log-temperature (SB3 ``ent_coef="auto"``: log 1 = 0).
+    hidden_gain, actor_out_gain, critic_out_gain : float
+        Orthogonal-init gains.
+    bf16 : bool
+        Run the network arithmetic under CPU bfloat16 autocast (weights and Adam stay fp32).
+    optimizer_impl : {"fused", "foreach", "default"}
+        Which ``torch.optim.Adam`` implementation steps the parameters.
+    """
+
+    obs_dim: int
+    act_dim: int
+    net_arch: tuple[int, ...] = (256, 256, 256)
+    activation: str = "elu"
+    learning_rate: float = 3e-4
+    gamma: float = 0.99
+    tau: float = 0.005
+    target_entropy: Optional[float] = None
+    init_log_alpha: float = 0.0
+    hidden_gain: float = math.sqrt(2.0)
+    actor_out_gain: float = 0.01
+    critic_out_gain: float = 1.0
+    bf16: bool = False
+    optimizer_impl: str = "fused"
+    adam_eps: float = field(default=1e-8)
+
+    @property
+    def entropy_target(self) -> float:
+        return -float(self.act_dim) if self.target_entropy is None else float(self.target_entropy)
+
+
+def _adam(params: Sequence[torch.Tensor], hp: SACHyper) -> torch.optim.Adam:
+    kw = {"fused": {"fused": True}, "foreach": {"foreach": True}, "default": {}}
+    if hp.optimizer_impl not in kw:
+        raise ValueError(f"optimizer_impl={hp.optimizer_impl!r}: allowed fused, foreach, default")
+    return torch.optim.Adam(list(params), lr=hp.learning_rate, eps=hp.adam_eps, **kw[hp.optimizer_impl])
+
+
+class BatchedSAC:
+    """Actor, twin critics, targets, temperature and optimisers of E runs.
+
+    Parameters
+    ----------
+    n_runs : int
+        E.
+    hp : SACHyper
+    generators : sequence of torch.Generator, optional
+        One per run, for the orthogonal initialisation (defaults: seeds 0..E-1).
+    """
+
+    def __init__(self, n_runs: int, hp: SACHyper, generators: Optional[Sequence[torch.Generator]] = None):
+        self.E, self.hp = int(n_runs), hp
+        E, A = self.E, hp.act_dim
+        self.actor = BatchedMLP(E, (hp.obs_dim, *hp.net_arch, 2 * A), hp.activation)
+        self.critic = BatchedMLP(2 * E, (hp.obs_dim + A, *hp.net_arch, 1), hp.activation)
+        self.critic_target = BatchedMLP(2 * E, self.critic.sizes, hp.activation)
+        for p in self.critic_target.parameters():
+            p.requires_grad_(False)
+        if generators is None:
+            generators = [torch.Generator().manual_seed(e) for e in range(E)]
+        self.actor.orthogonal_init(generators, hp.hidden_gain, hp.actor_out_gain, out_chunks=2)
+        self.critic.orthogonal_init(generators, hp.hidden_gain, hp.critic_out_gain, groups_per_generator=2)
+        self.critic_target.load(self.critic.state())
+        self.log_alpha = torch.full((E,), float(hp.init_log_alpha), requires_grad=True)
+        self.critic_opt = _adam(self.critic.parameters(), hp)
+        self.actor_opt = _adam([*self.actor.parameters(), self.log_alpha], hp)
+        self._actor_params = self.actor.parameters()
+        self._critic_params = self.critic.parameters()
+        self._target_params = self.critic_target.parameters()
+        self.target_entropy = hp.entropy_target
+
+    # ------------------------------------------------------------------ pieces
+    def _autocast(self):
+        if self.hp.bf16:
+            return torch.autocast("cpu", dtype=torch.bfloat16)
+        return contextlib.nullcontext()
+
+    def _q(self, net: BatchedMLP, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """Both critics of every run: (E, B, ·) inputs -> (E, 2, B)."""
+        E, B = obs.shape[0], obs.shape[1]
+        x = torch.cat((obs, act), dim=-1)
+        x = x.unsqueeze(1).expand(E, 2, B, x.shape[-1]).reshape(2 * E, B, x.shape[-1])
+        return net(x).view(E, 2, B).float()
+
+    def act(self, obs: torch.Tensor, eps: Optional[torch.Tensor] = None) -> torch.Tensor:
+        """Actions (E, B, N) for observations (E, B, obs_dim): ``tanh(mean)`` when ``eps`` is None."""
+        with torch.no_grad(), self._autocast():
+            a, _ = squashed_gaussian(self.actor(obs).float(), eps, self.hp.act_dim)
+        return a
+
+    # ------------------------------------------------------------------ the update
+    def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_obs: torch.Tensor,
+               done: torch.Tensor, eps: torch.Tensor) -> dict[str, torch.Tensor]:
+        """One gradient step of every run.
+
+        Parameters
+        ----------
+        obs, next_obs : torch.Tensor
+            (E, B, obs_dim).
+        action : torch.Tensor
+            (E, B, N) stored actions in [-1, 1].
+        reward : torch.Tensor
+            (E, B).
+        done : torch.Tensor
+            (E, B) 1.0 where the transition *terminated* (not on a time-out).
+        eps : torch.Tensor
+            (2, E, B, N) standard normal noise: [0] for the actions on ``obs``, [1] for ``next_obs``.
+
+        Returns
+        -------
+        dict of torch.Tensor
+            Per-run (E,) ``ent_coef`` (before the step), ``ent_coef_loss``, ``critic_loss``,
+            ``actor_loss``.
+        """
+        hp, A = self.hp, self.hp.act_dim
+        with self._autocast():
+            act_pi, log_prob = squashed_gaussian(self.actor(obs).float(), eps[0], A)
+        alpha = self.log_alpha.detach().exp()  # (E,)
+        ent_loss = -(self.log_alpha[:, None] * (log_prob.detach() + self.target_entropy)).mean(1)
+
+        with torch.no_grad():
+            with self._autocast():
+                next_act, next_log_prob = squashed_gaussian(self.actor(next_obs).float(), eps[1], A)
+                next_q = self._q(self.critic_target, next_obs, next_act).amin(1)
+            next_q = next_q - alpha[:, None] * next_log_prob
+            target = reward + (1.0 - done) * hp.gamma * next_q
+
+        with self._autocast():
+            q = self._q(self.critic, obs, action)
+        critic_loss = 0.5 * (q - target[:, None]).square().mean(2).sum(1)  # (E,)
+        grads = torch.autograd.grad(critic_loss.sum(), self._critic_params)
+        for p, g in zip(self._critic_params, grads):
+            p.grad = g
+        self.critic_opt.step()
+
+        with self._autocast():
+            q_pi = self._q(self.critic, obs, act_pi).amin(1)
+        actor_loss = (alpha[:, None] * log_prob - q_pi).mean(1)
+        grads = torch.autograd.grad(actor_loss.sum() + ent_loss.sum(), [*self._actor_params, self.log_alpha])
+        for p, g in zip([*self._actor_params, self.log_alpha], grads):
+            p.grad = g
+        self.actor_opt.step()
+
+        with torch.no_grad():
+            torch._foreach_mul_(self._target_params, 1.0 - hp.tau)
+            torch._foreach_add_(self._target_params, self._critic_params, alpha=hp.tau)
+        return {"ent_coef": alpha, "ent_coef_loss": ent_loss.detach(), "critic_loss": critic_loss.detach(),
+                "actor_loss": actor_loss.detach()}
+
+    # ------------------------------------------------------------------ state
+    def state_dict(self) -> dict:
+        """Everything the update depends on (weights, targets, temperature, Adam moments)."""
+        return {"actor": self.actor.state(), "critic": self.critic.state(),
+                "critic_target": self.critic_target.state(), "log_alpha": self.log_alpha.detach().clone(),
+                "critic_opt": self.critic_opt.state_dict(), "actor_opt": self.actor_opt.state_dict()}
+
+    def load_state_dict(self, d: dict) -> None:
+        self.actor.load(d["actor"])
+        self.critic.load(d["critic"])
+        self.critic_target.load(d["critic_target"])
+        with torch.no_grad():
+            self.log_alpha.copy_(d["log_alpha"])
+        self.critic_opt.load_state_dict(d["critic_opt"])
+        self.actor_opt.load_state_dict(d["actor_opt"])
+
+    def run_actor(self, e: int) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """Run ``e``'s actor layers as ``(W (in, out), b (out,))`` copies, for saving and export."""
+        return [(w.detach()[e].clone(), b.detach()[e, 0].clone())
+                for w, b in zip(self.actor.weights, self.actor.biases)]
