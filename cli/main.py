@@ -70,6 +70,32 @@ def tune(ctx: typer.Context) -> None:
     run_hydra("tune", run_tune, overrides, multirun=multirun)
 
 
+@app.command(context_settings=HYDRA_ARGS)
+def train(ctx: typer.Context) -> None:
+    """Train SB3 SAC with a curriculum; checkpoints, learning curve, best model, final scores.
+
+    Examples: r2r train curriculum=three_phase seed=43;  r2r train -m seed=42,43,44;
+    r2r train algo.total_timesteps=20000 algo.net_arch=[64,64];  r2r train resume=<run dir>
+    """
+    from r2r_cli.hydra_app import run_hydra
+    from r2r_cli.train_cmd import prepare_train_overrides, run_train
+
+    overrides, multirun = _split_multirun(list(ctx.args))
+    run_hydra("train", run_train, prepare_train_overrides(overrides, multirun), multirun=multirun)
+
+
+@app.command("export", context_settings=HYDRA_ARGS)
+def export_(ctx: typer.Context) -> None:
+    """Export a trained policy's deterministic actor as ONNX and numpy weights, verified against SB3.
+
+    Example: r2r export checkpoint=runs/train/three_phase_s43_...
+    """
+    from r2r_cli.hydra_app import run_hydra
+    from r2r_cli.train_cmd import run_export
+
+    run_hydra("export", run_export, list(ctx.args), multirun=False)
+
+
 def main() -> None:
     """Console-script entry point; errors are one line unless R2R_DEBUG=1."""
     try:

@@ -118,9 +118,57 @@ class CaseSchema:
     paper: Any = None  # the paper's numbers for this case, keyed by controller then metric
 
 
+@dataclass
+class SacSchema:
+    """Stable-Baselines3 SAC hyper-parameters (paper Sec. 2.4-2.5 and appendix)."""
+
+    name: str = "sac"
+    total_timesteps: int = 500_000
+    learning_rate: float = 3e-4
+    gamma: float = 0.99
+    tau: float = 0.005
+    batch_size: int = 256
+    buffer_size: int = 1_000_000
+    learning_starts: int = 10_000  # uniform random warm-up steps
+    train_freq: int = 1
+    gradient_steps: int = 1
+    ent_coef: str = "auto"
+    target_entropy: Optional[float] = None  # None: -N (minus the action dimension)
+    net_arch: List[int] = field(default_factory=lambda: [256, 256, 256])  # actor and both critics
+    activation: str = "elu"  # elu | relu | tanh
+    ortho_init: bool = True
+    hidden_gain: float = 1.4142135623730951  # orthogonal gain of hidden layers (sqrt 2)
+    actor_out_gain: float = 0.01  # mean and log-std heads
+    critic_out_gain: float = 1.0  # Q outputs
+    n_envs: int = 1
+    device: str = "cpu"
+
+
+@dataclass
+class PhaseSchema:
+    """One curriculum phase: its reference distribution, in force until progress ``end``."""
+
+    end: float = 1.0  # fraction of total_timesteps at which the phase ends
+    tension_range: List[float] = field(default_factory=lambda: [27.0, 33.0])  # N
+    velocity_range: List[float] = field(default_factory=lambda: [0.0095, 0.0105])  # m/s
+    step_probability: float = 0.1
+    step_time_range: List[float] = field(default_factory=lambda: [0.1, 0.6])  # episode fractions
+
+
+@dataclass
+class CurriculumSchema:
+    """A training curriculum: phases switched by training progress."""
+
+    name: str = "three_phase"
+    description: str = ""
+    phases: List[PhaseSchema] = field(default_factory=lambda: [PhaseSchema()])
+
+
 def register() -> None:
     """Store the schemas as ``<group>/base_<group>`` so group files can extend them."""
     cs = ConfigStore.instance()
     cs.store(group="plant", name="base_plant", node=PlantSchema)
     cs.store(group="task", name="base_task", node=TaskSchema)
     cs.store(group="case", name="base_case", node=CaseSchema)
+    cs.store(group="algo", name="base_algo", node=SacSchema)
+    cs.store(group="curriculum", name="base_curriculum", node=CurriculumSchema)

@@ -1,0 +1,53 @@
+"""``r2r train`` and ``r2r export``: SB3 SAC training runs with curricula; policy export."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+from r2r_toolkit.config import ConfigError
+
+
+def prepare_train_overrides(overrides: Sequence[str], multirun: bool) -> list[str]:
+    """Check a ``train`` command line before Hydra starts; return the overrides to run.
+
+    A single run is composed and its curriculum and algorithm options validated (a bad one ends
+    the command with one line and exit code 2). ``resume=<run dir>`` writes into that run dir.
+    """
+    from r2r_cli.hydra_app import fail
+
+    from r2r_toolkit.config import compose
+    from r2r_toolkit.training.sac import validate_train
+
+    overrides = list(overrides)
+    resume = next((o.split("=", 1)[1] for o in overrides if o.startswith("resume=")), None)
+    if resume and not multirun:
+        from pathlib import Path
+
+        if not (Path(resume) / "config.yaml").is_file():
+            fail(f"resume={resume}: not a training run dir (no config.yaml)")
+        if not any(o.startswith("hydra.run.dir=") for o in overrides):
+            overrides += [f"hydra.run.dir={resume}", "hydra.output_subdir=.hydra_resume"]
+        return overrides
+    if not multirun:
+        try:
+            validate_train(compose("train", [o for o in overrides if not o.startswith(("hydra.", "-"))]))
+        except ConfigError as err:
+            fail(str(err))
+        except Exception as err:  # composition errors (unknown key, wrong type)
+            fail(str(err).strip().splitlines()[0])
+    return overrides
+
+
+def run_train(cfg: Any) -> dict:
+    """The ``@hydra.main`` task of ``r2r train``."""
+    from r2r_toolkit.training.sac import train
+
+    return train(cfg)
+
+
+def run_export(cfg: Any) -> dict:
+    """The ``@hydra.main`` task of ``r2r export``."""
+    from r2r_toolkit.training.export import export_policy
+
+    return export_policy(cfg.checkpoint, out_dir=cfg.out_dir, onnx=bool(cfg.onnx),
+                         n_verify=int(cfg.n_verify), atol=float(cfg.atol), seed=int(cfg.seed))

@@ -1,0 +1,39 @@
+# rsl-rl PPO on the batched torch line (r2r_toolkit.training.ppo). Every value is an override:
+#   python -m r2r_toolkit.training.ppo algo.num_envs=4096 algo.device=cuda algo.view=per_roller
+# Env steps of a run = max_iterations * num_steps_per_env * num_envs (line steps; the
+# per-roller view has N agents per line). The paper trains SAC for 500k steps on one line.
+name: ppo
+view: centralised          # centralised (one policy for the line) | per_roller (shared, N agents/line)
+local_ratio: 0.0           # per_roller: weight of each roller's own reward share, in [0, 1]
+num_envs: 512              # lines simulated at once
+num_steps_per_env: 32      # rollout length per line per iteration
+max_iterations: 60         # PPO iterations
+device: cpu                # cpu | cuda | cuda:0 ...
+dtype: float32             # plant state: float32 | float64
+torch_threads: 1           # torch.set_num_threads (CPU)
+save_interval: 20          # iterations between checkpoints (the last is always saved)
+init_at_random_ep_len: true  # stagger the first episodes so resets spread over time
+eval_episodes: 10          # nominal-case episodes scored at the end (0: skip)
+verbose: false             # print rsl-rl's per-iteration report
+actor:
+  hidden_dims: [128, 128]
+  activation: elu
+  obs_normalization: true
+  init_std: 0.3            # initial Gaussian std of the normalised action
+critic:
+  hidden_dims: [128, 128]
+  activation: elu
+  obs_normalization: true
+algorithm:                 # rsl_rl.algorithms.PPO arguments
+  learning_rate: 1.0e-3
+  num_learning_epochs: 5
+  num_mini_batches: 4
+  clip_param: 0.2
+  gamma: 0.99
+  lam: 0.95
+  value_loss_coef: 1.0
+  entropy_coef: 0.0
+  max_grad_norm: 1.0
+  use_clipped_value_loss: true
+  schedule: adaptive       # adaptive (KL-driven learning rate) | fixed
+  desired_kl: 0.01

@@ -1,0 +1,162 @@
+"""Curricula as data, and the SB3 callback that switches the env's reference distribution.
+
+A curriculum is an ordered list of phases; phase i holds while the training progress
+``p = timestep / total_timesteps`` is below its ``end`` (the last phase ends at 1). The paper's
+three-phase curriculum (Sec. 2.5) switches at p = 0.4 and p = 0.8.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Optional, Sequence
+
+from r2r_toolkit.task import ReferenceConfigError, ReferenceDistribution
+
+
+class CurriculumError(ValueError):
+    """A curriculum is malformed; the message is one line naming field and value."""
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase of a curriculum.
+
+    Parameters
+    ----------
+    end : float
+        Training progress in (0, 1] at which the phase ends.
+    reference : ReferenceDistribution
+        References drawn at every episode reset during the phase.
+    """
+
+    end: float
+    reference: ReferenceDistribution
+
+
+@dataclass(frozen=True)
+class Curriculum:
+    """Phases switched by training progress.
+
+    Parameters
+    ----------
+    name : str
+    phases : sequence of Phase
+        Ends strictly increasing, the last equal to 1.
+    """
+
+    name: str
+    phases: tuple[Phase, ...]
+
+    def validate(self, tension_bounds: tuple[float, float]) -> None:
+        """Raise :class:`CurriculumError` for bad ends or a distribution outside ``tension_bounds`` [N]."""
+        if not self.phases:
+            raise CurriculumError("curriculum.phases=[]: need at least one phase")
+        prev = 0.0
+        for i, ph in enumerate(self.phases):
+            if not prev < ph.end <= 1.0:
+                raise CurriculumError(
+                    f"curriculum.phases[{i}].end={ph.end}: ends must increase strictly within (0, 1]"
+                    f" (previous end {prev})")
+            prev = ph.end
+            try:
+                ph.reference.validate(tension_bounds)
+            except ReferenceConfigError as err:
+                raise CurriculumError(f"curriculum.phases[{i}].{err}") from None
+        if abs(self.phases[-1].end - 1.0) > 1e-12:
+            raise CurriculumError(f"curriculum.phases[{len(self.phases) - 1}].end={self.phases[-1].end}: "
+                                  "the last phase must end at 1.0")
+
+    def phase_index(self, progress: float) -> int:
+        """Index of the phase in force at training progress ``progress`` (a fraction)."""
+        for i, ph in enumerate(self.phases):
+            if progress < ph.end:
+                return i
+        return len(self.phases) - 1
+
+    def boundaries(self, total_timesteps: int) -> list[int]:
+        """Timesteps at which phases 2.. start, for ``total_timesteps`` env steps."""
+        return [int(round(ph.end * total_timesteps)) for ph in self.phases[:-1]]
+
+
+def curriculum_from_cfg(cfg: Any, tension_bounds: Optional[tuple[float, float]] = None) -> Curriculum:
+    """Build (and, given ``tension_bounds``, validate) a :class:`Curriculum` from a config node."""
+    from r2r_toolkit.config import to_plain
+
+    d = to_plain(cfg)
+    phases = []
+    for i, p in enumerate(d.get("phases") or []):
+        p = dict(p)
+        try:
+            end = float(p.pop("end"))
+            ref = ReferenceDistribution(**{k: tuple(float(x) for x in v) if isinstance(v, (list, tuple)) else v
+                                           for k, v in p.items()})
+        except (KeyError, TypeError) as err:
+            raise CurriculumError(f"curriculum.phases[{i}]: {err}") from None
+        phases.append(Phase(end=end, reference=ref))
+    cur = Curriculum(name=str(d.get("name", "curriculum")), phases=tuple(phases))
+    if tension_bounds is not None:
+        cur.validate(tension_bounds)
+    return cur
+
+
+def describe_phase(ph: Phase) -> str:
+    """A short text of a phase's distribution, for logs."""
+    r = ph.reference
+    return (f"T {r.tension_range[0]:g}-{r.tension_range[1]:g} N, v0 {r.velocity_range[0]:g}-"
+            f"{r.velocity_range[1]:g} m/s, p_step {r.step_probability:g}")
+
+
+def make_curriculum_callback(curriculum: Curriculum, total_timesteps: int,
+                             eval_envs: Sequence[Any] = (), verbose: int = 1):
+    """The SB3 callback that hands each new phase's distribution to the env(s).
+
+    Parameters
+    ----------
+    curriculum : Curriculum
+    total_timesteps : int
+        The run's total (progress is relative to it, also after a resume).
+    eval_envs : sequence of VecEnv
+        Further vectorised envs (evaluation) that follow the same phase.
+    verbose : int
+        Print the switches when > 0.
+    """
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class CurriculumCallback(BaseCallback):
+        """Switch the reference distribution when training progress crosses a phase end."""
+
+        def __init__(self) -> None:
+            super().__init__(verbose)
+            self.curriculum = curriculum
+            self.total_timesteps = int(total_timesteps)
+            self.eval_envs = list(eval_envs)
+            self.phase: int = -1
+            self.switches: list[tuple[int, int]] = []  # (timestep, new phase)
+
+        def progress(self) -> float:
+            return self.num_timesteps / self.total_timesteps
+
+        def apply(self, index: int) -> None:
+            ph = self.curriculum.phases[index]
+            self.training_env.env_method("set_reference", ph.reference)
+            for env in self.eval_envs:
+                env.env_method("set_reference", ph.reference)
+            if self.phase >= 0:
+                self.switches.append((self.num_timesteps, index))
+            self.phase = index
+            self.logger.record("curriculum/phase", index + 1)
+            if self.verbose:
+                print(f"[curriculum] step {self.num_timesteps}: phase {index + 1}/"
+                      f"{len(self.curriculum.phases)} ({describe_phase(ph)})", flush=True)
+
+        def _on_training_start(self) -> None:
+            self.phase = -1
+            self.apply(self.curriculum.phase_index(self.progress()))
+
+        def _on_step(self) -> bool:
+            index = self.curriculum.phase_index(self.progress())
+            if index != self.phase:
+                self.apply(index)
+            return True
+
+    return CurriculumCallback()

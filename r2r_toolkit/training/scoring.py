@@ -1,0 +1,57 @@
+"""Final scores of a training run on the test cases, through the evaluation harness.
+
+The run's best model (else its last) is scored exactly as ``r2r eval controller=sac
+checkpoint=<run dir> case=<case>`` would score it: the harness's seeded rollouts and metrics on
+the run's own plant and task. Result files go to ``<run dir>/final_eval/<case>/``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+from omegaconf import OmegaConf
+
+
+def case_node(name: str):
+    """``conf/case/<name>.yaml`` merged onto its schema (without composing through Hydra)."""
+    from r2r_toolkit.config import ConfigError, config_dir, group_options
+    from r2r_toolkit.config.schema import CaseSchema
+
+    if name not in group_options("case"):
+        raise ConfigError(f"final_eval.cases={name}: unknown case; valid: {', '.join(group_options('case'))}")
+    node = OmegaConf.load(config_dir() / "case" / f"{name}.yaml")
+    node.pop("defaults", None)
+    return OmegaConf.merge(OmegaConf.structured(CaseSchema), node)
+
+
+def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str]) -> dict[str, Any]:
+    """Score the run's best model on each case.
+
+    Returns
+    -------
+    dict
+        ``{case: {"model": path, "summary": {metric: {mean, std, n}}, "files": {...}}}``, or
+        ``{case: {"error": message}}`` for a case the harness could not score.
+    """
+    from r2r_toolkit.controllers.factory import load_controller_node
+    from r2r_toolkit.controllers.learned import resolve_checkpoint
+    from r2r_toolkit.evaluation import evaluate
+    from r2r_toolkit.evaluation.results import format_table, write_results
+
+    model = resolve_checkpoint(run_dir)
+    out: dict[str, Any] = {}
+    for case in cases:
+        try:
+            root = OmegaConf.create({"plant": OmegaConf.to_container(cfg.plant, resolve=True),
+                                     "task": OmegaConf.to_container(cfg.task, resolve=True),
+                                     "case": case_node(case), "checkpoint": str(model), "controllers": None})
+            root.controller = load_controller_node(root, "sac")
+            ev = evaluate(root, names=["sac"])
+            files = write_results(ev, Path(run_dir) / "final_eval" / case, OmegaConf.to_yaml(root, resolve=True))
+            print(format_table(ev), flush=True)
+            out[case] = {"model": str(model), "summary": ev.summary["sac"],
+                         "files": {k: str(v) for k, v in files.items()}}
+        except Exception as err:  # a run's artefacts stay valid; the error is recorded
+            out[case] = {"error": f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"}
+    return out
