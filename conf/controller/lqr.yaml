@@ -1,9 +1,9 @@
 # Discrete LQR on the Euler linearisation at 30 N / 0.01 m/s (see r2r_toolkit/controllers/lqr.py).
 # Weights on the scaled deviations (T - T_ref)/40 N and (v - v_ref)/0.02 m/s and on the residual.
-# Tuned defaults: see docs/evaluation.md, "Tuning" (r2r tune controller=lqr).
+# Tuned with `r2r tune controller=lqr` (nominal, 3 episodes, max mean episode reward 4.9884).
 _target_: r2r_toolkit.controllers.lqr.LQRController
 _partial_: true
-q_tension: 1000.0
+q_tension: 10000.0
 q_velocity: 1.0
 r: 0.1
 augment_ema: false

@@ -1,8 +1,9 @@
 # LQR designed on the model augmented with the env's EMA filter state a~_{t-1}.
+# Tuned with `r2r tune controller=lqr_ema` (nominal, 3 episodes, max mean episode reward 4.9881).
 _target_: r2r_toolkit.controllers.lqr.LQRController
 _partial_: true
-q_tension: 1000.0
-q_velocity: 1.0
+q_tension: 10000.0
+q_velocity: 0.0
 r: 0.1
 augment_ema: true
 integral: false

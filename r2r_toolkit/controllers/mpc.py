@@ -65,6 +65,10 @@ class MPCController(LQRController):
         self.horizon = int(horizon)
         self.tension_bounds = tension_bounds
         self.solver = str(solver).upper()
+        import cvxpy as cp
+
+        if self.solver not in cp.installed_solvers():
+            raise ValueError(f"controller.solver={solver!r}: not installed; installed: {', '.join(cp.installed_solvers())}")
         self._build()
         self.solve_times: list[float] = []
         self.fallbacks = 0
@@ -106,7 +110,7 @@ class MPCController(LQRController):
         try:
             self.problem.solve(solver=getattr(cp, self.solver), warm_start=True)
             ok = self.problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and self._U.value is not None
-        except cp.SolverError:
+        except Exception:  # any solver failure: fall back, never crash the rollout
             ok = False
         self.solve_times.append(time.perf_counter() - t0)
         if not ok:
