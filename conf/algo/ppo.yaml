@@ -19,13 +19,14 @@ actor:
   hidden_dims: [128, 128]
   activation: elu
   obs_normalization: true
-  init_std: 0.3            # initial Gaussian std of the normalised action
+  init_std: 0.1            # initial Gaussian std of the normalised action
+  output_gain: 0.01        # scale of the initial mean head (0.01: starts at feed-forward only)
 critic:
   hidden_dims: [128, 128]
   activation: elu
   obs_normalization: true
 algorithm:                 # rsl_rl.algorithms.PPO arguments
-  learning_rate: 1.0e-3
+  learning_rate: 3.0e-4
   num_learning_epochs: 5
   num_mini_batches: 4
   clip_param: 0.2

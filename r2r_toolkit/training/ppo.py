@@ -1,0 +1,361 @@
+"""rsl-rl PPO on the batched torch line: thousands of lines per update, CPU or GPU.
+
+:func:`train_ppo` builds an :class:`~r2r_toolkit.envs.rsl_rl_env.R2RVecEnv` (centralised or
+per-roller view) with the curriculum of ``conf/curriculum/`` switched inside the env by
+training progress, runs rsl-rl's ``OnPolicyRunner``, and leaves in the run folder:
+
+=========================  =================================================================
+``learning_curve.csv``     one row per PPO iteration: env steps, mean training episode
+                           reward, losses, action std, curriculum phase, steps/s
+``checkpoints/model_*.pt`` rsl-rl checkpoints (actor, critic, optimiser), written atomically
+``policy.pt``/``.json``    the deterministic actor as TorchScript plus its metadata, loaded by
+                           :class:`PPOPolicyController` (a :class:`Controller`, for ``r2r eval``)
+``summary.json``           config, wall time, and the nominal-case score of the policy against
+                           feed-forward only (same seeds)
+=========================  =================================================================
+
+Run from the shell with ``python -m r2r_toolkit.training.ppo [hydra overrides]``, e.g.
+``python -m r2r_toolkit.training.ppo algo.num_envs=1024 algo.max_iterations=100``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any, Optional, Union
+
+import numpy as np
+import torch
+from rsl_rl.utils.log_writer import LogWriter
+
+from r2r_toolkit.controllers.base import Controller
+from r2r_toolkit.plant import PlantParams
+from r2r_toolkit.task import TaskSpec, local_observation
+
+PathLike = Union[str, Path]
+POLICY_FILE, POLICY_META = "policy.pt", "policy.json"
+ALGO_KEYS = ("learning_rate", "num_learning_epochs", "num_mini_batches", "clip_param", "gamma", "lam",
+             "value_loss_coef", "entropy_coef", "max_grad_norm", "use_clipped_value_loss", "schedule",
+             "desired_kl", "normalize_advantage_per_mini_batch")
+
+
+class PPOConfigError(ValueError):
+    """A PPO option is not allowed (one line naming field and value)."""
+
+
+# ------------------------------------------------------------------------------ files
+def _atomic_write(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+    os.replace(tmp, path)
+
+
+class CsvLogWriter(LogWriter):
+    """rsl-rl log writer that keeps every scalar of every iteration in one CSV (pandas reads it).
+
+    rsl-rl builds it from ``cfg["logger"] = {"class_name": "r2r_toolkit.training.ppo:CsvLogWriter",
+    "csv_path": ..., "steps_per_iteration": ...}``; the file is rewritten atomically after each
+    iteration.
+    """
+
+    def __init__(self, log_dir: str, csv_path: str, steps_per_iteration: int = 0) -> None:
+        self.path = Path(csv_path)
+        self.steps_per_iteration = int(steps_per_iteration)
+        self.rows: dict[int, dict[str, float]] = {}
+        self._last = None
+
+    def add_scalar(self, tag: str, scalar_value: Any, global_step: int) -> None:
+        if tag.endswith("/time"):  # rsl-rl's wall-time-indexed duplicates
+            return
+        if self._last is not None and global_step != self._last:
+            self.flush()
+        self._last = global_step
+        row = self.rows.setdefault(int(global_step), {})
+        row[tag.strip("/").replace("/", "_")] = float(scalar_value)
+
+    def flush(self) -> None:
+        cols = sorted({c for r in self.rows.values() for c in r})
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow(["iteration", "env_steps", *cols])
+        for it in sorted(self.rows):
+            r = self.rows[it]
+            w.writerow([it, (it + 1) * self.steps_per_iteration, *[r.get(c, "") for c in cols]])
+        _atomic_write(self.path, buf.getvalue().encode())
+
+    # the rest of rsl-rl's LogWriter interface
+    def store_config(self, env_cfg: Any, train_cfg: dict) -> None:
+        _atomic_write(self.path.with_name("rsl_rl_cfg.json"),
+                      json.dumps({"env": env_cfg, "train": train_cfg}, indent=2, default=str).encode())
+
+    def save_model(self, model_path: str, it: int) -> None:
+        pass
+
+    def save_file(self, path: str) -> None:
+        pass
+
+    def save_video(self, video: Any, it: int) -> None:
+        pass
+
+    def stop(self) -> None:
+        self.flush()
+
+
+def _runner_class():
+    from rsl_rl.runners import OnPolicyRunner
+
+    class AtomicOnPolicyRunner(OnPolicyRunner):
+        """OnPolicyRunner whose checkpoints are written through a temporary file."""
+
+        def save(self, path: str, infos: Optional[dict] = None) -> None:
+            tmp = f"{path}.{os.getpid()}.tmp"
+            super().save(tmp, infos)
+            os.replace(tmp, path)
+
+    return AtomicOnPolicyRunner
+
+
+# ------------------------------------------------------------------------------ config
+def rsl_rl_train_cfg(algo: dict, steps_per_iteration: int, csv_path: str) -> dict:
+    """The plain dict rsl-rl 5.5 expects (``OnPolicyRunner(env, train_cfg)``) from ``algo``."""
+    alg = {"class_name": "PPO", **{k: algo["algorithm"][k] for k in ALGO_KEYS if k in algo["algorithm"]}}
+    unknown = sorted(set(algo["algorithm"]) - set(ALGO_KEYS))
+    if unknown:
+        raise PPOConfigError(f"algo.algorithm.{unknown[0]}: unknown option; allowed: {', '.join(ALGO_KEYS)}")
+    a, c = dict(algo["actor"]), dict(algo["critic"])
+    init_std = float(a.pop("init_std", 1.0))
+    a.pop("output_gain", None)
+    if init_std <= 0:
+        raise PPOConfigError(f"algo.actor.init_std={init_std}: must be > 0")
+    model = lambda d: {"class_name": "MLPModel", "hidden_dims": list(d.get("hidden_dims", [128, 128])),  # noqa: E731
+                       "activation": d.get("activation", "elu"),
+                       "obs_normalization": bool(d.get("obs_normalization", True))}
+    actor = model(a)
+    actor["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": init_std, "std_type": "log"}
+    return {
+        "num_steps_per_env": int(algo["num_steps_per_env"]),
+        "save_interval": int(algo["save_interval"]),
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "algorithm": alg,
+        "actor": actor,
+        "critic": model(c),
+        "logger": {"class_name": "r2r_toolkit.training.ppo:CsvLogWriter", "csv_path": csv_path,
+                   "steps_per_iteration": steps_per_iteration},
+        "check_for_nan": True,
+    }
+
+
+def _check_algo(algo: dict) -> None:
+    checks = [
+        ("num_envs", int(algo["num_envs"]) >= 1, "must be >= 1"),
+        ("num_steps_per_env", int(algo["num_steps_per_env"]) >= 1, "must be >= 1"),
+        ("max_iterations", int(algo["max_iterations"]) >= 1, "must be >= 1"),
+        ("save_interval", int(algo["save_interval"]) >= 1, "must be >= 1"),
+        ("view", algo["view"] in ("centralised", "per_roller"), "must be centralised or per_roller"),
+        ("dtype", algo.get("dtype", "float32") in ("float32", "float64"), "must be float32 or float64"),
+        ("local_ratio", 0.0 <= float(algo.get("local_ratio", 0.0)) <= 1.0, "must be in [0, 1]"),
+    ]
+    for name, ok, allowed in checks:
+        if not ok:
+            raise PPOConfigError(f"algo.{name}={algo[name]!r}: {allowed}")
+    dev = str(algo["device"])
+    if dev.startswith("cuda") and not torch.cuda.is_available():
+        raise PPOConfigError(f"algo.device={dev!r}: CUDA is not available here; use device=cpu")
+
+
+# ------------------------------------------------------------------------------ the controller
+class PPOPolicyController(Controller):
+    """A trained rsl-rl actor (TorchScript export) behind the :class:`Controller` interface.
+
+    Parameters
+    ----------
+    plant, spec
+        As for every :class:`Controller`.
+    path : str or Path
+        A run folder or its ``policy.pt``; ``policy.json`` beside it names the view. A
+        per-roller policy applies one shared network to each roller's local observation, so it
+        runs on a line of any length.
+    """
+
+    name = "ppo"
+
+    def __init__(self, plant: PlantParams, spec: TaskSpec, path: PathLike) -> None:
+        super().__init__(plant, spec)
+        p = Path(path)
+        p = p / POLICY_FILE if p.is_dir() else p
+        if not p.is_file():
+            raise FileNotFoundError(f"policy={str(p)!r}: no such file (train with algo=ppo first)")
+        self.meta = json.loads(p.with_name(POLICY_META).read_text())
+        self.view = self.meta["view"]
+        if self.view == "centralised" and self.meta["n_sections"] != self.n:
+            raise ValueError(f"plant.n_sections={self.n}: this centralised policy was trained for "
+                             f"{self.meta['n_sections']} sections")
+        self.policy = torch.jit.load(str(p), map_location="cpu").eval()
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        o = np.asarray(obs, dtype=np.float32).reshape(1, -1)
+        x = local_observation(o, self.n)[0] if self.view == "per_roller" else o
+        with torch.inference_mode():
+            a = self.policy(torch.as_tensor(x)).numpy().reshape(self.n)
+        return np.clip(a.astype(np.float64), -1.0, 1.0)
+
+
+def export_policy(runner: Any, env: Any, run_dir: PathLike) -> Path:
+    """Write the deterministic actor (TorchScript) and ``policy.json`` into ``run_dir``."""
+    run_dir = Path(run_dir)
+    model = runner.alg.get_policy().as_jit().to("cpu").eval()
+    buf = io.BytesIO()
+    torch.jit.save(torch.jit.script(model), buf)
+    _atomic_write(run_dir / POLICY_FILE, buf.getvalue())
+    meta = {"view": env.view, "n_sections": env.n, "obs_dim": int(env.get_observations()["policy"].shape[-1]),
+            "format": "torchscript", "source": "rsl_rl PPO"}
+    _atomic_write(run_dir / POLICY_META, json.dumps(meta, indent=2).encode())
+    return run_dir / POLICY_FILE
+
+
+# ------------------------------------------------------------------------------ scoring
+def nominal_score(controller: Controller, plant: PlantParams, spec: TaskSpec, reference: Any,
+                  n_episodes: int = 10, seed: int = 2024) -> float:
+    """Mean episode reward of ``controller`` over ``n_episodes`` seeded episodes of a case."""
+    from r2r_toolkit.envs.centralised import CentralisedR2REnv
+    from r2r_toolkit.evaluation.rollout import rollout
+
+    env = CentralisedR2REnv(plant=plant, task=spec, reference=reference)
+    tr = rollout(env, controller, n_episodes, seed)
+    return float(np.nanmean(np.nansum(tr.reward, axis=1)))
+
+
+# ------------------------------------------------------------------------------ training
+def _phases(cfg: Any, spec: TaskSpec) -> list:
+    if "curriculum" not in cfg or cfg["curriculum"] is None:
+        return []
+    from r2r_toolkit.training.curriculum import curriculum_from_cfg
+
+    cur = curriculum_from_cfg(cfg["curriculum"], spec.reward.tension_bounds)
+    return [(ph.end, ph.reference) for ph in cur.phases]
+
+
+def _scale_actor_output(runner: Any, gain: float) -> None:
+    """Scale the actor's mean head by ``gain`` and zero its bias (initial policy ~ feed-forward).
+
+    On this plant a constant residual of 0.01 (0.02 N m) drifts a tension by ~1 N in an
+    episode, so a randomly initialised mean head (outputs ~0.1-0.5) starts far worse than
+    feed-forward only; a small gain (as SB3's orthogonal init with gain 0.01) starts at it.
+    """
+    linear = [m for m in runner.alg.get_policy().mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
+    n = runner.env.num_actions
+    with torch.no_grad():
+        linear.weight[:n].mul_(gain)
+        linear.bias[:n].zero_()
+
+
+def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
+    """Train PPO on the batched line and write the run folder (see the module docstring).
+
+    Parameters
+    ----------
+    cfg : DictConfig or dict
+        ``plant``, ``task``, ``algo`` (``conf/algo/ppo.yaml``), optional ``curriculum``
+        (``conf/curriculum/``), ``seed`` and optional ``case`` (scored at the end; default the
+        nominal 30 N case).
+    run_dir : str or Path
+
+    Returns
+    -------
+    dict
+        The summary also written to ``summary.json``.
+    """
+    from r2r_toolkit.config import plant_from_cfg, task_from_cfg, to_plain
+    from r2r_toolkit.controllers.base import FeedforwardController
+    from r2r_toolkit.envs.factory import NOMINAL_REFERENCE, reference_from_dict
+    from r2r_toolkit.envs.rsl_rl_env import R2RVecEnv
+
+    cfg = to_plain(cfg)
+    algo = dict(cfg["algo"])
+    _check_algo(algo)
+    plant, spec = plant_from_cfg(cfg["plant"]), task_from_cfg(cfg["task"])
+    seed = int(cfg.get("seed", 0))
+    torch.set_num_threads(int(algo.get("torch_threads", cfg.get("torch_threads", 1)) or 1))
+    torch.manual_seed(seed)
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    iters, steps = int(algo["max_iterations"]), int(algo["num_steps_per_env"])
+    env = R2RVecEnv(num_envs=int(algo["num_envs"]), view=algo["view"],
+                    local_ratio=float(algo.get("local_ratio", 0.0)), device=str(algo["device"]),
+                    dtype=getattr(torch, algo.get("dtype", "float32")), seed=seed,
+                    curriculum=_phases(cfg, spec) or None, total_steps=iters * steps,
+                    plant=plant, task=spec)
+    train_cfg = rsl_rl_train_cfg(algo, steps * env.lines, str(run_dir / "learning_curve.csv"))
+    t0 = time.perf_counter()
+    out = contextlib.nullcontext() if algo.get("verbose", False) else contextlib.redirect_stdout(io.StringIO())
+    with out:
+        runner = _runner_class()(env, train_cfg, log_dir=str(run_dir / "checkpoints"), device=str(algo["device"]))
+        _scale_actor_output(runner, float(algo["actor"].get("output_gain", 1.0)))
+        runner.learn(iters, init_at_random_ep_len=bool(algo.get("init_at_random_ep_len", True)))
+    wall = time.perf_counter() - t0
+    export_policy(runner, env, run_dir)
+    summary: dict[str, Any] = {
+        "algo": "ppo", "view": env.view, "seed": seed, "num_envs": env.lines, "iterations": iters,
+        "env_steps": iters * steps * env.lines, "wall_time_s": wall,
+        "env_steps_per_s": iters * steps * env.lines / wall, "device": str(algo["device"]),
+        "torch_threads": torch.get_num_threads(),
+    }
+    n_eval = int(algo.get("eval_episodes", 10))
+    if n_eval > 0:
+        case = cfg.get("case") or {}
+        ref = reference_from_dict(case["reference"]) if case.get("reference") else NOMINAL_REFERENCE
+        cseed = int(case.get("seed", 2024))
+        pol = PPOPolicyController(plant, spec, run_dir)
+        summary["eval"] = {
+            "case": case.get("name", "nominal"), "n_episodes": n_eval, "seed": cseed,
+            "ppo_mean_episode_reward": nominal_score(pol, plant, spec, ref, n_eval, cseed),
+            "feedforward_mean_episode_reward": nominal_score(FeedforwardController(plant, spec), plant,
+                                                             spec, ref, n_eval, cseed),
+        }
+    summary["config"] = cfg
+    _atomic_write(run_dir / "summary.json", json.dumps(summary, indent=2, default=str).encode())
+    return summary
+
+
+def main(argv: Optional[list] = None) -> int:
+    """``python -m r2r_toolkit.training.ppo [overrides]``: compose plant/task/algo/curriculum and train."""
+    import sys
+
+    from r2r_toolkit.config import ConfigError, compose, validate
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    run_dir = next((a.split("=", 1)[1] for a in args if a.startswith("run_dir=")), None)
+    args = [a for a in args if not a.startswith("run_dir=")]
+    groups = {"plant": "three_section", "task": "paper", "algo": "ppo", "curriculum": "three_phase"}
+    overrides, chosen = [], set()
+    for a in args:  # no primary config: group choices and the new key `seed` take a '+'
+        key = a.split("=", 1)[0].lstrip("+")
+        if key in groups or key == "seed":
+            overrides.append("+" + a.lstrip("+"))
+            chosen.add(key)
+        else:
+            overrides.append(a)
+    base = [f"+{g}={d}" for g, d in groups.items() if g not in chosen]
+    base += [] if "seed" in chosen else ["+seed=0"]
+    try:
+        cfg = compose(None, base + overrides)  # type: ignore[arg-type]
+        validate(cfg)
+        run_dir = run_dir or f"runs/ppo/{cfg.algo.view}_s{cfg.get('seed', 0)}_{time.strftime('%Y%m%d_%H%M%S')}"
+        summary = train_ppo(cfg, run_dir)
+    except (ConfigError, PPOConfigError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(json.dumps({k: v for k, v in summary.items() if k != "config"}, indent=2))
+    print(f"run folder: {run_dir}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
