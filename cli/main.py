@@ -84,6 +84,19 @@ def train(ctx: typer.Context) -> None:
     run_hydra("train", run_train, prepare_train_overrides(overrides, multirun), multirun=multirun)
 
 
+@app.command(context_settings=HYDRA_ARGS)
+def bound(ctx: typer.Context) -> None:
+    """Physical limits of a case on a plant (least rise time, tracking error); write bounds.json.
+
+    Examples: r2r bound case=step plant=three_section;  r2r bound case=nominal hydra.run.dir=out
+    """
+    from r2r_cli.bound_cmd import run_bound
+    from r2r_cli.hydra_app import run_hydra
+
+    overrides, multirun = _split_multirun(list(ctx.args))
+    run_hydra("bound", run_bound, overrides, multirun=multirun)
+
+
 @app.command("export", context_settings=HYDRA_ARGS)
 def export_(ctx: typer.Context) -> None:
     """Export a trained policy's deterministic actor as ONNX and numpy weights, verified against SB3.

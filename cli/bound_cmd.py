@@ -1,0 +1,56 @@
+"""``r2r bound``: the physical limits of a case on a plant, printed and written to bounds.json."""
+
+from __future__ import annotations
+
+import os
+
+from r2r_toolkit.config import ConfigError, plant_from_cfg, task_from_cfg, to_plain
+
+OPTION_KEYS = ("rise_horizon", "max_run_up", "adjacent_limits", "iterations", "torque_margin", "tracking")
+
+
+def options_from_cfg(cfg):
+    """:class:`r2r_toolkit.bounds.BoundOptions` from the ``bound`` node, with one-line errors."""
+    from r2r_toolkit.bounds import BoundOptions
+
+    d = dict(to_plain(cfg.get("bound", {}) or {}))
+    unknown = sorted(set(d) - set(OPTION_KEYS))
+    if unknown:
+        raise ConfigError(f"bound.{unknown[0]}: unknown option; allowed: {', '.join(OPTION_KEYS)}")
+    for key in ("rise_horizon", "iterations"):
+        if key in d and int(d[key]) < 1:
+            raise ConfigError(f"bound.{key}={d[key]}: must be >= 1")
+    if "max_run_up" in d and int(d["max_run_up"]) < 0:
+        raise ConfigError(f"bound.max_run_up={d['max_run_up']}: must be >= 0")
+    if "torque_margin" in d and float(d["torque_margin"]) < 0:
+        raise ConfigError(f"bound.torque_margin={d['torque_margin']}: must be >= 0")
+    lims = d.get("adjacent_limits")
+    if lims is not None:
+        lims = tuple(None if x is None else float(x) for x in lims)
+        if any(x is not None and x <= 0 for x in lims):
+            raise ConfigError(f"bound.adjacent_limits={list(lims)}: each must be null or > 0 N")
+        d["adjacent_limits"] = lims
+    return BoundOptions(**d)
+
+
+def run_bound(cfg) -> dict:
+    """Compute, print and save the bounds of the composed ``bound`` config."""
+    from hydra.core.hydra_config import HydraConfig
+
+    from r2r_toolkit.bounds import compute_bounds, save_bounds
+    from r2r_toolkit.bounds.report import render_text
+
+    plant = plant_from_cfg(cfg.plant)
+    task = task_from_cfg(cfg.task)
+    if task.action_mode != "residual":
+        raise ConfigError(f"task.action_mode={task.action_mode}: bounds need the residual reading "
+                          "(the literal one is checked inside every bound)")
+    opts = options_from_cfg(cfg)
+    result = compute_bounds(plant, task, cfg.case, opts)
+    result["plant"] = str(cfg.plant.name)
+    out_dir = HydraConfig.get().runtime.output_dir
+    path = os.path.join(out_dir, "bounds.json")
+    save_bounds(result, path)
+    print(render_text(result))
+    print(f"wrote {path}")
+    return result

@@ -1,0 +1,15 @@
+# `r2r bound case=step plant=three_section`: physical limits of a case on a plant
+# (docs/bounds.md). Writes bounds.json into the Hydra run dir.
+defaults:
+  - plant: three_section
+  - task: paper
+  - case: step
+  - _self_
+
+bound:
+  rise_horizon: 150        # steps after the step instant the rise LPs cover
+  max_run_up: 60           # largest 10 % crossing index scanned
+  adjacent_limits: [null, 0.82]   # N; null = other sections unconstrained
+  iterations: 3            # successive linearisations at most
+  torque_margin: 0.2       # extra rise variant with the residual limit widened by 20 %; 0 = skip
+  tracking: true           # MAE/RMSE bounds of a step case
