@@ -1,6 +1,11 @@
 """Controllers behind one interface: feed-forward, LQR, MPC, PI and learned policies."""
 
-from r2r_toolkit.controllers.base import Controller, DecodedObservation, FeedforwardController, decode_observation
+from r2r_toolkit.controllers.base import (
+           Controller,
+           DecodedObservation,
+           FeedforwardController,
+           decode_observation,
+)
 from r2r_toolkit.controllers.lqr import LQRController
 from r2r_toolkit.controllers.mpc import MPCController
 from r2r_toolkit.controllers.pi import PIController

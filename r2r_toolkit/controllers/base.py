@@ -63,7 +63,7 @@ class Controller(ABC):
         self.spec = spec
         self.n = plant.n_sections
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027  (optional hook: stateless controllers keep it)
         """Clear internal state (integrators, warm starts) before an episode."""
 
     @abstractmethod
