@@ -1,0 +1,173 @@
+"""Bounds: closed-form cases, never above what a controller achieves, and the CLI end to end."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("cvxpy")
+
+from r2r_toolkit.bounds import (  # noqa: E402
+    AffineHorizon,
+    BoundOptions,
+    compute_bounds,
+    load_bounds,
+    min_rise_time,
+    min_time_to,
+    noise_gain,
+    save_bounds,
+)
+from r2r_toolkit.plant import PlantParams  # noqa: E402
+from r2r_toolkit.task import ReferenceSchedule, ReferenceStep, TaskSpec  # noqa: E402
+
+
+def _horizon(A, B, H, beta=1.0, u_scale=1.0):
+    nx, nu = B.shape
+    return AffineHorizon(A=np.repeat(A[None], H, 0), B=np.repeat(B[None], H, 0), c=np.zeros((H, nx)),
+                         x0=np.zeros(nx), a_filt0=np.zeros(nu), beta=beta, u_scale=u_scale,
+                         free=np.ones(H, bool))
+
+
+def test_integrator_rise_time_matches_closed_form():
+    # y_{k+1} = y_k + dt u, |u| <= 1: y rises at most dt per step, so from y_{j10-1} <= 0.1 to
+    # y_{j10+D} >= 0.9 takes (D + 1) dt >= 0.8, i.e. D = ceil(0.8 / dt) - 1 = 26 at dt = 0.03.
+    dt = 0.03
+    hz = _horizon(np.eye(1), np.array([[dt]]), H=60)
+    sol = min_rise_time(hz, 0, 0.0, 1.0, max_run_up=8)
+    assert sol.steps == int(np.ceil(0.8 / dt)) - 1 == 26
+    # the optimal input really rises in that many steps
+    y = np.cumsum(dt * sol.actions[:, 0])
+    j10 = int(np.argmax(y >= 0.1 - 1e-7))
+    assert y[j10 + sol.steps] >= 0.9 - 1e-6
+
+
+def test_double_integrator_time_to_target_matches_closed_form():
+    # Euler double integrator from rest under u = 1: p after n steps = dt^2 n (n - 1) / 2.
+    dt = 0.1
+    A = np.array([[1.0, dt], [0.0, 1.0]])
+    B = np.array([[0.0], [dt]])
+    sol = min_time_to(_horizon(A, B, H=40), 0, 0.0, 1.0)
+    n = next(n for n in range(1, 100) if dt**2 * n * (n - 1) / 2 >= 0.9)
+    assert sol.steps + 1 == n  # sample j is the state after step j, i.e. after j + 1 steps
+
+
+def test_ema_filter_is_part_of_the_bound():
+    # Integrator behind the EMA: with a = 1 from rest, a~_k = 1 - (1 - beta)^(k + 1).
+    dt, beta = 0.05, 0.3
+    sol = min_time_to(_horizon(np.eye(1), np.array([[dt]]), H=60, beta=beta), 0, 0.0, 1.0)
+    k = np.arange(60)
+    y = dt * np.cumsum(1.0 - (1.0 - beta) ** (k + 1))
+    assert sol.steps == int(np.argmax(y >= 0.9))
+    unfiltered = min_time_to(_horizon(np.eye(1), np.array([[dt]]), H=60), 0, 0.0, 1.0)
+    assert unfiltered.steps < sol.steps
+
+
+def test_noise_gain_closed_form():
+    p, t = PlantParams(), TaskSpec()
+    g = noise_gain(p, t, np.full(3, 30.0), 0.01)
+    c = p.dt**2 * t.u_scale * p.R / (p.J * p.L)
+    assert g[0] == pytest.approx(c * (p.EA - 30.0))
+    assert g[1] == pytest.approx(c * (p.EA - 30.0) * np.sqrt(2.0))
+
+
+SHORT = dataclasses.replace(TaskSpec(), max_steps=120)
+STEP = ReferenceSchedule(tension=(30.0, 20.0, 30.0), v0=0.01, steps=(ReferenceStep(0.2, 40.0, 2),))
+
+
+@pytest.fixture(scope="module")
+def short_step_bounds():
+    case = {"name": "short_step", "reference": STEP, "stepped_section": 2, "noise": False}
+    opts = BoundOptions(rise_horizon=70, max_run_up=25, adjacent_limits=(None,), iterations=2,
+                        torque_margin=0.0)
+    return compute_bounds(PlantParams(), SHORT, case, opts)
+
+
+def _measure(controller_cls, task, ref, stepped, **kw):
+    from r2r_toolkit.envs.centralised import CentralisedR2REnv
+    from r2r_toolkit.evaluation.metrics import episode_metrics
+    from r2r_toolkit.evaluation.rollout import rollout
+
+    plant = PlantParams()
+    env = CentralisedR2REnv(plant=plant, task=task, reference=ref)
+    tr = rollout(env, controller_cls(plant, task, **kw), 1, 7)
+    return episode_metrics(tr, 0, stepped)
+
+
+def _controllers():
+    from r2r_toolkit.controllers import FeedforwardController
+
+    out = [(FeedforwardController, {})]
+    try:
+        from r2r_toolkit.controllers.lqr import LQRController
+    except ImportError:  # pragma: no cover - the LQR lands separately
+        return out
+    return out + [(LQRController, {}), (LQRController, {"q_tension": 100.0, "r": 0.01})]
+
+
+@pytest.mark.parametrize("k", range(3))
+def test_step_bounds_never_exceed_a_controller(short_step_bounds, k):
+    ctrls = _controllers()
+    if k >= len(ctrls):
+        pytest.skip("LQR not available")
+    cls, kw = ctrls[k]
+    m = _measure(cls, dataclasses.replace(SHORT, noise_std=0.0), STEP, 2, **kw)
+    b = short_step_bounds["metrics"]
+    for key in ("step_mae", "step_rmse", "tension_mae", "tension_rmse"):
+        assert b[key] <= m[key] + 1e-9, key
+    if np.isfinite(m["rise_time"]):
+        assert b["rise_time"] <= m["rise_time"] + 1e-9
+    clair = short_step_bounds["details"]["tracking"]["clairvoyant"]
+    assert clair["step_mae"] <= b["step_mae"] + 1e-9
+
+
+def test_step_bound_is_reached_on_the_nonlinear_env(short_step_bounds):
+    rise = short_step_bounds["details"]["rise"]["adjacent_free"]
+    # the LP optimum re-simulated on the nonlinear env: within one step of the bound
+    assert rise["rise_time"] <= rise["rise_time_resimulated"] <= rise["rise_time"] + 2 * 0.01 + 1e-9
+    tr = short_step_bounds["details"]["tracking"]["causal"]
+    assert tr["step_mae_resimulated"] == pytest.approx(tr["step_mae"], rel=1e-3)
+
+
+def test_nominal_noise_floor_below_lqr_and_literal_infeasible(tmp_path):
+    from r2r_toolkit.controllers.lqr import LQRController
+
+    nominal = ReferenceSchedule(tension=30.0, v0=0.01)
+    task = dataclasses.replace(TaskSpec(), max_steps=100)
+    res = compute_bounds(PlantParams(), task, {"name": "nominal", "reference": nominal})
+    m = _measure(LQRController, task, nominal, None)
+    assert 0 < res["metrics"]["tension_mae"] <= m["tension_mae"]
+    assert 0 < res["metrics"]["tension_rmse"] <= m["tension_rmse"]
+    lit = res["details"]["literal_total_torque"]
+    assert not lit["feasible"] and max(lit["feedforward_torque_max"]) > 2.0
+    save_bounds(res, tmp_path / "b.json")
+    assert load_bounds(tmp_path / "b.json")["metrics"] == pytest.approx(res["metrics"])
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "r2r_cli.main", "bound", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_cli_end_to_end(tmp_path):
+    out = tmp_path / "run"
+    r = _cli("case=step", "plant=three_section", f"hydra.run.dir={out}", "task.max_steps=80",
+             "case.reference.steps.0.time=0.2", "bound.tracking=false", "bound.rise_horizon=58",
+             "bound.max_run_up=20", "bound.adjacent_limits=[null]", "bound.torque_margin=0",
+             "bound.iterations=1", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    data = json.loads((out / "bounds.json").read_text())
+    assert {"rise_time", "time_to_90"} <= set(data["metrics"])
+    assert data["metrics"]["rise_time"] > 0.1
+    assert "rise_time 10-90" in r.stdout
+
+
+@pytest.mark.parametrize("args", [("case=nosuch",), ("bound.iterations=0",), ("bound.nosuch=1",)])
+def test_cli_bad_input_exits_2(tmp_path, args):
+    r = _cli(*args, f"hydra.run.dir={tmp_path / 'x'}", cwd=tmp_path)
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0 and r.stderr.startswith("error:")
