@@ -30,7 +30,13 @@ def prepare_train_overrides(overrides: Sequence[str], multirun: bool) -> list[st
         return overrides
     if not multirun:
         try:
-            validate_train(compose("train", [o for o in overrides if not o.startswith(("hydra.", "-"))]))
+            cfg = compose("train", [o for o in overrides if not o.startswith(("hydra.", "-"))])
+            if cfg.algo.get("name") == "ppo":  # rsl-rl PPO on the batched torch line
+                from r2r_toolkit.training.ppo import validate_ppo
+
+                validate_ppo(cfg)
+            else:
+                validate_train(cfg)
         except ConfigError as err:
             fail(str(err))
         except Exception as err:  # composition errors (unknown key, wrong type)
@@ -40,6 +46,12 @@ def prepare_train_overrides(overrides: Sequence[str], multirun: bool) -> list[st
 
 def run_train(cfg: Any) -> dict:
     """The ``@hydra.main`` task of ``r2r train``."""
+    if cfg.algo.get("name") == "ppo":
+        from hydra.core.hydra_config import HydraConfig
+
+        from r2r_toolkit.training.ppo import train_ppo
+
+        return train_ppo(cfg, HydraConfig.get().runtime.output_dir)
     from r2r_toolkit.training.sac import train
 
     return train(cfg)

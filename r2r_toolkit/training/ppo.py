@@ -256,6 +256,17 @@ def _scale_actor_output(runner: Any, gain: float) -> None:
         linear.bias[:n].zero_()
 
 
+def validate_ppo(cfg: Any) -> None:
+    """Check a composed ``algo=ppo`` config before any work starts (raises a one-line error)."""
+    from r2r_toolkit.config import task_from_cfg, to_plain, validate
+
+    validate(cfg)
+    algo = to_plain(cfg["algo"])
+    _check_algo(algo)
+    rsl_rl_train_cfg(algo, 1, "unused.csv")
+    _phases(to_plain(cfg), task_from_cfg(cfg["task"]))
+
+
 def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
     """Train PPO on the batched line and write the run folder (see the module docstring).
 
