@@ -24,6 +24,7 @@ checkpoint:
 final_eval:
   enabled: true          # score best model on the test cases through the evaluation harness
   cases: [nominal, step] # conf/case/<name>.yaml
+  n_episodes: null       # null: the case's own count (10, the paper's)
 
 hydra:
   run:

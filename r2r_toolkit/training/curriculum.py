@@ -142,7 +142,7 @@ def make_curriculum_callback(curriculum: Curriculum, total_timesteps: int,
             for env in self.eval_envs:
                 env.env_method("set_reference", ph.reference)
             if self.phase >= 0:
-                self.switches.append((self.num_timesteps, index))
+                self.switches.append((self.num_timesteps, index + 1))  # 1-based phase
             self.phase = index
             self.logger.record("curriculum/phase", index + 1)
             if self.verbose:

@@ -263,6 +263,7 @@ def final_scores(run_dir: Path, cfg: Any) -> dict[str, Any]:
     """
     from r2r_toolkit.training.scoring import score_checkpoint
 
-    results = score_checkpoint(run_dir, cfg, list(cfg.final_eval.cases))
+    n = cfg.final_eval.get("n_episodes")
+    results = score_checkpoint(run_dir, cfg, list(cfg.final_eval.cases), None if n is None else int(n))
     atomic_write_json(run_dir / "final_scores.json", results)
     return results

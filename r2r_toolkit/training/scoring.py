@@ -8,7 +8,7 @@ the run's own plant and task. Result files go to ``<run dir>/final_eval/<case>/`
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Optional, Sequence
 
 from omegaconf import OmegaConf
 
@@ -25,8 +25,9 @@ def case_node(name: str):
     return OmegaConf.merge(OmegaConf.structured(CaseSchema), node)
 
 
-def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str]) -> dict[str, Any]:
-    """Score the run's best model on each case.
+def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str], n_episodes: Optional[int] = None
+                     ) -> dict[str, Any]:
+    """Score the run's best model on each case (``n_episodes``: None keeps the case's count).
 
     Returns
     -------
@@ -46,6 +47,8 @@ def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str]) -> dict[str,
             root = OmegaConf.create({"plant": OmegaConf.to_container(cfg.plant, resolve=True),
                                      "task": OmegaConf.to_container(cfg.task, resolve=True),
                                      "case": case_node(case), "checkpoint": str(model), "controllers": None})
+            if n_episodes is not None:
+                root.case.n_episodes = int(n_episodes)
             root.controller = load_controller_node(root, "sac")
             ev = evaluate(root, names=["sac"])
             files = write_results(ev, Path(run_dir) / "final_eval" / case, OmegaConf.to_yaml(root, resolve=True))
