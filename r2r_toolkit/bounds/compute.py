@@ -239,6 +239,8 @@ def compute_bounds(plant: PlantParams, task: TaskSpec, case: Any, options: Bound
         result["details"]["noise_floor"] = nf
         result["metrics"]["tension_mae"] = nf["at_hard_limit"]["tension_mae"]
         result["metrics"]["tension_rmse"] = nf["at_hard_limit"]["tension_rmse"]
+        result["metrics"]["velocity_mae"] = nf["velocity_mae"]
+        result["metrics"]["velocity_rmse"] = nf["velocity_rmse"]
         result["details"]["clairvoyant_noise_free"] = {"tension_mae": 0.0, "tension_rmse": 0.0}
     if sec is not None:
         j = sec - 1
@@ -248,6 +250,10 @@ def compute_bounds(plant: PlantParams, task: TaskSpec, case: Any, options: Bound
         head = rise.get("adjacent_free", {})
         result["metrics"]["rise_time"] = head.get("rise_time")
         result["metrics"]["time_to_90"] = head.get("time_to_90")
+        # settling in a band narrower than 10 % of the step implies staying above 90 %; the
+        # harness interpolates the band entry after the last sample outside, hence one dt less
+        t90 = head.get("time_to_90")
+        result["metrics"]["settling_time"] = None if t90 is None else t90 - plant.dt
         if opts.tracking:
             tr = _tracking_bounds(plant, task, ref, j, k_s, windows, opts)
             result["details"]["tracking"] = tr

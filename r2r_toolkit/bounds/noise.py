@@ -12,7 +12,8 @@ after w_k is seen, acts on v_{k+2} and T_{k+3} only). For any m and Z ~ N(0, s^2
 E|m + Z| >= E|Z| = s sqrt(2/pi) and E (m + Z)^2 >= s^2. Hence, for every causal controller,
 every sample after the first carries at least that error. The coefficient uses EA - T: the
 rigorous bound takes T at the upper hard limit (the episode ends above it); the value at the
-reference is the same to first order in the tension error.
+reference is the same to first order in the tension error. Likewise v_{i,k+1} carries
+dt u_scale R_i / J_i w_{i,k} exactly, which bounds the velocity MAE and RMSE.
 """
 
 from __future__ import annotations
@@ -65,4 +66,8 @@ def noise_floor(plant: PlantParams, task: TaskSpec, T_ref, v0: float, n_steps: i
             "tension_rmse": float(np.sqrt(frac * np.mean(s**2))),
             "per_section_std": s.tolist(),
         }
+    a = plant.arrays()
+    sv = sigma * plant.dt * task.u_scale * a.R / a.J
+    out["velocity_mae"] = float(np.mean(sv) * np.sqrt(2.0 / np.pi))
+    out["velocity_rmse"] = float(np.sqrt(np.mean(sv**2)))
     return out

@@ -26,11 +26,16 @@ def bounds_table(result: Mapping) -> list[tuple[str, str, str]]:
         for m in ("tension_mae", "tension_rmse"):
             rows.append((f"{m} [N], causal, noise floor (T at hard limit)", _fmt(nf["at_hard_limit"][m]),
                          f"at reference: {nf['at_reference'][m]:.4g}"))
+        for m in ("velocity_mae", "velocity_rmse"):
+            rows.append((f"{m} [m/s], causal, noise floor", _fmt(nf[m]), "-"))
     for label, e in d.get("rise", {}).items():
         rows.append((f"rise_time 10-90 % [s], {label}", _fmt(e.get("rise_time")),
                      _fmt(e.get("rise_time_resimulated"))))
         rows.append((f"time to 90 % and stay [s], {label}", _fmt(e.get("time_to_90")),
                      _fmt(e.get("time_to_90_resimulated"))))
+    if result["metrics"].get("settling_time") is not None:
+        rows.append(("settling_time [s] (any band < 10 % of the step), adjacent_free",
+                     _fmt(result["metrics"]["settling_time"]), "= time to 90 % - dt"))
     for label, e in d.get("tracking", {}).items():
         for m in ("step_mae", "step_rmse", "tension_mae", "tension_rmse"):
             if m in e:
