@@ -164,20 +164,18 @@ class BatchedSAC:
             ``actor_loss``.
         """
         hp, A = self.hp, self.hp.act_dim
+        alpha = self.log_alpha.detach().exp()  # (E,)
+        # One autocast region up to the critic step, so each weight is cast to bf16 once.
         with self._autocast():
             act_pi, log_prob = squashed_gaussian(self.actor(obs).float(), eps[0], A)
-        alpha = self.log_alpha.detach().exp()  # (E,)
-        ent_loss = -(self.log_alpha[:, None] * (log_prob.detach() + self.target_entropy)).mean(1)
-
-        with torch.no_grad():
-            with self._autocast():
+            with torch.no_grad():
                 next_act, next_log_prob = squashed_gaussian(self.actor(next_obs).float(), eps[1], A)
                 next_q = self._q(self.critic_target, next_obs, next_act).amin(1)
+            q = self._q(self.critic, obs, action)
+        ent_loss = -(self.log_alpha[:, None] * (log_prob.detach() + self.target_entropy)).mean(1)
+        with torch.no_grad():
             next_q = next_q - alpha[:, None] * next_log_prob
             target = reward + (1.0 - done) * hp.gamma * next_q
-
-        with self._autocast():
-            q = self._q(self.critic, obs, action)
         critic_loss = 0.5 * (q - target[:, None]).square().mean(2).sum(1)  # (E,)
         grads = torch.autograd.grad(critic_loss.sum(), self._critic_params)
         for p, g in zip(self._critic_params, grads):

@@ -1,0 +1,312 @@
+"""E independent SAC runs (seeds x curricula) trained in lockstep as one batched computation.
+
+Every run has its own line (a :class:`~r2r_toolkit.task.LineTask` of one env, so each run
+follows its own curriculum), its own numpy generators (env resets, warm-up actions) and its own
+torch generator (replay indices, policy noise, initial weights), so run e's numbers do not
+depend on which other runs share the batch. The schedule is SB3's: ``learning_starts`` uniform
+random actions, then one gradient step after each env step once ``t > learning_starts``;
+evaluation every ``eval_freq`` steps with ``n_eval_episodes`` deterministic episodes on the
+run's current phase; best and last models; checkpoints that resume to the same numbers.
+
+Folder layout::
+
+    <run dir>/config.json, summary.json
+    <run dir>/checkpoints/step_<t>/state.pt, checkpoints/latest.json
+    <run dir>/<run name>/curve.csv, best_model.pt, last_model.pt, summary.json
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Optional, Sequence
+
+import numpy as np
+import torch
+
+from r2r_toolkit.plant import PlantParams
+from r2r_toolkit.task import LineTask, TaskSpec
+from r2r_toolkit.training.callbacks import CURVE_COLUMNS, write_curve
+from r2r_toolkit.training.checkpoint import atomic_write_bytes, atomic_write_json
+from r2r_toolkit.training.curriculum import Curriculum
+from r2r_toolkit.training.fast_sac.buffer import ReplayBuffer
+from r2r_toolkit.training.fast_sac.sac import BatchedSAC, SACHyper
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the batch: a seed and a curriculum."""
+
+    seed: int
+    curriculum: Curriculum
+
+    @property
+    def name(self) -> str:
+        return f"{self.curriculum.name}_s{self.seed}"
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Budget and bookkeeping shared by every run of the batch.
+
+    Parameters
+    ----------
+    total_timesteps : int
+        Env steps per run.
+    learning_starts : int
+        Uniform random warm-up steps (no update while ``t <= learning_starts``).
+    batch_size, buffer_size : int
+    eval_freq, n_eval_episodes : int
+        Evaluate every ``eval_freq`` env steps on ``n_eval_episodes`` deterministic episodes.
+    eval_seed : int
+        Added to each run's seed for its evaluation generator.
+    checkpoint_freq, keep : int
+        Env steps between checkpoints (0: none) and how many are kept.
+    """
+
+    total_timesteps: int = 500_000
+    learning_starts: int = 10_000
+    batch_size: int = 256
+    buffer_size: int = 1_000_000
+    eval_freq: int = 5_000
+    n_eval_episodes: int = 5
+    eval_seed: int = 100_000
+    checkpoint_freq: int = 10_000
+    keep: int = 2
+
+
+def save_actor(path: Path, sac: BatchedSAC, run: int, extra: Optional[dict] = None) -> Path:
+    """Atomically write run ``run``'s deterministic actor (``tanh(mean)``) as a torch file."""
+    hp = sac.hp
+    payload = {"format": "r2r_fast_sac_actor/1", "obs_dim": hp.obs_dim, "act_dim": hp.act_dim,
+               "net_arch": list(hp.net_arch), "activation": hp.activation,
+               "layers": sac.run_actor(run), **(extra or {})}
+    buf = io.BytesIO()
+    torch.save(payload, buf)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+class FastSACTrainer:
+    """Train ``runs`` in lockstep on one plant and task.
+
+    Parameters
+    ----------
+    runs : sequence of RunSpec
+    plant : PlantParams
+    spec : TaskSpec
+    hp : SACHyper or None
+        Update hyper-parameters; ``obs_dim``/``act_dim`` are filled in from the plant when None.
+    schedule : Schedule
+    out_dir : path or None
+        Where artefacts go; ``None`` writes nothing (tests, benchmarks).
+    verbose : int
+    hp_kwargs : dict
+        Used to build ``hp`` when it is None.
+    """
+
+    def __init__(self, runs: Sequence[RunSpec], plant: PlantParams, spec: TaskSpec,
+                 hp: Optional[SACHyper] = None, schedule: Schedule = Schedule(),
+                 out_dir: Optional[Path] = None, verbose: int = 1, **hp_kwargs: Any):
+        if not runs:
+            raise ValueError("runs=[]: need at least one run")
+        for r in runs:
+            r.curriculum.validate(spec.reward.tension_bounds)
+        self.runs, self.plant, self.spec, self.sched = list(runs), plant, spec, schedule
+        self.E = E = len(self.runs)
+        self.out = Path(out_dir) if out_dir is not None else None
+        self.verbose = verbose
+        first = [r.curriculum.phases[0].reference for r in self.runs]
+        self.lines = [LineTask(plant, spec, first[e], n_envs=1) for e in range(E)]
+        self.eval_lines = [LineTask(plant, spec, first[e], n_envs=schedule.n_eval_episodes) for e in range(E)]
+        n, obs_dim = plant.n_sections, self.lines[0].obs_size
+        if hp is None:
+            hp = SACHyper(obs_dim=obs_dim, act_dim=n, **hp_kwargs)
+        if (hp.obs_dim, hp.act_dim) != (obs_dim, n):
+            raise ValueError(f"hp obs_dim/act_dim=({hp.obs_dim}, {hp.act_dim}): the plant needs ({obs_dim}, {n})")
+        self.n, self.obs_dim = n, obs_dim
+        seqs = [np.random.SeedSequence(r.seed).spawn(3) for r in self.runs]
+        self.env_rng = [np.random.default_rng(s[0]) for s in seqs]
+        self.act_rng = [np.random.default_rng(s[1]) for s in seqs]
+        self.eval_rng = [np.random.default_rng(r.seed + schedule.eval_seed) for r in self.runs]
+        self.gen = [torch.Generator().manual_seed(int(s[2].generate_state(1, np.uint64)[0] >> 1)) for s in seqs]
+        self.sac = BatchedSAC(E, hp, generators=self.gen)
+        self.buffer = ReplayBuffer(E, min(schedule.buffer_size, schedule.total_timesteps), obs_dim, n,
+                                   schedule.batch_size)
+        self.t = 0
+        self.phase = [0] * E
+        self.curves: list[list[dict]] = [[] for _ in range(E)]
+        self.best = [-np.inf] * E
+        self.best_t = [-1] * E
+        self.wall_offset = 0.0
+        self.obs = np.concatenate([self.lines[e].reset(self.env_rng[e]) for e in range(E)])
+        self._eps_act = torch.zeros(E, 1, n)
+        self._eps = torch.zeros(2, E, schedule.batch_size, n)
+        self.last_losses: Optional[dict] = None
+
+    # ------------------------------------------------------------------ pieces
+    def _set_phases(self) -> None:
+        p = self.t / self.sched.total_timesteps
+        for e, r in enumerate(self.runs):
+            i = r.curriculum.phase_index(p)
+            if i != self.phase[e] or self.t == 0:
+                ref = r.curriculum.phases[i].reference
+                self.lines[e].set_reference(ref)
+                self.eval_lines[e].set_reference(ref)
+                if i != self.phase[e] and self.verbose:
+                    print(f"[fast_sac] {r.name} step {self.t}: phase {i + 1}/{len(r.curriculum.phases)}", flush=True)
+                self.phase[e] = i
+
+    def _actions(self) -> np.ndarray:
+        E, n = self.E, self.n
+        if self.t < self.sched.learning_starts:
+            return np.stack([self.act_rng[e].uniform(-1.0, 1.0, n) for e in range(E)]).astype(np.float32)
+        for e in range(E):
+            torch.randn(1, n, generator=self.gen[e], out=self._eps_act[e])
+        obs = torch.from_numpy(self.obs).view(E, 1, -1)
+        return self.sac.act(obs, self._eps_act).view(E, n).numpy()
+
+    def _update(self) -> None:
+        b = self.buffer.sample(self.gen)
+        for e in range(self.E):
+            torch.randn(2, self.sched.batch_size, self.n, generator=self.gen[e], out=self._eps[:, e])
+        self.last_losses = self.sac.update(b["obs"], b["action"], b["reward"], b["next_obs"], b["done"], self._eps)
+
+    def env_step(self) -> None:
+        """One env step of every run (action, transition into the buffer, resets)."""
+        self._set_phases()
+        act = self._actions()
+        nxt = np.empty_like(self.obs)
+        rew, done = np.empty(self.E, np.float32), np.empty(self.E, np.float32)
+        for e, line in enumerate(self.lines):
+            res = line.step(act[e:e + 1].astype(np.float64))
+            nxt[e], rew[e], done[e] = res.obs[0], res.reward[0], float(res.terminated[0])
+            if res.terminated[0] or res.truncated[0]:
+                self.obs[e] = line.reset(self.env_rng[e])[0]
+            else:
+                self.obs[e] = res.obs[0]
+        self.buffer.add(torch.from_numpy(self._last_obs), torch.from_numpy(act), torch.from_numpy(rew),
+                        torch.from_numpy(nxt), torch.from_numpy(done))
+        self.t += 1
+
+    def step(self) -> None:
+        """One env step and, after the warm-up, one gradient step of every run."""
+        self._last_obs = self.obs.copy()
+        self.env_step()
+        if self.t > self.sched.learning_starts:
+            self._update()
+
+    def evaluate(self) -> tuple[np.ndarray, np.ndarray]:
+        """Mean and std (E,) of the deterministic return over ``n_eval_episodes`` per run."""
+        E, m = self.E, self.sched.n_eval_episodes
+        obs = np.stack([self.eval_lines[e].reset(self.eval_rng[e]) for e in range(E)])
+        ret, alive = np.zeros((E, m)), np.ones((E, m), bool)
+        for _ in range(self.spec.max_steps):
+            act = self.sac.act(torch.from_numpy(obs.astype(np.float32))).numpy().astype(np.float64)
+            for e, line in enumerate(self.eval_lines):
+                res = line.step(act[e])
+                ret[e] += np.where(alive[e], res.reward, 0.0)
+                alive[e] &= ~(res.terminated | res.truncated)
+                obs[e] = res.obs
+            if not alive.any():
+                break
+        return ret.mean(1), ret.std(1)
+
+    # ------------------------------------------------------------------ artefacts
+    def _run_dir(self, e: int) -> Path:
+        assert self.out is not None
+        return self.out / self.runs[e].name
+
+    def _record_eval(self, wall: float, rate: float) -> None:
+        mean, std = self.evaluate()
+        for e in range(self.E):
+            row = {"timesteps": self.t, "phase": self.phase[e] + 1, "eval_mean_reward": float(mean[e]),
+                   "eval_std_reward": float(std[e]), "wall_time_s": wall, "steps_per_s": rate}
+            self.curves[e].append(row)
+            better = mean[e] > self.best[e]
+            if better:
+                self.best[e], self.best_t[e] = float(mean[e]), self.t
+            if self.out is not None:
+                d = self._run_dir(e)
+                write_curve(d / "curve.csv", self.curves[e])
+                if better:
+                    save_actor(d / "best_model.pt", self.sac, e, {"timesteps": self.t, "eval_mean_reward": float(mean[e])})
+        if self.verbose:
+            print(f"[fast_sac] step {self.t}: eval " + ", ".join(f"{m:.3f}" for m in mean), flush=True)
+
+    def state(self) -> dict:
+        """Everything needed to continue with identical numbers."""
+        return {"t": self.t, "sac": self.sac.state_dict(), "buffer": self.buffer.state_dict(),
+                "gen": [g.get_state() for g in self.gen], "lines": self.lines, "eval_lines": self.eval_lines,
+                "env_rng": self.env_rng, "act_rng": self.act_rng, "eval_rng": self.eval_rng,
+                "obs": self.obs.copy(), "phase": list(self.phase), "curves": self.curves, "best": self.best,
+                "best_t": self.best_t, "wall": self.wall_offset, "total_timesteps": self.sched.total_timesteps}
+
+    def load_state(self, d: dict) -> None:
+        if int(d["total_timesteps"]) != self.sched.total_timesteps:
+            raise ValueError(f"checkpoint total_timesteps={d['total_timesteps']} != {self.sched.total_timesteps}")
+        self.t = int(d["t"])
+        self.sac.load_state_dict(d["sac"])
+        self.buffer.load_state_dict(d["buffer"])
+        for g, s in zip(self.gen, d["gen"]):
+            g.set_state(s)
+        self.lines, self.eval_lines = d["lines"], d["eval_lines"]
+        self.env_rng, self.act_rng, self.eval_rng = d["env_rng"], d["act_rng"], d["eval_rng"]
+        self.obs, self.phase, self.curves = d["obs"], list(d["phase"]), d["curves"]
+        self.best, self.best_t, self.wall_offset = list(d["best"]), list(d["best_t"]), float(d["wall"])
+
+    def save_checkpoint(self) -> Path:
+        """Write ``checkpoints/step_<t>/state.pt``, then ``latest.json``; keep the newest ``keep``."""
+        assert self.out is not None
+        root = self.out / "checkpoints"
+        folder = root / f"step_{self.t}"
+        buf = io.BytesIO()
+        torch.save(self.state(), buf)
+        atomic_write_bytes(folder / "state.pt", buf.getvalue())
+        atomic_write_json(root / "latest.json", {"step": self.t, "folder": folder.name})
+        old = sorted((p for p in root.glob("step_*") if p.is_dir()), key=lambda p: int(p.name[5:]))
+        for p in old[:-max(1, self.sched.keep)]:
+            shutil.rmtree(p, ignore_errors=True)
+        return folder
+
+    def resume(self) -> bool:
+        """Load the latest complete checkpoint under ``out_dir``; False when there is none."""
+        if self.out is None or not (self.out / "checkpoints" / "latest.json").is_file():
+            return False
+        latest = json.loads((self.out / "checkpoints" / "latest.json").read_text())
+        self.load_state(torch.load(self.out / "checkpoints" / latest["folder"] / "state.pt", weights_only=False))
+        return True
+
+    # ------------------------------------------------------------------ the loop
+    def train(self) -> list[dict]:
+        """Run to ``total_timesteps``; return one summary per run."""
+        s = self.sched
+        t0, t_mark, w_mark = time.perf_counter(), self.t, time.perf_counter()
+        while self.t < s.total_timesteps:
+            self.step()
+            if s.eval_freq and self.t % s.eval_freq == 0:
+                now = time.perf_counter()
+                rate = (self.t - t_mark) / max(now - w_mark, 1e-9)
+                self._record_eval(self.wall_offset + now - t0, rate)
+                t_mark, w_mark = self.t, time.perf_counter()
+            if self.out is not None and s.checkpoint_freq and self.t % s.checkpoint_freq == 0:
+                self.wall_offset += time.perf_counter() - t0
+                t0 = time.perf_counter()
+                self.save_checkpoint()
+        self.wall_offset += time.perf_counter() - t0
+        summaries = []
+        for e, r in enumerate(self.runs):
+            summ = {"run": r.name, "seed": r.seed, "curriculum": r.curriculum.name, "timesteps": self.t,
+                    "best_timesteps": self.best_t[e], "best_eval_mean_reward": self.best[e],
+                    "last_eval_mean_reward": self.curves[e][-1]["eval_mean_reward"] if self.curves[e] else None,
+                    "wall_time_s": self.wall_offset, "n_runs_in_batch": self.E}
+            summaries.append(summ)
+            if self.out is not None:
+                save_actor(self._run_dir(e) / "last_model.pt", self.sac, e, {"timesteps": self.t})
+                atomic_write_json(self._run_dir(e) / "summary.json", summ)
+        if self.out is not None:
+            atomic_write_json(self.out / "summary.json", {"runs": summaries, "columns": list(CURVE_COLUMNS)})
+        return summaries
