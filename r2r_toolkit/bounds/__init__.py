@@ -1,6 +1,7 @@
 """Physical limits of a case on a plant: LPs/QPs over the linearised line (cvxpy + Clarabel).
 
-See docs/bounds.md for what each bound means and what is (and is not) a true lower bound.
+See docs/bounds.md for what each bound means and what is (and is not) a true lower bound;
+:mod:`r2r_toolkit.bounds.report` renders them as tables.
 """
 
 from r2r_toolkit.bounds.compute import (
@@ -12,12 +13,11 @@ from r2r_toolkit.bounds.compute import (
 )
 from r2r_toolkit.bounds.horizon import AffineHorizon
 from r2r_toolkit.bounds.noise import noise_floor, noise_gain
-from r2r_toolkit.bounds.report import bounds_table, render_markdown
 from r2r_toolkit.bounds.rise import RiseSolution, StateBound, min_rise_time, min_time_to
 from r2r_toolkit.bounds.tracking import min_tracking_error
 
 __all__ = [
-    "AffineHorizon", "BoundOptions", "RiseSolution", "StateBound", "bounds_table", "compute_bounds",
+    "AffineHorizon", "BoundOptions", "RiseSolution", "StateBound", "compute_bounds",
     "literal_feasibility", "load_bounds", "min_rise_time", "min_time_to", "min_tracking_error",
-    "noise_floor", "noise_gain", "render_markdown", "save_bounds",
+    "noise_floor", "noise_gain", "save_bounds",
 ]
