@@ -67,3 +67,83 @@ def test_one_update_equals_sb3(optimizer_impl):
         for a, b in zip(getattr(fast, name).parameters(), getattr(ref, name).parameters()):
             torch.testing.assert_close(a.detach(), b.detach(), rtol=1e-5, atol=2e-6, msg=name)
     torch.testing.assert_close(fast.log_alpha.detach(), ref.log_alpha.detach(), rtol=1e-6, atol=1e-7)
+
+
+def _trainer(seeds, total=600, out=None, **kw):
+    from r2r_toolkit.plant import PlantParams
+    from r2r_toolkit.task import ReferenceDistribution, TaskSpec
+    from r2r_toolkit.training.curriculum import Curriculum, Phase
+    from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
+
+    cur = Curriculum("two_phase", (Phase(0.5, ReferenceDistribution()),
+                                   Phase(1.0, ReferenceDistribution((25.0, 35.0), (0.009, 0.011), 0.2))))
+    sched = Schedule(total_timesteps=total, learning_starts=kw.pop("learning_starts", 200),
+                     batch_size=kw.pop("batch_size", 32), eval_freq=kw.pop("eval_freq", 300), n_eval_episodes=2,
+                     checkpoint_freq=kw.pop("checkpoint_freq", 300))
+    return FastSACTrainer([RunSpec(s, cur) for s in seeds], PlantParams(), TaskSpec(), schedule=sched,
+                          out_dir=out, verbose=0, net_arch=kw.pop("net_arch", (32, 32)), **kw)
+
+
+def _params(tr, run):
+    return [p.detach()[run if p.shape[0] == tr.E else slice(2 * run, 2 * run + 2)].clone()
+            for net in (tr.sac.actor,) for p in net.parameters()] + \
+           [p.detach()[2 * run:2 * run + 2].clone() for p in tr.sac.critic.parameters()]
+
+
+def test_lockstep_runs_equal_single_runs():
+    torch.set_num_threads(1)
+    both = _trainer([5, 7])
+    both.train()
+    for run, seed in enumerate([5, 7]):
+        alone = _trainer([seed])
+        alone.train()
+        for a, b in zip(_params(both, run), _params(alone, 0)):
+            torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+        assert both.curves[run][-1]["eval_mean_reward"] == pytest.approx(
+            alone.curves[0][-1]["eval_mean_reward"], rel=1e-4, abs=1e-6)
+
+
+def test_same_seed_same_numbers_and_resume(tmp_path):
+    torch.set_num_threads(1)
+    a = _trainer([3], out=tmp_path / "a")
+    a.train()
+    b = _trainer([3])
+    b.train()
+    for x, y in zip(_params(a, 0), _params(b, 0)):
+        assert torch.equal(x, y)
+    assert a.curves == [[{**r, "wall_time_s": a.curves[0][i]["wall_time_s"],
+                          "steps_per_s": a.curves[0][i]["steps_per_s"]} for i, r in enumerate(b.curves[0])]]
+    # resume from the step-300 checkpoint and finish: the same final weights
+    import shutil
+    shutil.rmtree(tmp_path / "a" / "checkpoints" / "step_600")
+    (tmp_path / "a" / "checkpoints" / "latest.json").write_text('{"step": 300, "folder": "step_300"}')
+    c = _trainer([3], out=tmp_path / "a")
+    assert c.resume() and c.t == 300
+    c.train()
+    for x, y in zip(_params(a, 0), _params(c, 0)):
+        assert torch.equal(x, y)
+
+
+@pytest.mark.slow
+def test_tiny_training_beats_random_and_writes_artefacts(tmp_path):
+    import pandas as pd
+
+    torch.set_num_threads(1)
+    tr = _trainer([0], total=3000, out=tmp_path, learning_starts=500, batch_size=64, eval_freq=1000,
+                  checkpoint_freq=1000, net_arch=(64, 64))
+    summ = tr.train()[0]
+    d = tmp_path / summ["run"]
+    curve = pd.read_csv(d / "curve.csv")
+    assert list(curve["timesteps"]) == [1000, 2000, 3000]
+    assert (d / "best_model.pt").is_file() and (d / "last_model.pt").is_file()
+    assert (tmp_path / "checkpoints" / "latest.json").is_file()
+    # random policy on the same evaluation episodes
+    rng = np.random.default_rng(0)
+    line = tr.eval_lines[0]
+    line.reset(np.random.default_rng(123))
+    ret, alive = np.zeros(line.n_envs), np.ones(line.n_envs, bool)
+    for _ in range(tr.spec.max_steps):
+        res = line.step(rng.uniform(-1, 1, (line.n_envs, line.n)))
+        ret += np.where(alive, res.reward, 0.0)
+        alive &= ~(res.terminated | res.truncated)
+    assert summ["best_eval_mean_reward"] > ret.mean() + 0.5, (summ, ret.mean())

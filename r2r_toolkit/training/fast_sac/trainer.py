@@ -144,7 +144,7 @@ class FastSACTrainer:
         self.wall_offset = 0.0
         self.obs = np.concatenate([self.lines[e].reset(self.env_rng[e]) for e in range(E)])
         self._eps_act = torch.zeros(E, 1, n)
-        self._eps = torch.zeros(2, E, schedule.batch_size, n)
+        self._eps = torch.zeros(E, 2, schedule.batch_size, n)  # contiguous per run: same draws for any E
         self.last_losses: Optional[dict] = None
 
     # ------------------------------------------------------------------ pieces
@@ -172,8 +172,9 @@ class FastSACTrainer:
     def _update(self) -> None:
         b = self.buffer.sample(self.gen)
         for e in range(self.E):
-            torch.randn(2, self.sched.batch_size, self.n, generator=self.gen[e], out=self._eps[:, e])
-        self.last_losses = self.sac.update(b["obs"], b["action"], b["reward"], b["next_obs"], b["done"], self._eps)
+            torch.randn(2, self.sched.batch_size, self.n, generator=self.gen[e], out=self._eps[e])
+        self.last_losses = self.sac.update(b["obs"], b["action"], b["reward"], b["next_obs"], b["done"],
+                                           self._eps.transpose(0, 1))
 
     def env_step(self) -> None:
         """One env step of every run (action, transition into the buffer, resets)."""
