@@ -52,6 +52,10 @@ def run_train(cfg: Any) -> dict:
         from r2r_toolkit.training.ppo import train_ppo
 
         return train_ppo(cfg, HydraConfig.get().runtime.output_dir)
+    if cfg.algo.get("name") == "fast_sac":
+        from r2r_toolkit.training.fast_sac.run import train_fast_sac
+
+        return train_fast_sac(cfg)
     from r2r_toolkit.training.sac import train
 
     return train(cfg)

@@ -64,7 +64,7 @@ def test_one_update_equals_sb3(optimizer_impl):
     ref = BatchedSAC(1, hp)
     copy_from_sb3(model, ref)  # SB3's new weights, in our layout
     for name in ("actor", "critic", "critic_target"):
-        for a, b in zip(getattr(fast, name).parameters(), getattr(ref, name).parameters()):
+        for a, b in zip(getattr(fast, name).parameters(), getattr(ref, name).parameters(), strict=True):
             torch.testing.assert_close(a.detach(), b.detach(), rtol=1e-5, atol=2e-6, msg=name)
     torch.testing.assert_close(fast.log_alpha.detach(), ref.log_alpha.detach(), rtol=1e-6, atol=1e-7)
 
@@ -97,7 +97,7 @@ def test_lockstep_runs_equal_single_runs():
     for run, seed in enumerate([5, 7]):
         alone = _trainer([seed])
         alone.train()
-        for a, b in zip(_params(both, run), _params(alone, 0)):
+        for a, b in zip(_params(both, run), _params(alone, 0), strict=True):
             torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
         assert both.curves[run][-1]["eval_mean_reward"] == pytest.approx(
             alone.curves[0][-1]["eval_mean_reward"], rel=1e-4, abs=1e-6)
@@ -109,7 +109,7 @@ def test_same_seed_same_numbers_and_resume(tmp_path):
     a.train()
     b = _trainer([3])
     b.train()
-    for x, y in zip(_params(a, 0), _params(b, 0)):
+    for x, y in zip(_params(a, 0), _params(b, 0), strict=True):
         assert torch.equal(x, y)
     assert a.curves == [[{**r, "wall_time_s": a.curves[0][i]["wall_time_s"],
                           "steps_per_s": a.curves[0][i]["steps_per_s"]} for i, r in enumerate(b.curves[0])]]
@@ -120,7 +120,7 @@ def test_same_seed_same_numbers_and_resume(tmp_path):
     c = _trainer([3], out=tmp_path / "a")
     assert c.resume() and c.t == 300
     c.train()
-    for x, y in zip(_params(a, 0), _params(c, 0)):
+    for x, y in zip(_params(a, 0), _params(c, 0), strict=True):
         assert torch.equal(x, y)
 
 

@@ -42,17 +42,17 @@ class BatchedMLP:
         self.groups, self.sizes, self.activation = int(groups), tuple(int(s) for s in sizes), activation
         self._act = ACTIVATIONS[activation]
         self.weights = [torch.zeros(groups, a, b, dtype=dtype, requires_grad=True)
-                        for a, b in zip(self.sizes[:-1], self.sizes[1:])]
+                        for a, b in zip(self.sizes[:-1], self.sizes[1:], strict=True)]
         self.biases = [torch.zeros(groups, 1, b, dtype=dtype, requires_grad=True) for b in self.sizes[1:]]
 
     def parameters(self) -> list[torch.Tensor]:
         """Weights then biases, layer by layer (a fixed order for optimisers and checkpoints)."""
-        return [t for pair in zip(self.weights, self.biases) for t in pair]
+        return [t for pair in zip(self.weights, self.biases, strict=True) for t in pair]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Map ``x`` (G, B, in) to (G, B, out)."""
         last = len(self.weights) - 1
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             x = torch.baddbmm(b, x, w)
             if i < last:
                 x = self._act(x)
@@ -89,7 +89,7 @@ class BatchedMLP:
     @torch.no_grad()
     def load(self, tensors: Sequence[torch.Tensor]) -> None:
         """Copy ``tensors`` (as :meth:`state` returns them) into the parameters."""
-        for p, t in zip(self.parameters(), tensors):
+        for p, t in zip(self.parameters(), tensors, strict=True):
             p.copy_(t)
 
 

@@ -178,7 +178,7 @@ class BatchedSAC:
             target = reward + (1.0 - done) * hp.gamma * next_q
         critic_loss = 0.5 * (q - target[:, None]).square().mean(2).sum(1)  # (E,)
         grads = torch.autograd.grad(critic_loss.sum(), self._critic_params)
-        for p, g in zip(self._critic_params, grads):
+        for p, g in zip(self._critic_params, grads, strict=True):
             p.grad = g
         self.critic_opt.step()
 
@@ -186,7 +186,7 @@ class BatchedSAC:
             q_pi = self._q(self.critic, obs, act_pi).amin(1)
         actor_loss = (alpha[:, None] * log_prob - q_pi).mean(1)
         grads = torch.autograd.grad(actor_loss.sum() + ent_loss.sum(), [*self._actor_params, self.log_alpha])
-        for p, g in zip([*self._actor_params, self.log_alpha], grads):
+        for p, g in zip([*self._actor_params, self.log_alpha], grads, strict=True):
             p.grad = g
         self.actor_opt.step()
 
@@ -215,4 +215,4 @@ class BatchedSAC:
     def run_actor(self, e: int) -> list[tuple[torch.Tensor, torch.Tensor]]:
         """Run ``e``'s actor layers as ``(W (in, out), b (out,))`` copies, for saving and export."""
         return [(w.detach()[e].clone(), b.detach()[e, 0].clone())
-                for w, b in zip(self.actor.weights, self.actor.biases)]
+                for w, b in zip(self.actor.weights, self.actor.biases, strict=True)]

@@ -252,7 +252,7 @@ class FastSACTrainer:
         self.t = int(d["t"])
         self.sac.load_state_dict(d["sac"])
         self.buffer.load_state_dict(d["buffer"])
-        for g, s in zip(self.gen, d["gen"]):
+        for g, s in zip(self.gen, d["gen"], strict=True):
             g.set_state(s)
         self.lines, self.eval_lines = d["lines"], d["eval_lines"]
         self.env_rng, self.act_rng, self.eval_rng = d["env_rng"], d["act_rng"], d["eval_rng"]

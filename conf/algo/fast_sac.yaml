@@ -1,0 +1,22 @@
+# The paper's SAC (the same update as algo=sac, step for step) in the batched fast trainer:
+# twin critics as one bmm network, fused Adam, tensor replay buffer, E runs in lockstep.
+#   r2r train algo=fast_sac seed=43
+#   r2r train algo=fast_sac algo.seeds=[42,43,44] algo.curricula=[vanilla,domain_randomization,three_phase]
+name: fast_sac
+total_timesteps: 500000   # env steps per run
+learning_rate: 3.0e-4     # Adam, actor, critics and temperature
+gamma: 0.99
+tau: 0.005                # Polyak factor of the target critics, every step
+batch_size: 256
+buffer_size: 1000000      # per run
+learning_starts: 10000    # uniform random actions in [-1, 1]^N before the first update
+target_entropy: null      # null: -N
+net_arch: [256, 256, 256] # hidden layers of the actor and of both critics
+activation: elu           # elu | relu | tanh
+hidden_gain: 1.4142135623730951  # orthogonal init gains, as algo=sac
+actor_out_gain: 0.01
+critic_out_gain: 1.0
+bf16: false               # bfloat16 autocast of the network arithmetic (weights and Adam stay fp32)
+optimizer_impl: fused     # fused | foreach | default (torch.optim.Adam implementation)
+seeds: null               # list of seeds run in lockstep; null: [seed]
+curricula: null           # list of conf/curriculum names crossed with seeds; null: [curriculum]
