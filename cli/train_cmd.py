@@ -35,6 +35,10 @@ def prepare_train_overrides(overrides: Sequence[str], multirun: bool) -> list[st
                 from r2r_toolkit.training.ppo import validate_ppo
 
                 validate_ppo(cfg)
+            elif cfg.algo.get("name") == "fast_sac":  # the batched lockstep SAC
+                from r2r_toolkit.training.fast_sac.run import validate_fast_sac
+
+                validate_fast_sac(cfg)
             else:
                 validate_train(cfg)
         except ConfigError as err:

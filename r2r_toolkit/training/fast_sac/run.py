@@ -13,6 +13,39 @@ HYPER_KEYS = ("learning_rate", "gamma", "tau", "target_entropy", "activation", "
               "critic_out_gain", "bf16", "optimizer_impl")
 
 
+def validate_fast_sac(cfg: Any) -> None:
+    """Check an ``algo=fast_sac`` train config; raise a one-line ``ConfigError`` naming the field."""
+    from r2r_toolkit.config import ConfigError, group_options
+    from r2r_toolkit.training.curriculum import CurriculumError
+
+    a = cfg.algo
+    checks = [
+        ("algo.total_timesteps", a.total_timesteps, a.total_timesteps >= 1, ">= 1"),
+        ("algo.learning_rate", a.learning_rate, a.learning_rate > 0, "> 0"),
+        ("algo.gamma", a.gamma, 0 < a.gamma <= 1, "in (0, 1]"),
+        ("algo.tau", a.tau, 0 < a.tau <= 1, "in (0, 1]"),
+        ("algo.batch_size", a.batch_size, a.batch_size >= 1, ">= 1"),
+        ("algo.buffer_size", a.buffer_size, a.buffer_size >= a.batch_size, ">= algo.batch_size"),
+        ("algo.learning_starts", a.learning_starts, a.learning_starts >= 0, ">= 0"),
+        ("algo.activation", a.activation, a.activation in ("elu", "relu", "tanh"), "elu, relu or tanh"),
+        ("algo.optimizer_impl", a.optimizer_impl, a.optimizer_impl in ("fused", "foreach", "default"),
+         "fused, foreach or default"),
+        ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(int(h) >= 1 for h in a.net_arch),
+         "one or more positive widths"),
+    ]
+    for name, value, ok, allowed in checks:
+        if not ok:
+            raise ConfigError(f"{name}={value}: must be {allowed}")
+    known = set(group_options("curriculum"))
+    for n in a.get("curricula") or []:
+        if n not in known:
+            raise ConfigError(f"algo.curricula: unknown curriculum {n!r}; allowed: {', '.join(sorted(known))}")
+    try:
+        runs_from_cfg(cfg)
+    except CurriculumError as err:
+        raise ConfigError(str(err)) from None
+
+
 def runs_from_cfg(cfg: Any) -> list[RunSpec]:
     """Seeds ``algo.seeds`` (default ``[seed]``) crossed with curricula ``algo.curricula``."""
     from r2r_toolkit.config import compose, task_from_cfg
