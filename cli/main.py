@@ -109,6 +109,37 @@ def export_(ctx: typer.Context) -> None:
     run_hydra("export", run_export, list(ctx.args), multirun=False)
 
 
+@app.command(context_settings=HYDRA_ARGS)
+def ablate(ctx: typer.Context) -> None:
+    """The paper's ablation: train and score every curriculum x seed (Hydra multirun), then Table 4.
+
+    Finished runs are skipped and interrupted ones resumed when the same command runs again; a
+    failed run is reported and the others go on.
+    Examples: r2r ablate;  r2r ablate preset=quick seed=42;  r2r ablate hydra/launcher=parallel
+    """
+    from r2r_cli.ablate_cmd import ablate_dir, ablate_job, summarise_sweep
+    from r2r_cli.hydra_app import run_hydra
+
+    overrides, _ = _split_multirun(list(ctx.args))
+    folder = ablate_dir(overrides)
+    run_hydra("ablate", ablate_job, overrides, multirun=True)
+    typer.echo(summarise_sweep(folder))
+    typer.echo(f"sweep folder: {folder}  (r2r report runs=[{folder}] out={folder}/report)")
+
+
+@app.command(context_settings=HYDRA_ARGS)
+def report(ctx: typer.Context) -> None:
+    """Regenerate the paper's Tables 2-4 and figures from result folders (Markdown, LaTeX, PNG, PDF).
+
+    Examples: r2r report runs=[runs/ablate/paper] out=reports/paper;  r2r report runs=[runs,outputs]
+    """
+    from r2r_cli.ablate_cmd import run_report
+    from r2r_cli.hydra_app import run_hydra
+
+    overrides, _ = _split_multirun(list(ctx.args))
+    run_hydra("report", run_report, overrides, multirun=False)
+
+
 def main() -> None:
     """Console-script entry point; errors are one line unless R2R_DEBUG=1."""
     try:

@@ -8,6 +8,7 @@ defaults:
   - algo: sac
   - curriculum: three_phase
   - _self_
+  - preset: paper     # budget preset (conf/preset/): paper | quick; applied after this file
 
 seed: 42                 # python, numpy, torch, envs and SB3
 resume: null             # a run dir to continue to the same total_timesteps

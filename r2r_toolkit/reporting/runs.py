@@ -1,0 +1,127 @@
+"""Find and load result folders: training runs (``r2r train``) and evaluations (``r2r eval``).
+
+A training run folder holds ``config.yaml``, ``learning_curve.csv`` and, once finished,
+``summary.json`` and ``final_scores.json``; an evaluation folder holds ``metrics.json`` and
+``run.json`` (and ``trajectories.npz``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Optional
+
+import numpy as np
+
+
+@dataclass
+class TrainingRun:
+    """One training run (one curriculum, one seed)."""
+
+    path: Path
+    curriculum: str
+    seed: int
+    total_timesteps: int
+    phase_ends: list[float]
+    curve: object  # pandas.DataFrame of learning_curve.csv
+    summary: Optional[dict] = None
+    scores: dict[str, dict] = field(default_factory=dict)  # case -> metric -> {mean, std, n}
+
+    @property
+    def finished(self) -> bool:
+        return self.summary is not None
+
+    def trajectories(self, case: str) -> Optional[Path]:
+        p = self.path / "final_eval" / case / "trajectories.npz"
+        return p if p.is_file() else None
+
+
+@dataclass
+class EvalRun:
+    """One ``r2r eval`` folder: a case scored for one or more controllers."""
+
+    path: Path
+    case: str
+    metrics: dict[str, dict]  # controller -> metric -> {mean, std}
+    paper: Optional[dict]
+
+    def trajectories(self) -> Optional[Path]:
+        p = self.path / "trajectories.npz"
+        return p if p.is_file() else None
+
+
+def _read_json(path: Path) -> Optional[dict]:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def load_training_run(path: Path) -> Optional[TrainingRun]:
+    """Load a training run folder, or ``None`` if ``path`` is not one."""
+    import pandas as pd
+    from omegaconf import OmegaConf
+
+    path = Path(path)
+    if not (path / "config.yaml").is_file() or not (path / "learning_curve.csv").is_file():
+        return None
+    cfg = OmegaConf.load(path / "config.yaml")
+    if "curriculum" not in cfg or "algo" not in cfg:
+        return None
+    curve = pd.read_csv(path / "learning_curve.csv")
+    summary = _read_json(path / "summary.json")
+    scores = {}
+    for case, res in (_read_json(path / "final_scores.json") or {}).items():
+        if isinstance(res, dict) and "summary" in res:
+            scores[case] = res["summary"]
+    ends = [float(ph["end"]) for ph in cfg.curriculum.phases]
+    return TrainingRun(path, str(cfg.curriculum.name), int(cfg.seed), int(cfg.algo.total_timesteps), ends, curve,
+                       summary, scores)
+
+
+def load_eval_run(path: Path) -> Optional[EvalRun]:
+    """Load an evaluation folder, or ``None`` if ``path`` is not one."""
+    path = Path(path)
+    metrics, run = _read_json(path / "metrics.json"), _read_json(path / "run.json")
+    if metrics is None or run is None:
+        return None
+    return EvalRun(path, str(run.get("case")), metrics, run.get("paper"))
+
+
+def discover(paths: Iterable[Path]) -> tuple[list[TrainingRun], list[EvalRun]]:
+    """Every training run and evaluation folder at or below ``paths`` (sorted, deduplicated).
+
+    The ``final_eval/<case>`` folders inside a training run are part of that run, not
+    separate evaluations.
+    """
+    train, evals, seen = [], [], set()
+    for root in paths:
+        root = Path(root)
+        if not root.exists():
+            raise FileNotFoundError(f"runs: {root} does not exist")
+        candidates = [root] + sorted(p.parent for p in root.rglob("config.yaml")) + sorted(
+            p.parent for p in root.rglob("metrics.json"))
+        for c in candidates:
+            c = c.resolve()
+            if c in seen:
+                continue
+            seen.add(c)
+            if c.parent.name == "final_eval" or c.parent.parent.name == "final_eval":
+                continue
+            tr = load_training_run(c)
+            if tr is not None:
+                train.append(tr)
+                continue
+            ev = load_eval_run(c)
+            if ev is not None:
+                evals.append(ev)
+    return train, evals
+
+
+def load_trajectories(path: Path, controller: str) -> dict[str, np.ndarray]:
+    """The arrays of one controller from a ``trajectories.npz`` (keys ``<controller>__<field>``)."""
+    with np.load(path) as z:
+        out = {k.split("__", 1)[1]: z[k] for k in z.files if k.startswith(f"{controller}__")}
+        out["dt"] = float(z["dt"])
+    return out
