@@ -9,6 +9,14 @@ median env steps/s per run, the ratio to SB3, and the implied hours per 500k-ste
 a 9-run ablation (SB3: 9 runs one after another; ours: the E-run batch, repeated 9/E times).
 
 Run: ``python benchmarks/fast_sac.py [--rounds 3 --steps 100 --batched-steps 30 --runs 9 --threads 1]``.
+
+``--mode learning`` instead trains SB3 SAC and ours on the same budget and seeds (vanilla
+distribution; SB3 one seed after another, ours all seeds in lockstep, fp32 and with ``--bf16``
+also bf16) and scores every ``--eval-freq`` steps on ``--episodes`` deterministic episodes
+drawn from a generator seeded ``seed + 100000`` (the same episodes for both). Printed: each
+curve, and per method the mean, spread and range over seeds of the final and best return.
+Run: ``python benchmarks/fast_sac.py --mode learning [--total 8000 --learning-starts 1000
+--net 64 64 --seeds 0 1 2 --bf16]``.
 """
 
 from __future__ import annotations
@@ -18,17 +26,24 @@ import json
 import statistics
 import time
 
+import numpy as np
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--steps", type=int, default=100, help="env steps per round, one-run configs")
-    ap.add_argument("--batched-steps", type=int, default=30, help="env steps per round, E-run configs")
-    ap.add_argument("--runs", type=int, default=9, help="E for the lockstep configs")
-    ap.add_argument("--warmup", type=int, default=1000, help="random steps before updates start")
-    ap.add_argument("--threads", type=int, default=1)
-    args = ap.parse_args()
 
+def _evaluate(act, line, rng, max_steps: int) -> float:
+    obs = line.reset(rng)
+    ret, alive = np.zeros(line.n_envs), np.ones(line.n_envs, bool)
+    for _ in range(max_steps):
+        res = line.step(np.clip(act(obs), -1.0, 1.0))
+        ret += np.where(alive, res.reward, 0.0)
+        alive &= ~(res.terminated | res.truncated)
+        obs = res.obs
+        if not alive.any():
+            break
+    return float(ret.mean())
+
+
+def speed(args) -> None:
+    """Env steps/s of SB3 and ours, interleaved."""
     import torch
 
     torch.set_num_threads(args.threads)
@@ -90,6 +105,89 @@ def main() -> None:
               f"{r['ratio_vs_sb3_per_run']:9.2f} {r['ratio_vs_sb3_total']:9.2f} {r['hours_per_500k_seed']:7.2f} "
               f"{r['hours_9_run_ablation']:8.2f}")
     print(json.dumps({"threads": args.threads, "rows": rows}))
+
+
+def learning(args) -> None:
+    """Learning curves of SB3 and ours on the same budget, seeds and evaluation episodes."""
+    import torch
+
+    torch.set_num_threads(args.threads)
+    from stable_baselines3 import SAC
+
+    from r2r_toolkit.envs.centralised import CentralisedR2REnv
+    from r2r_toolkit.plant import PlantParams
+    from r2r_toolkit.task import LineTask, ReferenceDistribution, TaskSpec
+    from r2r_toolkit.training.curriculum import Curriculum, Phase
+    from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
+    from r2r_toolkit.training.networks import orthogonal_init, policy_kwargs
+
+    ref, plant, spec = ReferenceDistribution(), PlantParams(), TaskSpec()
+    curves: dict[str, dict[int, list[float]]] = {}
+    times: dict[str, float] = {}
+
+    t0 = time.perf_counter()
+    curves["sb3"] = {}
+    for seed in args.seeds:
+        env = CentralisedR2REnv(reference=ref)
+        model = SAC("MlpPolicy", env, learning_rate=3e-4, gamma=0.99, tau=0.005, batch_size=256,
+                    learning_starts=args.learning_starts, ent_coef="auto", seed=seed, device="cpu", verbose=0,
+                    policy_kwargs=policy_kwargs(args.net, "elu"))
+        orthogonal_init(model.policy)
+        line = LineTask(plant, spec, ref, n_envs=args.episodes)
+        rng = np.random.default_rng(seed + 100_000)
+        curve = []
+        while model.num_timesteps < args.total:
+            model.learn(args.eval_freq, reset_num_timesteps=False)
+            curve.append(_evaluate(lambda o, m=model: m.predict(o, deterministic=True)[0], line, rng, spec.max_steps))
+        curves["sb3"][seed] = curve
+    times["sb3"] = time.perf_counter() - t0
+
+    cur = Curriculum("vanilla", (Phase(1.0, ref),))
+    sched = Schedule(total_timesteps=args.total, learning_starts=args.learning_starts, batch_size=256,
+                     eval_freq=args.eval_freq, n_eval_episodes=args.episodes, checkpoint_freq=0)
+    for bf16 in ([False, True] if args.bf16 else [False]):
+        key = "fast_bf16" if bf16 else "fast_fp32"
+        t0 = time.perf_counter()
+        tr = FastSACTrainer([RunSpec(s, cur) for s in args.seeds], plant, spec, schedule=sched, verbose=0,
+                            net_arch=tuple(args.net), bf16=bf16)
+        tr.train()
+        times[key] = time.perf_counter() - t0
+        curves[key] = {s: [r["eval_mean_reward"] for r in tr.curves[e]] for e, s in enumerate(args.seeds)}
+
+    steps = list(range(args.eval_freq, args.total + 1, args.eval_freq))
+    print(f"eval at steps {steps}; nets {args.net}; seeds {args.seeds}")
+    summary = {}
+    for key, per_seed in curves.items():
+        final = np.array([c[-1] for c in per_seed.values()])
+        best = np.array([max(c) for c in per_seed.values()])
+        summary[key] = {"final_mean": final.mean(), "final_std": final.std(), "final_min": final.min(),
+                        "final_max": final.max(), "best_mean": best.mean(), "best_std": best.std(),
+                        "wall_s": times[key], "curves": {str(s): c for s, c in per_seed.items()}}
+        for s, c in per_seed.items():
+            print(f"  {key:10s} seed {s}: " + " ".join(f"{x:9.3f}" for x in c))
+        print(f"{key:10s} final {final.mean():.3f} +- {final.std():.3f} [{final.min():.3f}, {final.max():.3f}]  "
+              f"best {best.mean():.3f} +- {best.std():.3f}  wall {times[key]:.0f} s")
+    print(json.dumps(summary))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mode", choices=("speed", "learning"), default="speed")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--steps", type=int, default=100, help="speed: env steps per round, one-run configs")
+    ap.add_argument("--batched-steps", type=int, default=30, help="speed: env steps per round, E-run configs")
+    ap.add_argument("--runs", type=int, default=9, help="speed: E for the lockstep configs")
+    ap.add_argument("--warmup", type=int, default=1000, help="speed: random steps before updates start")
+    ap.add_argument("--total", type=int, default=8000, help="learning: env steps per run")
+    ap.add_argument("--learning-starts", type=int, default=1000, help="learning: random warm-up steps")
+    ap.add_argument("--eval-freq", type=int, default=2000)
+    ap.add_argument("--episodes", type=int, default=5)
+    ap.add_argument("--net", type=int, nargs="+", default=[64, 64], help="learning: hidden widths")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--bf16", action="store_true", help="learning: also train ours with bf16 autocast")
+    args = ap.parse_args()
+    (speed if args.mode == "speed" else learning)(args)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,32 @@ from typing import Optional, Sequence
 import torch
 from torch.nn import functional as F
 
-ACTIVATIONS = {"elu": F.elu, "relu": F.relu, "tanh": torch.tanh}
+
+class _FastELU(torch.autograd.Function):
+    """ELU (alpha = 1) as ``max(x, exp(min(x, 0)) - 1)``: on CPU ``exp`` is several times
+    cheaper than the ``expm1`` of ``F.elu`` (equal to it within 1 ulp of 1 near 0); the
+    backward is ATen's own ``elu_backward`` on the saved output."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor) -> torch.Tensor:  # type: ignore[override]
+        y = torch.maximum(x, x.clamp(max=0.0).exp_().sub_(1.0))
+        ctx.save_for_backward(y)
+        return y
+
+    @staticmethod
+    def backward(ctx, g: torch.Tensor) -> torch.Tensor:  # type: ignore[override]
+        (y,) = ctx.saved_tensors
+        return torch.ops.aten.elu_backward(g, 1.0, 1.0, 1.0, True, y)
+
+
+def elu(x: torch.Tensor) -> torch.Tensor:
+    """ELU: the exp-based kernel in fp32, ``F.elu`` otherwise (bf16 gains nothing from it)."""
+    if x.dtype == torch.float32:
+        return _FastELU.apply(x)
+    return F.elu(x)
+
+
+ACTIVATIONS = {"elu": elu, "relu": F.relu, "tanh": torch.tanh}
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # SB3's clamp of the actor's log-std
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
