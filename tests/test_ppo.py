@@ -83,3 +83,97 @@ def test_bad_options(tmp_path):
     if not torch.cuda.is_available():
         with pytest.raises(PPOConfigError, match="CUDA"):
             train_ppo(_cfg("algo.device=cuda"), tmp_path)
+
+
+def _runner_from_run(cfg, run_dir, checkpoint):
+    """A fresh rsl-rl runner with the run's checkpoint loaded (as a user would resume it)."""
+    from r2r_toolkit.config import plant_from_cfg, task_from_cfg, to_plain
+    from r2r_toolkit.envs.rsl_rl_env import R2RVecEnv
+    from r2r_toolkit.training.ppo import _runner_class, rsl_rl_train_cfg
+
+    c = to_plain(cfg)
+    env = R2RVecEnv(num_envs=8, view=c["algo"]["view"], seed=11, plant=plant_from_cfg(c["plant"]),
+                    task=task_from_cfg(c["task"]))
+    runner = _runner_class()(env, rsl_rl_train_cfg(c["algo"], 1, str(run_dir / "unused.csv")), log_dir=None)
+    runner.load(str(run_dir / "checkpoints" / checkpoint))
+    return env, runner
+
+
+@pytest.mark.parametrize("view", ["centralised", "per_roller"])
+def test_export_equals_runner_inference_policy(tmp_path, view):
+    """policy.pt (what r2r eval runs) gives the runner's inference actions, normaliser included."""
+    cfg = _cfg(f"algo.view={view}", "algo.actor.obs_normalization=true", "algo.critic.obs_normalization=true",
+               "algo.eval_episodes=0")
+    train_ppo(cfg, tmp_path)
+    env, runner = _runner_from_run(cfg, tmp_path, "model_1.pt")
+    norm = runner.alg.get_policy().obs_normalizer
+    assert int(norm.count) > 0 and float(norm.mean.abs().max()) > 1e-3  # a non-trivial normaliser
+    policy = runner.get_inference_policy()
+    ctl = PPOPolicyController(env.task.params, env.task.spec, tmp_path)
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        obs = env.get_observations()
+        with torch.inference_mode():
+            ref = policy(obs).reshape(env.lines, env.n).clamp(-1.0, 1.0).numpy()
+        line_obs = env.task.observation().numpy()
+        ours = np.stack([ctl.act(o) for o in line_obs])
+        np.testing.assert_allclose(ours, ref, rtol=1e-5, atol=1e-6)
+        env.step(0.3 * torch.randn(env.num_envs, env.num_actions, generator=gen))
+
+
+def test_torch_env_score_equals_numpy_eval(tmp_path):
+    """The exported policy scores the same on the batched torch line and through evaluation.rollout."""
+    from r2r_toolkit.envs.factory import NOMINAL_REFERENCE, reference_from_dict
+    from r2r_toolkit.evaluation.rollout import rollout
+    from r2r_toolkit.training.ppo import torch_score
+
+    train_ppo(_cfg("algo.eval_episodes=0"), tmp_path)
+    env = CentralisedR2REnv(reference=NOMINAL_REFERENCE, max_steps=80)
+    plant, spec = env.line.params, env.line.spec
+    ctl = PPOPolicyController(plant, spec, tmp_path)
+    step = reference_from_dict({"tension": 30.0, "v0": 0.01, "steps": [
+        {"time": 0.0, "section": 2, "value": 20.0, "target": "tension"},
+        {"time": 0.5, "section": 2, "value": 40.0, "target": "tension"}]})
+    for ref in (NOMINAL_REFERENCE, step):
+        env.set_reference(ref)
+        tr = rollout(env, ctl, 3, 2024)
+        ours = torch_score(ctl.policy, plant, spec, ref, 3, 2024)
+        np.testing.assert_allclose(ours, np.nansum(tr.reward, axis=1), rtol=1e-6, atol=1e-9)
+
+
+def test_eval_curve_does_not_change_training(tmp_path):
+    train_ppo(_cfg("algo.eval_interval=0", "algo.eval_episodes=1"), tmp_path / "a")
+    s = train_ppo(_cfg("algo.eval_interval=1", "algo.eval_episodes=1"), tmp_path / "b")
+    ca, cb = (torch.load(tmp_path / r / "checkpoints" / "model_1.pt", weights_only=False)["actor_state_dict"]
+              for r in ("a", "b"))
+    assert all(torch.equal(ca[k], cb[k]) for k in ca)
+    curve = pd.read_csv(tmp_path / "b" / "eval_curve.csv")
+    assert list(curve["iteration"]) == [1, 2] and list(curve["env_steps"]) == [256, 512]
+    assert (curve["wall_s"].diff().dropna() > 0).all()
+    # the last row scores the exported policy: the same number as the final evaluation
+    assert curve["score"].iloc[-1] == pytest.approx(s["eval"]["ppo_mean_episode_reward"], rel=1e-6)
+    assert not (tmp_path / "a" / "eval_curve.csv").exists()
+
+
+def test_r2r_eval_controller_ppo(tmp_path):
+    """`r2r eval controller=ppo checkpoint=<run dir>` scores the export; no checkpoint: exit 2."""
+    import os
+    import subprocess
+    import sys
+
+    train_ppo(_cfg("algo.eval_episodes=0"), tmp_path / "run")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    env.pop("R2R_DEBUG", None)
+    base = [sys.executable, "-m", "r2r_cli.main", "eval", "case=nominal", "controller=ppo", "case.n_episodes=2",
+            "task.max_steps=60", "figures=false"]
+    res = subprocess.run([*base, f"checkpoint={tmp_path / 'run'}", f"hydra.run.dir={tmp_path / 'ev'}"],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 0, res.stderr
+    metrics = json.loads((tmp_path / "ev" / "metrics.json").read_text())
+    assert set(metrics) == {"ppo"} and np.isfinite(metrics["ppo"]["episode_reward"]["mean"])
+    res = subprocess.run([*base, f"hydra.run.dir={tmp_path / 'ev2'}"], capture_output=True, text=True, env=env,
+                         timeout=300)
+    assert res.returncode == 2 and "checkpoint" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    res = subprocess.run([*base, f"checkpoint={tmp_path / 'nothing'}", f"hydra.run.dir={tmp_path / 'ev3'}"],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 2 and "checkpoint" in res.stderr

@@ -178,20 +178,32 @@ class PPOPolicyController(Controller):
     ----------
     plant, spec
         As for every :class:`Controller`.
-    path : str or Path
-        A run folder or its ``policy.pt``; ``policy.json`` beside it names the view. A
+    checkpoint : str or Path
+        A PPO run folder or its ``policy.pt``; ``policy.json`` beside it names the view. A
         per-roller policy applies one shared network to each roller's local observation, so it
-        runs on a line of any length.
+        runs on a line of any length. ``conf/controller/ppo.yaml`` passes ``${checkpoint}``:
+        ``r2r eval controller=ppo checkpoint=<run dir>``.
+
+    Notes
+    -----
+    The export is rsl-rl's ``as_jit()`` of the actor: its empirical observation normaliser
+    (when ``obs_normalization`` is on) followed by the MLP and the Gaussian mean, so the action
+    is exactly the runner's inference policy (``tests/test_ppo.py`` checks this), clipped to
+    [-1, 1] as the env clips.
     """
 
     name = "ppo"
 
-    def __init__(self, plant: PlantParams, spec: TaskSpec, path: PathLike) -> None:
+    def __init__(self, plant: PlantParams, spec: TaskSpec, checkpoint: Optional[PathLike] = None) -> None:
         super().__init__(plant, spec)
-        p = Path(path)
+        if checkpoint is None or str(checkpoint) in ("", "None", "null"):
+            raise ValueError("checkpoint=None: give checkpoint=<PPO run dir or its policy.pt>")
+        p = Path(str(checkpoint)).expanduser()
         p = p / POLICY_FILE if p.is_dir() else p
         if not p.is_file():
-            raise FileNotFoundError(f"policy={str(p)!r}: no such file (train with algo=ppo first)")
+            raise FileNotFoundError(f"checkpoint={str(p)!r}: no such file (train with algo=ppo first)")
+        if not p.with_name(POLICY_META).is_file():
+            raise FileNotFoundError(f"checkpoint={str(p)!r}: no {POLICY_META} beside it (not a PPO export)")
         self.meta = json.loads(p.with_name(POLICY_META).read_text())
         self.view = self.meta["view"]
         if self.view == "centralised" and self.meta["n_sections"] != self.n:
@@ -232,6 +244,52 @@ def nominal_score(controller: Controller, plant: PlantParams, spec: TaskSpec, re
     return float(np.nanmean(np.nansum(tr.reward, axis=1)))
 
 
+def torch_score(policy: Any, plant: PlantParams, spec: TaskSpec, reference: Any, n_episodes: int = 10,
+                seed: int = 2024, view: str = "centralised") -> np.ndarray:
+    """Episode rewards of a deterministic policy on the batched torch line, same episodes as :func:`nominal_score`.
+
+    Episode e is drawn from the generator that ``CentralisedR2REnv.reset(seed=episode_seed(seed, e))``
+    uses, so the references, noise and start state are those of the numpy evaluation; all
+    episodes then run as one batch (float64 state, as the numpy core).
+
+    Parameters
+    ----------
+    policy : callable
+        Maps observations (E, obs_dim) float32 to actions (E, num_actions): the TorchScript
+        export or ``runner.get_inference_policy()``'s model applied to the ``policy`` group.
+    view : {"centralised", "per_roller"}
+        Which observation the policy takes.
+
+    Returns
+    -------
+    ndarray (n_episodes,)
+        Sum of the line reward over each episode (until termination or the time limit).
+    """
+    from gymnasium.utils import seeding
+
+    from r2r_toolkit.envs.torch_line import TorchLineTask, torch_local_observation
+    from r2r_toolkit.evaluation.rollout import episode_seed
+
+    E, n = int(n_episodes), plant.n_sections
+    task = TorchLineTask(plant, spec, reference, E, dtype=torch.float64)
+    for e in range(E):
+        mask = np.zeros(E, dtype=bool)
+        mask[e] = True
+        task.reset(seeding.np_random(episode_seed(seed, e))[0], mask)
+    obs = task.observation()
+    total = torch.zeros(E, dtype=torch.float64)
+    alive = torch.ones(E, dtype=torch.bool)
+    with torch.inference_mode():
+        for _ in range(spec.max_steps):
+            x = torch_local_observation(obs, n).reshape(E * n, -1) if view == "per_roller" else obs
+            a = policy(x).reshape(E, n).to(torch.float64).clamp(-1.0, 1.0)
+            res = task.step(torch.where(alive[:, None], a, torch.zeros_like(a)))
+            total += torch.where(alive, res.reward, torch.zeros_like(res.reward))
+            alive &= ~res.terminated
+            obs = res.obs
+    return total.numpy()
+
+
 # ------------------------------------------------------------------------------ training
 def _phases(cfg: Any, spec: TaskSpec) -> list:
     if "curriculum" not in cfg or cfg["curriculum"] is None:
@@ -254,6 +312,54 @@ def _scale_actor_output(runner: Any, gain: float) -> None:
     with torch.no_grad():
         linear.weight[:n].mul_(gain)
         linear.bias[:n].zero_()
+
+
+class _EvalTracker:
+    """Scores the deterministic policy on the evaluation case every ``every`` PPO updates.
+
+    It wraps ``runner.alg.update``: after update i (1-based) with ``i % every == 0`` or
+    ``i == iters`` the current actor (normaliser included, through ``as_jit()``) plays the
+    case's seeded episodes on the batched torch line (:func:`torch_score`, the same episodes as
+    ``r2r eval``). No torch random numbers are drawn, so a run with and without the tracker
+    trains identically. Rows: iteration (1-based updates done), env_steps, wall_s (training
+    wall time so far, the scoring itself excluded) and score (mean episode reward).
+    """
+
+    def __init__(self, runner: Any, env: Any, plant: PlantParams, spec: TaskSpec, reference: Any,
+                 n_episodes: int, seed: int, every: int, iters: int, t0: float) -> None:
+        self.rows: list[dict] = []
+        self.eval_time = 0.0
+        if every <= 0 or n_episodes <= 0:
+            return
+        update, steps = runner.alg.update, int(runner.cfg["num_steps_per_env"]) * env.lines
+        done = [0]
+
+        def tracked_update(*args: Any, **kwargs: Any) -> Any:
+            result = update(*args, **kwargs)
+            done[0] += 1
+            if done[0] % every == 0 or done[0] == iters:
+                t = time.perf_counter()
+                pol = runner.alg.get_policy().as_jit().to("cpu").eval()
+                scores = torch_score(pol, plant, spec, reference, n_episodes, seed, env.view)
+                self.rows.append({"iteration": done[0], "env_steps": done[0] * steps,
+                                  "wall_s": t - t0 - self.eval_time, "score": float(np.mean(scores))})
+                self.eval_time += time.perf_counter() - t
+            return result
+
+        runner.alg.update = tracked_update
+
+    def first_above(self, threshold: float) -> Optional[dict]:
+        """The first row whose score exceeds ``threshold`` (None if none does)."""
+        return next((r for r in self.rows if r["score"] > threshold), None)
+
+    def write(self, path: Path) -> None:
+        if not self.rows:
+            return
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(self.rows[0]))
+        w.writeheader()
+        w.writerows(self.rows)
+        _atomic_write(path, buf.getvalue().encode())
 
 
 def validate_ppo(cfg: Any) -> None:
@@ -304,32 +410,39 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
                     curriculum=_phases(cfg, spec) or None, total_steps=iters * steps,
                     plant=plant, task=spec)
     train_cfg = rsl_rl_train_cfg(algo, steps * env.lines, str(run_dir / "learning_curve.csv"))
+    case = cfg.get("case") or {}
+    ref = reference_from_dict(case["reference"]) if case.get("reference") else NOMINAL_REFERENCE
+    cseed = int(case.get("seed", 2024))
+    n_eval = int(algo.get("eval_episodes", 10))
     t0 = time.perf_counter()
     out = contextlib.nullcontext() if algo.get("verbose", False) else contextlib.redirect_stdout(io.StringIO())
     with out:
         runner = _runner_class()(env, train_cfg, log_dir=str(run_dir / "checkpoints"), device=str(algo["device"]))
         _scale_actor_output(runner, float(algo["actor"].get("output_gain", 1.0)))
+        tracker = _EvalTracker(runner, env, plant, spec, ref, n_eval, cseed, int(algo.get("eval_interval", 0)),
+                               iters, t0)
         runner.learn(iters, init_at_random_ep_len=bool(algo.get("init_at_random_ep_len", True)))
-    wall = time.perf_counter() - t0
+    wall = time.perf_counter() - t0 - tracker.eval_time
     export_policy(runner, env, run_dir)
+    tracker.write(run_dir / "eval_curve.csv")
     summary: dict[str, Any] = {
         "algo": "ppo", "view": env.view, "seed": seed, "num_envs": env.lines, "iterations": iters,
         "env_steps": iters * steps * env.lines, "wall_time_s": wall,
         "env_steps_per_s": iters * steps * env.lines / wall, "device": str(algo["device"]),
         "torch_threads": torch.get_num_threads(),
     }
-    n_eval = int(algo.get("eval_episodes", 10))
     if n_eval > 0:
-        case = cfg.get("case") or {}
-        ref = reference_from_dict(case["reference"]) if case.get("reference") else NOMINAL_REFERENCE
-        cseed = int(case.get("seed", 2024))
         pol = PPOPolicyController(plant, spec, run_dir)
+        ff = nominal_score(FeedforwardController(plant, spec), plant, spec, ref, n_eval, cseed)
         summary["eval"] = {
             "case": case.get("name", "nominal"), "n_episodes": n_eval, "seed": cseed,
             "ppo_mean_episode_reward": nominal_score(pol, plant, spec, ref, n_eval, cseed),
-            "feedforward_mean_episode_reward": nominal_score(FeedforwardController(plant, spec), plant,
-                                                             spec, ref, n_eval, cseed),
+            "feedforward_mean_episode_reward": ff,
         }
+        if tracker.rows:
+            summary["eval"]["first_beats_feedforward"] = tracker.first_above(ff)
+            best = max(tracker.rows, key=lambda r: r["score"])
+            summary["eval"]["best_during_training"] = best
     summary["config"] = cfg
     _atomic_write(run_dir / "summary.json", json.dumps(summary, indent=2, default=str).encode())
     return summary

@@ -1,0 +1,5 @@
+# A trained rsl-rl PPO policy (TorchScript export, deterministic mean):
+#   r2r eval controller=ppo checkpoint=<PPO run dir | its policy.pt>
+_target_: r2r_toolkit.training.ppo.PPOPolicyController
+_partial_: true
+checkpoint: ${checkpoint}
