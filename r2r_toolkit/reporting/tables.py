@@ -188,7 +188,7 @@ def ablation_table(runs: Sequence[TrainingRun], paper: Optional[dict] = None, bo
     groups = group_by_curriculum([r for r in runs if r.scores])
     metrics = [f"nominal:{m}" for m in TABLE4_NOMINAL] + [f"step:{m}" for m in TABLE4_STEP]
     cols: list[str] = []
-    t = Table("Ablation: effect of the training strategy on SAC", metrics, cols)
+    t = Table("Table 4: ablation, effect of the training strategy on SAC", metrics, cols)
     for cur, rs in groups.items():
         col = f"{CURRICULUM_LABELS.get(cur, cur)} (ours, {len(rs)} seed{'s' if len(rs) > 1 else ''})"
         cols.append(col)
