@@ -147,3 +147,33 @@ def test_tiny_training_beats_random_and_writes_artefacts(tmp_path):
         ret += np.where(alive, res.reward, 0.0)
         alive &= ~(res.terminated | res.truncated)
     assert summ["best_eval_mean_reward"] > ret.mean() + 0.5, (summ, ret.mean())
+
+
+def test_config_runs_are_seeds_times_curricula_and_bad_values_refused():
+    from r2r_toolkit.config import ConfigError, compose
+    from r2r_toolkit.training.fast_sac.run import runs_from_cfg, validate_fast_sac
+
+    cfg = compose("train", ["algo=fast_sac", "algo.seeds=[1,2]", "algo.curricula=[vanilla,three_phase]"])
+    validate_fast_sac(cfg)
+    runs = runs_from_cfg(cfg)
+    assert [r.name for r in runs] == ["vanilla_s1", "vanilla_s2", "three_phase_s1", "three_phase_s2"]
+    assert len(runs[2].curriculum.phases) == 3
+    for bad, field in ((["algo.tau=0"], "algo.tau"), (["algo.curricula=[nope]"], "algo.curricula"),
+                       (["algo.optimizer_impl=magic"], "algo.optimizer_impl")):
+        with pytest.raises(ConfigError, match=field):
+            validate_fast_sac(compose("train", ["algo=fast_sac", *bad]))
+
+
+def test_bf16_update_close_to_fp32():
+    torch.set_num_threads(1)
+    obs, act, nxt, done, rew = _batch(22, 3)
+    t = torch.as_tensor
+    args = (t(obs)[None], t(act)[None], t(rew[:, 0])[None], t(nxt)[None], t(done[:, 0])[None],
+            torch.randn(2, 1, 256, 3, generator=torch.Generator().manual_seed(0)))
+    out = {}
+    for bf16 in (False, True):
+        sac = BatchedSAC(1, SACHyper(obs_dim=22, act_dim=3, bf16=bf16))
+        out[bf16] = sac.update(*args)
+    for key in ("critic_loss", "actor_loss", "ent_coef_loss"):
+        assert out[True][key].item() == pytest.approx(out[False][key].item(), rel=0.03, abs=1e-3), key
+    assert out[True]["critic_loss"].item() != out[False]["critic_loss"].item()  # bf16 really ran
