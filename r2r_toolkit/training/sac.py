@@ -192,6 +192,13 @@ def train(cfg: Any, run_dir: Optional[str] = None) -> dict[str, Any]:
         model = SAC.load(ckpt / "model.zip", env=env, device=str(cfg.algo.device))
         load_replay_buffer(model.replay_buffer, ckpt / "replay_buffer.npz")
         record = RunRecord.from_state(resume_state["record"])
+        best = out / "best_model.json"
+        if best.is_file():  # a best model saved after the checkpoint stays the one to beat
+            import json
+
+            b = json.loads(best.read_text())
+            if float(b["eval_mean_reward"]) > record.best_mean_reward:
+                record.best_mean_reward, record.best_timesteps = float(b["eval_mean_reward"]), int(b["timesteps"])
         print(f"[resume] {out} from step {model.num_timesteps} of {total}", flush=True)
     else:
         model = build_model(cfg, env, seed)
