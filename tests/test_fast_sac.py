@@ -117,6 +117,12 @@ def test_same_seed_same_numbers_and_resume(tmp_path):
     import shutil
     shutil.rmtree(tmp_path / "a" / "checkpoints" / "step_600")
     (tmp_path / "a" / "checkpoints" / "latest.json").write_text('{"step": 300, "folder": "step_300"}')
+    # the numpy export computes the deterministic action of the trained actor
+    from r2r_toolkit.training.export import NumpyActor
+
+    obs = np.random.default_rng(1).normal(size=(4, a.obs_dim)).astype(np.float32)
+    np.testing.assert_allclose(NumpyActor.load(tmp_path / "a" / "two_phase_s3" / "last_actor.npz")(obs),
+                               a.sac.act(torch.from_numpy(obs)[None])[0].numpy(), rtol=1e-5, atol=1e-6)
     c = _trainer([3], out=tmp_path / "a")
     assert c.resume() and c.t == 300
     c.train()

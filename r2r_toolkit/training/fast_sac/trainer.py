@@ -12,7 +12,8 @@ Folder layout::
 
     <run dir>/config.json, summary.json
     <run dir>/checkpoints/step_<t>/state.pt, checkpoints/latest.json
-    <run dir>/<run name>/curve.csv, best_model.pt, last_model.pt, summary.json
+    <run dir>/<run name>/curve.csv, best_model.pt, last_model.pt, summary.json,
+                         best_actor.npz, last_actor.npz (numpy export, see save_numpy_actor)
 """
 
 from __future__ import annotations
@@ -87,6 +88,23 @@ def save_actor(path: Path, sac: BatchedSAC, run: int, extra: Optional[dict] = No
                "layers": sac.run_actor(run), **(extra or {})}
     buf = io.BytesIO()
     torch.save(payload, buf)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def save_numpy_actor(path: Path, sac: BatchedSAC, run: int) -> Path:
+    """Atomically write run ``run``'s deterministic actor in the ``actor.npz`` format of
+    :class:`r2r_toolkit.training.export.NumpyActor` (``W_i`` (in, out), ``b_i``, ``n_layers``,
+    ``activation``; the last layer is the mean head only)."""
+    hp = sac.hp
+    layers = sac.run_actor(run)
+    names = {"elu": "ELU", "relu": "ReLU", "tanh": "Tanh"}
+    arrays = {"activation": np.asarray(names[hp.activation]), "n_layers": np.asarray(len(layers))}
+    for i, (w, b) in enumerate(layers):
+        if i == len(layers) - 1:
+            w, b = w[:, :hp.act_dim], b[:hp.act_dim]
+        arrays[f"W{i}"], arrays[f"b{i}"] = w.numpy().astype(np.float32), b.numpy().astype(np.float32)
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
     return atomic_write_bytes(path, buf.getvalue())
 
 
@@ -235,6 +253,7 @@ class FastSACTrainer:
                 write_curve(d / "curve.csv", self.curves[e])
                 if better:
                     save_actor(d / "best_model.pt", self.sac, e, {"timesteps": self.t, "eval_mean_reward": float(mean[e])})
+                    save_numpy_actor(d / "best_actor.npz", self.sac, e)
         if self.verbose:
             print(f"[fast_sac] step {self.t}: eval " + ", ".join(f"{m:.3f}" for m in mean), flush=True)
 
@@ -307,6 +326,7 @@ class FastSACTrainer:
             summaries.append(summ)
             if self.out is not None:
                 save_actor(self._run_dir(e) / "last_model.pt", self.sac, e, {"timesteps": self.t})
+                save_numpy_actor(self._run_dir(e) / "last_actor.npz", self.sac, e)
                 atomic_write_json(self._run_dir(e) / "summary.json", summ)
         if self.out is not None:
             atomic_write_json(self.out / "summary.json", {"runs": summaries, "columns": list(CURVE_COLUMNS)})
