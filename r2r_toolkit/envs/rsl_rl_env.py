@@ -97,6 +97,9 @@ class R2RVecEnv(VecEnv):
         }
         self._ep_return = torch.zeros(self.lines, dtype=torch.float64, device=self.device)
         self._ep_success = torch.zeros(self.lines, dtype=torch.float64, device=self.device)
+        # steps this env took in its current episode: differs from task.k for the first episodes
+        # after the runner's init_at_random_ep_len moved k forward
+        self._ep_steps = torch.zeros(self.lines, dtype=torch.float64, device=self.device)
         self._obs = self.task.reset(self.rng)
 
     # ------------------------------------------------------------------ VecEnv contract
@@ -134,15 +137,17 @@ class R2RVecEnv(VecEnv):
         done = res.terminated | res.truncated
         self._ep_return += res.reward.to(torch.float64)
         self._ep_success += res.terms.success.all(-1).to(torch.float64)
+        self._ep_steps += 1.0
         log: dict[str, Any] = {"/curriculum/phase": float(self.phase)}
         if bool(done.any()):
-            lengths = self.task.k[done].to(torch.float64)
+            lengths = self._ep_steps[done]
             log["/episode/line_reward"] = self._ep_return[done].mean()
             log["/episode/length"] = lengths.mean()
             log["/episode/success_fraction"] = (self._ep_success[done] / lengths).mean()
             log["/episode/terminated"] = res.terminated[done].to(torch.float64).mean()
             self._ep_return[done] = 0.0
             self._ep_success[done] = 0.0
+            self._ep_steps[done] = 0.0
             self._obs = self.task.reset(self.rng, done)
         else:
             self._obs = res.obs

@@ -322,11 +322,13 @@ class _EvalTracker:
     case's seeded episodes on the batched torch line (:func:`torch_score`, the same episodes as
     ``r2r eval``). No torch random numbers are drawn, so a run with and without the tracker
     trains identically. Rows: iteration (1-based updates done), env_steps, wall_s (training
-    wall time so far, the scoring itself excluded) and score (mean episode reward).
+    wall time so far, the scoring itself excluded) and score (mean episode reward); the CSV
+    (``eval_curve.csv``) is rewritten after each scoring.
     """
 
     def __init__(self, runner: Any, env: Any, plant: PlantParams, spec: TaskSpec, reference: Any,
-                 n_episodes: int, seed: int, every: int, iters: int, t0: float) -> None:
+                 n_episodes: int, seed: int, every: int, iters: int, t0: float,
+                 path: Optional[Path] = None) -> None:
         self.rows: list[dict] = []
         self.eval_time = 0.0
         if every <= 0 or n_episodes <= 0:
@@ -344,6 +346,8 @@ class _EvalTracker:
                 self.rows.append({"iteration": done[0], "env_steps": done[0] * steps,
                                   "wall_s": t - t0 - self.eval_time, "score": float(np.mean(scores))})
                 self.eval_time += time.perf_counter() - t
+                if path is not None:
+                    self.write(path)
             return result
 
         runner.alg.update = tracked_update
@@ -420,11 +424,10 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
         runner = _runner_class()(env, train_cfg, log_dir=str(run_dir / "checkpoints"), device=str(algo["device"]))
         _scale_actor_output(runner, float(algo["actor"].get("output_gain", 1.0)))
         tracker = _EvalTracker(runner, env, plant, spec, ref, n_eval, cseed, int(algo.get("eval_interval", 0)),
-                               iters, t0)
+                               iters, t0, run_dir / "eval_curve.csv")
         runner.learn(iters, init_at_random_ep_len=bool(algo.get("init_at_random_ep_len", True)))
     wall = time.perf_counter() - t0 - tracker.eval_time
     export_policy(runner, env, run_dir)
-    tracker.write(run_dir / "eval_curve.csv")
     summary: dict[str, Any] = {
         "algo": "ppo", "view": env.view, "seed": seed, "num_envs": env.lines, "iterations": iters,
         "env_steps": iters * steps * env.lines, "wall_time_s": wall,
