@@ -85,6 +85,19 @@ def test_checkpoint_loads_in_learned_controller(tiny_run):
         SB3PolicyController(plant, task, checkpoint=str(out / "missing"))
 
 
+def test_r2r_eval_scores_a_run_dir(tiny_run, tmp_path):
+    out, _ = tiny_run
+    res = subprocess.run([sys.executable, "-m", "r2r_cli.main", "eval", "controller=sac", f"checkpoint={out}",
+                          "case=nominal", "case.n_episodes=1", "figures=false", f"hydra.run.dir={tmp_path}"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert np.isfinite(metrics["sac"]["tension_mae"]["mean"])
+    bad = subprocess.run([sys.executable, "-m", "r2r_cli.main", "eval", "controller=sac",
+                          f"checkpoint={tmp_path / 'missing'}"], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
 def test_export_matches_sb3_predict(tiny_run):
     from r2r_toolkit.training.export import NumpyActor, export_policy, onnx_available
 
