@@ -150,8 +150,12 @@ def test_eval_curve_does_not_change_training(tmp_path):
     curve = pd.read_csv(tmp_path / "b" / "eval_curve.csv")
     assert list(curve["iteration"]) == [1, 2] and list(curve["env_steps"]) == [256, 512]
     assert (curve["wall_s"].diff().dropna() > 0).all()
-    # the last row scores the exported policy: the same number as the final evaluation
-    assert curve["score"].iloc[-1] == pytest.approx(s["eval"]["ppo_mean_episode_reward"], rel=1e-6)
+    # policy.pt is the row with the best validation score; its test score is the final evaluation's
+    meta = json.loads((tmp_path / "b" / "policy.json").read_text())
+    best = curve.loc[curve["validation_score"].idxmax()]
+    assert meta["iteration"] == best["iteration"] and meta["validation_score"] == pytest.approx(best["validation_score"])
+    assert best["score"] == pytest.approx(s["eval"]["ppo_mean_episode_reward"], rel=1e-6)
+    assert (tmp_path / "b" / "policy_last.pt").is_file()
     assert not (tmp_path / "a" / "eval_curve.csv").exists()
 
 

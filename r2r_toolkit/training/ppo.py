@@ -9,7 +9,12 @@ training progress, runs rsl-rl's ``OnPolicyRunner``, and leaves in the run folde
                            reward, losses, action std, curriculum phase, steps/s
 ``checkpoints/model_*.pt`` rsl-rl checkpoints (actor, critic, optimiser), written atomically
 ``policy.pt``/``.json``    the deterministic actor as TorchScript plus its metadata, loaded by
-                           :class:`PPOPolicyController` (a :class:`Controller`, for ``r2r eval``)
+                           :class:`PPOPolicyController` (a :class:`Controller`, for ``r2r eval``):
+                           with ``algo.keep_best`` the scoring with the best validation score
+                           (case episodes on other seeds), else the last; ``policy_last.pt``
+                           is always the last
+``eval_curve.csv``         with ``algo.eval_interval`` > 0: the deterministic policy's score on
+                           the case (test and validation seeds) against env steps and wall time
 ``summary.json``           config, wall time, and the nominal-case score of the policy against
                            feed-forward only (same seeds)
 =========================  =================================================================
@@ -38,6 +43,7 @@ from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import TaskSpec, local_observation
 
 PathLike = Union[str, Path]
+VALIDATION_SEED_OFFSET = 100000  # seeds of the episodes that choose the kept policy (not the test ones)
 POLICY_FILE, POLICY_META = "policy.pt", "policy.json"
 ALGO_KEYS = ("learning_rate", "num_learning_epochs", "num_mini_batches", "clip_param", "gamma", "lam",
              "value_loss_coef", "entropy_coef", "max_grad_norm", "use_clipped_value_loss", "schedule",
@@ -219,17 +225,25 @@ class PPOPolicyController(Controller):
         return np.clip(a.astype(np.float64), -1.0, 1.0)
 
 
-def export_policy(runner: Any, env: Any, run_dir: PathLike) -> Path:
-    """Write the deterministic actor (TorchScript) and ``policy.json`` into ``run_dir``."""
+def export_policy(runner: Any, env: Any, run_dir: PathLike, model: Any = None, name: str = POLICY_FILE,
+                  extra: Optional[dict] = None) -> Path:
+    """Write the deterministic actor (TorchScript) and ``policy.json`` into ``run_dir``.
+
+    ``model`` is an ``as_jit()`` copy of the actor (default: the runner's current actor);
+    ``name`` the file (``policy.pt`` is what :class:`PPOPolicyController` loads); ``extra``
+    goes into ``policy.json`` (written only with ``policy.pt``).
+    """
     run_dir = Path(run_dir)
-    model = runner.alg.get_policy().as_jit().to("cpu").eval()
+    model = (model if model is not None else runner.alg.get_policy().as_jit()).to("cpu").eval()
     buf = io.BytesIO()
     torch.jit.save(torch.jit.script(model), buf)
-    _atomic_write(run_dir / POLICY_FILE, buf.getvalue())
-    meta = {"view": env.view, "n_sections": env.n, "obs_dim": int(env.get_observations()["policy"].shape[-1]),
-            "format": "torchscript", "source": "rsl_rl PPO"}
-    _atomic_write(run_dir / POLICY_META, json.dumps(meta, indent=2).encode())
-    return run_dir / POLICY_FILE
+    _atomic_write(run_dir / name, buf.getvalue())
+    if name == POLICY_FILE:
+        meta = {"view": env.view, "n_sections": env.n,
+                "obs_dim": int(env.get_observations()["policy"].shape[-1]),
+                "format": "torchscript", "source": "rsl_rl PPO", **(extra or {})}
+        _atomic_write(run_dir / POLICY_META, json.dumps(meta, indent=2).encode())
+    return run_dir / name
 
 
 # ------------------------------------------------------------------------------ scoring
@@ -322,7 +336,10 @@ class _EvalTracker:
     case's seeded episodes on the batched torch line (:func:`torch_score`, the same episodes as
     ``r2r eval``). No torch random numbers are drawn, so a run with and without the tracker
     trains identically. Rows: iteration (1-based updates done), env_steps, wall_s (training
-    wall time so far, the scoring itself excluded) and score (mean episode reward); the CSV
+    wall time so far, the scoring itself excluded), score (mean episode reward on the case's
+    own seeds, the ``r2r eval`` episodes) and validation_score (the same case on seeds
+    ``seed + VALIDATION_SEED_OFFSET``: other noise, used to pick the best policy, so the
+    choice never looks at the test episodes); the CSV
     (``eval_curve.csv``) is rewritten after each scoring.
     """
 
@@ -331,6 +348,7 @@ class _EvalTracker:
                  path: Optional[Path] = None) -> None:
         self.rows: list[dict] = []
         self.eval_time = 0.0
+        self.best: Optional[tuple] = None  # (validation score, iteration, as_jit() actor)
         if every <= 0 or n_episodes <= 0:
             return
         update, steps = runner.alg.update, int(runner.cfg["num_steps_per_env"]) * env.lines
@@ -342,9 +360,13 @@ class _EvalTracker:
             if done[0] % every == 0 or done[0] == iters:
                 t = time.perf_counter()
                 pol = runner.alg.get_policy().as_jit().to("cpu").eval()
-                scores = torch_score(pol, plant, spec, reference, n_episodes, seed, env.view)
+                score = float(np.mean(torch_score(pol, plant, spec, reference, n_episodes, seed, env.view)))
+                val = float(np.mean(torch_score(pol, plant, spec, reference, n_episodes, seed + VALIDATION_SEED_OFFSET,
+                                                env.view)))
                 self.rows.append({"iteration": done[0], "env_steps": done[0] * steps,
-                                  "wall_s": t - t0 - self.eval_time, "score": float(np.mean(scores))})
+                                  "wall_s": t - t0 - self.eval_time, "score": score, "validation_score": val})
+                if self.best is None or val > self.best[0]:
+                    self.best = (val, done[0], pol)
                 self.eval_time += time.perf_counter() - t
                 if path is not None:
                     self.write(path)
@@ -427,7 +449,13 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
                                iters, t0, run_dir / "eval_curve.csv")
         runner.learn(iters, init_at_random_ep_len=bool(algo.get("init_at_random_ep_len", True)))
     wall = time.perf_counter() - t0 - tracker.eval_time
-    export_policy(runner, env, run_dir)
+    keep_best = bool(algo.get("keep_best", True)) and tracker.best is not None
+    export_policy(runner, env, run_dir, name="policy_last.pt")
+    if keep_best:
+        val, it, model = tracker.best
+        export_policy(runner, env, run_dir, model, extra={"iteration": it, "validation_score": val})
+    else:
+        export_policy(runner, env, run_dir, extra={"iteration": iters})
     summary: dict[str, Any] = {
         "algo": "ppo", "view": env.view, "seed": seed, "num_envs": env.lines, "iterations": iters,
         "env_steps": iters * steps * env.lines, "wall_time_s": wall,
