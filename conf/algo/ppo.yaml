@@ -20,15 +20,15 @@ verbose: false             # print rsl-rl's per-iteration report
 actor:
   hidden_dims: [128, 128]
   activation: elu
-  obs_normalization: true
-  init_std: 0.1            # initial Gaussian std of the normalised action
+  obs_normalization: true  # needed: tension errors are ~1e-3 of the raw obs scale
+  init_std: 0.02           # initial Gaussian std of the normalised action (0.1/0.05 drown the signal)
   output_gain: 0.01        # scale of the initial mean head (0.01: starts at feed-forward only)
 critic:
   hidden_dims: [128, 128]
   activation: elu
   obs_normalization: true
 algorithm:                 # rsl_rl.algorithms.PPO arguments
-  learning_rate: 3.0e-4
+  learning_rate: 1.0e-4   # 3e-5 learns slower and no better; 3e-4 drifts off feed-forward
   num_learning_epochs: 5
   num_mini_batches: 4
   clip_param: 0.2
@@ -38,5 +38,5 @@ algorithm:                 # rsl_rl.algorithms.PPO arguments
   entropy_coef: 0.0
   max_grad_norm: 1.0
   use_clipped_value_loss: true
-  schedule: adaptive       # adaptive (KL-driven learning rate) | fixed
+  schedule: fixed          # fixed | adaptive (KL-driven: with std 0.02 it raised the rate to 1e-2 and diverged)
   desired_kl: 0.01
