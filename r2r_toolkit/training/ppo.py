@@ -472,8 +472,8 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
         }
         if tracker.rows:
             summary["eval"]["first_beats_feedforward"] = tracker.first_above(ff)
-            best = max(tracker.rows, key=lambda r: r["score"])
-            summary["eval"]["best_during_training"] = best
+            if tracker.best is not None:  # the row of the kept (best-validation) iterate
+                summary["eval"]["kept"] = next(r for r in tracker.rows if r["iteration"] == tracker.best[1])
     summary["config"] = cfg
     _atomic_write(run_dir / "summary.json", json.dumps(summary, indent=2, default=str).encode())
     return summary
