@@ -181,3 +181,12 @@ def test_r2r_eval_controller_ppo(tmp_path):
     res = subprocess.run([*base, f"checkpoint={tmp_path / 'nothing'}", f"hydra.run.dir={tmp_path / 'ev3'}"],
                          capture_output=True, text=True, env=env, timeout=300)
     assert res.returncode == 2 and "checkpoint" in res.stderr
+
+
+def test_lr_final_decays_linearly(tmp_path):
+    train_ppo(_cfg("algo.max_iterations=3", "algo.lr_final=1e-5", "algo.eval_episodes=0",
+                   "algo.algorithm.learning_rate=1e-4"), tmp_path)
+    lr = pd.read_csv(tmp_path / "learning_curve.csv")["Loss_learning_rate"].to_numpy()
+    np.testing.assert_allclose(lr, [1e-4, 5.5e-5, 1e-5], rtol=1e-9)
+    with pytest.raises(PPOConfigError, match="algo.lr_final"):
+        train_ppo(_cfg("algo.lr_final=1e-5", "algo.algorithm.schedule=adaptive"), tmp_path / "b")

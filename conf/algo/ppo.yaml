@@ -15,6 +15,7 @@ save_interval: 20          # iterations between checkpoints (the last is always 
 init_at_random_ep_len: true  # stagger the first episodes so resets spread over time
 eval_episodes: 10          # nominal-case episodes scored at the end (0: skip)
 eval_interval: 5           # score the deterministic policy on the case every this many iterations (0: never); eval_curve.csv
+lr_final: null             # schedule fixed: learning rate reached linearly at the last iteration (null: constant)
 keep_best: true            # policy.pt = the scoring with the best validation score (other seeds); policy_last.pt = last
 verbose: false             # print rsl-rl's per-iteration report
 actor:

@@ -388,6 +388,28 @@ class _EvalTracker:
         _atomic_write(path, buf.getvalue().encode())
 
 
+def _linear_lr_decay(runner: Any, lr_final: Optional[float], iters: int) -> None:
+    """With ``schedule: fixed``, move the learning rate linearly to ``lr_final`` over the run.
+
+    Update i (0-based) uses lr0 + (lr_final - lr0) i / max(iters - 1, 1). Late PPO iterates on
+    this plant swing by several reward points at a constant rate; a decaying rate damps that.
+    """
+    if lr_final is None:
+        return
+    alg, update = runner.alg, runner.alg.update
+    lr0, done = float(alg.learning_rate), [0]
+
+    def decayed_update(*args: Any, **kwargs: Any) -> Any:
+        lr = lr0 + (float(lr_final) - lr0) * done[0] / max(iters - 1, 1)
+        alg.learning_rate = lr
+        for group in alg.optimizer.param_groups:
+            group["lr"] = lr
+        done[0] += 1
+        return update(*args, **kwargs)
+
+    alg.update = decayed_update
+
+
 def validate_ppo(cfg: Any) -> None:
     """Check a composed ``algo=ppo`` config before any work starts (raises a one-line error)."""
     from r2r_toolkit.config import task_from_cfg, to_plain, validate
@@ -445,6 +467,10 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
     with out:
         runner = _runner_class()(env, train_cfg, log_dir=str(run_dir / "checkpoints"), device=str(algo["device"]))
         _scale_actor_output(runner, float(algo["actor"].get("output_gain", 1.0)))
+        lr_final = algo.get("lr_final")
+        if lr_final is not None and algo["algorithm"].get("schedule", "fixed") != "fixed":
+            raise PPOConfigError(f"algo.lr_final={lr_final}: needs algo.algorithm.schedule=fixed")
+        _linear_lr_decay(runner, None if lr_final is None else float(lr_final), iters)
         tracker = _EvalTracker(runner, env, plant, spec, ref, n_eval, cseed, int(algo.get("eval_interval", 0)),
                                iters, t0, run_dir / "eval_curve.csv")
         runner.learn(iters, init_at_random_ep_len=bool(algo.get("init_at_random_ep_len", True)))
