@@ -66,6 +66,67 @@ def ablate_job(cfg: Any) -> str:
         return "failed"
 
 
+ABLATION_SEEDS = [42, 43, 44]
+ABLATION_CURRICULA = ["three_phase", "domain_randomization", "vanilla"]
+
+
+def _curriculum_node(name: str) -> Any:
+    from r2r_toolkit.config import config_dir
+
+    node = OmegaConf.load(config_dir() / "curriculum" / f"{name}.yaml")
+    node.pop("defaults", None)
+    return node
+
+
+def ablate_fast_job(cfg: Any) -> list[str]:
+    """``r2r ablate algo=fast_sac``: every curriculum x seed trained in lockstep in one process,
+    then each run's best actor scored on the test cases like every other controller.
+
+    Rerunning skips the training when it finished (resumes it from its last checkpoint
+    otherwise) and scores only the runs not yet scored.
+    """
+    from hydra.core.hydra_config import HydraConfig
+
+    from r2r_toolkit.training.checkpoint import atomic_write_json, atomic_write_text
+    from r2r_toolkit.training.fast_sac.run import train_fast_sac
+    from r2r_toolkit.training.scoring import score_checkpoint
+
+    out = Path(HydraConfig.get().runtime.output_dir)
+    seeds = [int(s) for s in (cfg.algo.get("seeds") or ABLATION_SEEDS)]
+    curricula = [str(c) for c in (cfg.algo.get("curricula") or ABLATION_CURRICULA)]
+    cfg = OmegaConf.merge(cfg, {"algo": {"seeds": seeds, "curricula": curricula}})
+    lock = out / "fast_sac_lockstep"
+    if (lock / "summary.json").is_file():
+        print(f"[skip] lockstep training finished in {lock}", flush=True)
+    elif (lock / "checkpoints" / "latest.json").is_file():
+        train_fast_sac(OmegaConf.merge(cfg, {"resume": str(lock)}))
+    else:
+        train_fast_sac(cfg, run_dir=str(lock))
+    status = []
+    n = cfg.final_eval.get("n_episodes")
+    for cur in curricula:
+        for seed in seeds:
+            run = lock / f"{cur}_s{seed}"
+            label = f"{cur} seed {seed}"
+            run_cfg = OmegaConf.merge(cfg, {"seed": seed, "algo": {"seeds": [seed], "curricula": [cur]}})
+            run_cfg.curriculum = _curriculum_node(cur)
+            atomic_write_text(run / "config.yaml", OmegaConf.to_yaml(run_cfg, resolve=True))
+            if (run / "final_scores.json").is_file():
+                status.append(f"[skip] {label}: scored")
+                continue
+            try:
+                scores = score_checkpoint(run, run_cfg, list(cfg.final_eval.cases), None if n is None else int(n),
+                                          controller="numpy_policy")
+                atomic_write_json(run / "final_scores.json", scores)
+                status.append(f"[done] {label}")
+            except Exception as err:  # one run's failure does not sink the others
+                _atomic_json(run / "failed.json", {"run": label, "error": f"{type(err).__name__}: {err}",
+                                                   "traceback": traceback.format_exc()})
+                status.append(f"[failed] {label}: {type(err).__name__}: {err}")
+    print("\n".join(status), flush=True)
+    return status
+
+
 def ablate_dir(overrides: Sequence[str]) -> Path:
     """The sweep folder the overrides lead to (sweep values left out: they do not change it)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser

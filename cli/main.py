@@ -115,14 +115,18 @@ def ablate(ctx: typer.Context) -> None:
 
     Finished runs are skipped and interrupted ones resumed when the same command runs again; a
     failed run is reported and the others go on.
-    Examples: r2r ablate;  r2r ablate preset=quick seed=42;  r2r ablate hydra/launcher=parallel
+    Examples: r2r ablate;  r2r ablate preset=quick seed=42;  r2r ablate hydra/launcher=parallel;
+    r2r ablate algo=fast_sac (all nine runs in lockstep in one process)
     """
-    from r2r_cli.ablate_cmd import ablate_dir, ablate_job, summarise_sweep
+    from r2r_cli.ablate_cmd import ablate_dir, ablate_fast_job, ablate_job, summarise_sweep
     from r2r_cli.hydra_app import run_hydra
 
     overrides, _ = _split_multirun(list(ctx.args))
     folder = ablate_dir(overrides)
-    run_hydra("ablate", ablate_job, overrides, multirun=True)
+    if "algo=fast_sac" in overrides:  # one lockstep job instead of one job per run
+        run_hydra("ablate", ablate_fast_job, overrides + [f"hydra.run.dir={folder}"], multirun=False)
+    else:
+        run_hydra("ablate", ablate_job, overrides, multirun=True)
     typer.echo(summarise_sweep(folder))
     typer.echo(f"sweep folder: {folder}  (r2r report runs=[{folder}] out={folder}/report)")
 

@@ -149,3 +149,19 @@ def test_ablate_failed_run_does_not_sink_the_sweep(tmp_path):
     assert "learning rate" in failed["error"].lower() or "learning_rate" in failed["error"]
     assert "[failed] vanilla seed 42" in out.stdout
     assert "failed: vanilla seed 42" in (sweep / "table4_ablation.md").read_text()
+
+
+@pytest.mark.slow
+def test_ablate_fast_sac_lockstep_scores_every_run(tmp_path):
+    sweep = tmp_path / "fast"
+    args = ["ablate", "algo=fast_sac", "preset=quick", "algo.total_timesteps=800", "algo.learning_starts=200",
+            "algo.seeds=[42]", "final_eval.n_episodes=2", "eval.freq=400", "checkpoint.freq=400", f"ablate_dir={sweep}"]
+    out = r2r(*args)
+    assert out.returncode == 0, out.stderr[-2000:]
+    for cur in ("three_phase", "domain_randomization", "vanilla"):
+        scores = json.loads((sweep / "fast_sac_lockstep" / f"{cur}_s42" / "final_scores.json").read_text())
+        assert set(scores) == {"nominal", "step"} and "summary" in scores["step"]
+    assert out.stdout.index("Curriculum (ours") < out.stdout.index("Domain Rand. (ours") < out.stdout.index("Vanilla (ours")
+    again = r2r(*args)
+    assert again.returncode == 0 and "[skip] lockstep training finished" in again.stdout
+    assert again.stdout.count(": scored") == 3

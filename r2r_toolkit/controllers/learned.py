@@ -72,3 +72,44 @@ class SB3PolicyController(Controller):
     def act(self, obs: np.ndarray) -> np.ndarray:
         action, _ = self.model.predict(np.asarray(obs, dtype=np.float32).reshape(-1), deterministic=True)
         return np.asarray(action, dtype=np.float64).reshape(self.n)
+
+
+ACTOR_NAMES = ("best_actor.npz", "last_actor.npz", "export/actor.npz")
+
+
+class NumpyPolicyController(Controller):
+    """A deterministic actor saved as numpy weights (``actor.npz``), run without torch.
+
+    Scores policies of ``algo=fast_sac`` (``best_actor.npz`` in each run folder) and of
+    ``r2r export`` (``export/actor.npz``) through the same harness as every controller.
+
+    Parameters
+    ----------
+    plant : PlantParams
+    spec : TaskSpec
+    checkpoint : str or Path
+        An ``.npz`` file, or a folder holding one of ``best_actor.npz``, ``last_actor.npz``,
+        ``export/actor.npz`` (first found).
+    """
+
+    name = "sac"
+
+    def __init__(self, plant: PlantParams, spec: TaskSpec, checkpoint: Optional[Union[str, Path]] = None) -> None:
+        super().__init__(plant, spec)
+        from r2r_toolkit.config import ConfigError
+        from r2r_toolkit.training.export import NumpyActor
+
+        p = Path(str(checkpoint)).expanduser() if checkpoint is not None else None
+        if p is not None and p.is_dir():
+            p = next((p / n for n in ACTOR_NAMES if (p / n).is_file()), None) or p
+        if p is None or not p.is_file():
+            raise ConfigError(f"checkpoint={checkpoint}: no actor .npz (looked for {', '.join(ACTOR_NAMES)})")
+        self.path = p
+        self.actor = NumpyActor.load(p)
+        expected = 7 * self.n + 1
+        if self.actor.W[0].shape[0] != expected:
+            raise ConfigError(f"checkpoint={p}: actor observes {self.actor.W[0].shape[0]} features, plant with "
+                              f"{self.n} sections gives {expected}")
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(self.actor(np.asarray(obs, dtype=np.float32).reshape(-1)), dtype=np.float64).reshape(self.n)

@@ -14,6 +14,8 @@ from typing import Iterable, Optional
 
 import numpy as np
 
+CURVE_FILES = ("learning_curve.csv", "curve.csv")  # algo=sac | algo=fast_sac
+
 
 @dataclass
 class TrainingRun:
@@ -64,12 +66,13 @@ def load_training_run(path: Path) -> Optional[TrainingRun]:
     from omegaconf import OmegaConf
 
     path = Path(path)
-    if not (path / "config.yaml").is_file() or not (path / "learning_curve.csv").is_file():
+    curve_file = next((path / n for n in CURVE_FILES if (path / n).is_file()), None)
+    if not (path / "config.yaml").is_file() or curve_file is None:
         return None
     cfg = OmegaConf.load(path / "config.yaml")
     if "curriculum" not in cfg or "algo" not in cfg:
         return None
-    curve = pd.read_csv(path / "learning_curve.csv")
+    curve = pd.read_csv(curve_file)
     summary = _read_json(path / "summary.json")
     scores = {}
     for case, res in (_read_json(path / "final_scores.json") or {}).items():

@@ -128,8 +128,10 @@ def eval_cell(evals: Sequence[EvalRun], case: str, controller: str, metric: str)
 
 
 def group_by_curriculum(runs: Sequence[TrainingRun]) -> dict[str, list[TrainingRun]]:
+    """Runs per curriculum, the paper's three first in the paper's order, then any others."""
+    order = {c: i for i, c in enumerate(CURRICULUM_LABELS)}
     out: dict[str, list[TrainingRun]] = {}
-    for r in sorted(runs, key=lambda r: (r.curriculum, r.seed)):
+    for r in sorted(runs, key=lambda r: (order.get(r.curriculum, len(order)), r.curriculum, r.seed)):
         out.setdefault(r.curriculum, []).append(r)
     return out
 

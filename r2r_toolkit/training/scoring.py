@@ -25,9 +25,12 @@ def case_node(name: str):
     return OmegaConf.merge(OmegaConf.structured(CaseSchema), node)
 
 
-def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str], n_episodes: Optional[int] = None
-                     ) -> dict[str, Any]:
+def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str], n_episodes: Optional[int] = None,
+                     controller: str = "sac") -> dict[str, Any]:
     """Score the run's best model on each case (``n_episodes``: None keeps the case's count).
+
+    ``controller`` is the conf/controller config that loads it (``sac`` for SB3 models,
+    ``numpy_policy`` for numpy actors); results are labelled ``sac`` either way.
 
     Returns
     -------
@@ -40,7 +43,7 @@ def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str], n_episodes: 
     from r2r_toolkit.evaluation import evaluate
     from r2r_toolkit.evaluation.results import format_table, write_results
 
-    model = resolve_checkpoint(run_dir)
+    model = resolve_checkpoint(run_dir) if controller == "sac" else Path(run_dir)
     out: dict[str, Any] = {}
     for case in cases:
         try:
@@ -49,7 +52,7 @@ def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str], n_episodes: 
                                      "case": case_node(case), "checkpoint": str(model), "controllers": None})
             if n_episodes is not None:
                 root.case.n_episodes = int(n_episodes)
-            root.controller = load_controller_node(root, "sac")
+            root.controller = load_controller_node(root, controller)
             ev = evaluate(root, names=["sac"])
             files = write_results(ev, Path(run_dir) / "final_eval" / case, OmegaConf.to_yaml(root, resolve=True))
             print(format_table(ev), flush=True)
