@@ -6,15 +6,15 @@ name: ppo
 view: centralised          # centralised (one policy for the line) | per_roller (shared, N agents/line)
 local_ratio: 0.0           # per_roller: weight of each roller's own reward share, in [0, 1]
 num_envs: 512              # lines simulated at once
-num_steps_per_env: 64      # rollout length per line per iteration (32: noisier updates, ended lower)
-max_iterations: 60         # PPO iterations
+num_steps_per_env: 128     # rollout length per line per iteration (32/64: noisier updates, ended lower)
+max_iterations: 30         # PPO iterations (30 x 128 x 512 = 1.97 M line steps)
 device: cpu                # cpu | cuda | cuda:0 ...
 dtype: float32             # plant state: float32 | float64
 torch_threads: 1           # torch.set_num_threads (CPU)
 save_interval: 20          # iterations between checkpoints (the last is always saved)
 init_at_random_ep_len: true  # stagger the first episodes so resets spread over time
 eval_episodes: 10          # nominal-case episodes scored at the end (0: skip)
-eval_interval: 5           # score the deterministic policy on the case every this many iterations (0: never); eval_curve.csv
+eval_interval: 3           # score the deterministic policy on the case every this many iterations (0: never); eval_curve.csv
 lr_final: null             # schedule fixed: rate reached linearly at the last iteration (null: constant; 1e-5 did not help)
 keep_best: true            # policy.pt = the scoring with the best validation score (other seeds); policy_last.pt = last
 verbose: false             # print rsl-rl's per-iteration report
