@@ -55,13 +55,9 @@ def curriculum_of(cfg: Any) -> Curriculum:
         raise ConfigError(str(err)) from None
 
 
-def validate_train(cfg: Any) -> None:
-    """Check the parts of a ``train`` config that its schemas cannot (one-line ConfigError)."""
-    from r2r_toolkit.training.networks import ACTIVATIONS
-
-    curriculum_of(cfg)
-    a = cfg.algo
-    checks = [
+def sac_hyper_checks(a: Any) -> list[tuple[str, Any, bool, str]]:
+    """(field, value, ok, allowed) for the SAC hyper-parameters both trainers share."""
+    return [
         ("algo.total_timesteps", a.total_timesteps, a.total_timesteps >= 1, ">= 1"),
         ("algo.learning_rate", a.learning_rate, a.learning_rate > 0, "> 0"),
         ("algo.gamma", a.gamma, 0 < a.gamma <= 1, "in (0, 1]"),
@@ -69,6 +65,16 @@ def validate_train(cfg: Any) -> None:
         ("algo.batch_size", a.batch_size, a.batch_size >= 1, ">= 1"),
         ("algo.buffer_size", a.buffer_size, a.buffer_size >= a.batch_size, ">= algo.batch_size"),
         ("algo.learning_starts", a.learning_starts, a.learning_starts >= 0, ">= 0"),
+    ]
+
+
+def validate_train(cfg: Any) -> None:
+    """Check the parts of a ``train`` config that its schemas cannot (one-line ConfigError)."""
+    from r2r_toolkit.training.networks import ACTIVATIONS
+
+    curriculum_of(cfg)
+    a = cfg.algo
+    checks = sac_hyper_checks(a) + [
         ("algo.train_freq", a.train_freq, a.train_freq >= 1, ">= 1"),
         ("algo.gradient_steps", a.gradient_steps, a.gradient_steps >= 1, ">= 1"),
         ("algo.n_envs", a.n_envs, a.n_envs >= 1, ">= 1"),

@@ -17,16 +17,10 @@ def validate_fast_sac(cfg: Any) -> None:
     """Check an ``algo=fast_sac`` train config; raise a one-line ``ConfigError`` naming the field."""
     from r2r_toolkit.config import ConfigError, group_options
     from r2r_toolkit.training.curriculum import CurriculumError
+    from r2r_toolkit.training.sac import sac_hyper_checks
 
     a = cfg.algo
-    checks = [
-        ("algo.total_timesteps", a.total_timesteps, a.total_timesteps >= 1, ">= 1"),
-        ("algo.learning_rate", a.learning_rate, a.learning_rate > 0, "> 0"),
-        ("algo.gamma", a.gamma, 0 < a.gamma <= 1, "in (0, 1]"),
-        ("algo.tau", a.tau, 0 < a.tau <= 1, "in (0, 1]"),
-        ("algo.batch_size", a.batch_size, a.batch_size >= 1, ">= 1"),
-        ("algo.buffer_size", a.buffer_size, a.buffer_size >= a.batch_size, ">= algo.batch_size"),
-        ("algo.learning_starts", a.learning_starts, a.learning_starts >= 0, ">= 0"),
+    checks = sac_hyper_checks(a) + [
         ("algo.activation", a.activation, a.activation in ("elu", "relu", "tanh"), "elu, relu or tanh"),
         ("algo.optimizer_impl", a.optimizer_impl, a.optimizer_impl in ("fused", "foreach", "default"),
          "fused, foreach or default"),
