@@ -1,10 +1,11 @@
 # 10-step linear MPC (cvxpy + Clarabel), terminal cost from the Riccati solution, EMA modelled.
-# Tuned defaults: see docs/evaluation.md, "Tuning" (r2r tune controller=mpc).
+# Tuned defaults from `r2r tune controller=mpc` (grid of conf/tune.yaml, 3 nominal episodes per point):
+# best q_tension 1e4, r 0.1, mean episode reward 4.9881 (docs/evaluation.md, "Tuning").
 _target_: r2r_toolkit.controllers.mpc.MPCController
 _partial_: true
 horizon: 10
 tension_bounds: [10.0, 50.0]
-q_tension: 1000.0
+q_tension: 10000.0
 q_velocity: 1.0
 r: 0.1
 augment_ema: true
