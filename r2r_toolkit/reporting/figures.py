@@ -72,11 +72,15 @@ def learning_curve(runs: Sequence[TrainingRun], out: Path, baselines: Optional[d
             ax.axvline(end * total, color=color, ls=":", lw=1)
     for name, val in (baselines or {}).items():
         ax.axhline(val, ls="--", lw=1, color=COLORS.get(name, "k"), label=f"{name.upper()} nominal reward {val:.3f}")
-    lo = np.nanpercentile(np.concatenate([r.curve["eval_mean_reward"].to_numpy() for r in runs]), 10) if runs else -1
-    ax.set_ylim(bottom=max(lo, -50) - 0.5, top=5.3)
+    lo = np.nanmin(np.concatenate([r.curve["eval_mean_reward"].to_numpy() for r in runs])) if runs else -1
+    if lo < -50:  # early policies can score -1e4: a symmetric log axis keeps both ends readable
+        ax.set_yscale("symlog", linthresh=5.0)
+        ax.set_ylim(bottom=lo * 1.5, top=6.0)
+    else:
+        ax.set_ylim(bottom=lo - 0.5, top=5.3)
     ax.set_xlabel("training timesteps")
     ax.set_ylabel("mean evaluation reward (5 episodes)")
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="best")
     ax.grid(alpha=0.3)
     return _save(fig, out, stem)
 
