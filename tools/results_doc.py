@@ -29,6 +29,9 @@ SAC_RUN = "runs/sac_three_phase_100k_s43"
 TRAIN = (f"r2r train curriculum=three_phase seed=43 algo.total_timesteps=100000 hydra.run.dir={SAC_RUN}")
 ABLATE_DIR = "runs/ablate_fast_50k"
 ABLATE = f"r2r ablate algo=fast_sac 'algo.seeds=[42]' algo.total_timesteps=50000 ablate_dir={ABLATE_DIR}"
+LAST = (f"for c in three_phase domain_randomization vanilla; do for k in nominal step; do r2r eval case=$k "
+        f"controller=numpy_policy checkpoint={ABLATE_DIR}/fast_sac_lockstep/${{c}}_s42/last_actor.npz figures=false "
+        f"hydra.run.dir={RES}/last_${{c}}_${{k}}; done; done")
 REPORT = f"r2r report runs=[{SAC_RUN},{RES}/eval_nominal,{RES}/eval_step,{RES}/bound_nominal,{RES}/bound_step] out={RES}/report"
 BENCH = f"python benchmarks/run_all.py --out {RES}/bench"
 
@@ -93,6 +96,7 @@ def main() -> None:
         if not args.skip_training:
             run(TRAIN)
             run(ABLATE)
+            run(LAST)
         run(REPORT)
         run(BENCH)
     r = lambda p: ROOT / p  # noqa: E731
@@ -133,6 +137,21 @@ def main() -> None:
     if (r(ABLATE_DIR) / "table4_ablation.md").is_file():
         parts.append(section("Table 4: the ablation at 50k steps per run (fast SAC, seed 42, lockstep)", [ABLATE],
                              (r(ABLATE_DIR) / "table4_ablation.md").read_text()))
+    if (r(f"{RES}/last_vanilla_step") / "metrics.json").is_file():
+        rows = ["| curriculum | nominal reward | nominal tension MAE (N) | nominal tension RMSE (N) | step section-2 MAE (N) "
+                "| step rise time (s) | step settling time (s) |", "|---|---|---|---|---|---|---|"]
+        for cur in ("three_phase", "domain_randomization", "vanilla"):
+            n = json.loads((r(f"{RES}/last_{cur}_nominal") / "metrics.json").read_text())["numpy_policy"]
+            st = json.loads((r(f"{RES}/last_{cur}_step") / "metrics.json").read_text())["numpy_policy"]
+            cells = [f"{fmt(n[k]['mean'])} ± {fmt(n[k]['std'])}" for k in ("episode_reward", "tension_mae", "tension_rmse")]
+            cells += [f"{fmt(st[k]['mean'])} ± {fmt(st[k]['std'])}" for k in ("step_mae", "rise_time", "settling_time")]
+            rows.append(f"| {cur} | " + " | ".join(cells) + " |")
+        parts.append(section("The same runs' last models (50k steps), 10 episodes per case", [LAST],
+                             "The best-by-evaluation models above are the initial, near-zero-residual actors of "
+                             "each run (their evaluation reward never beat the one at 10k steps, before learning "
+                             "started), hence the identical columns; the last models show what 50k steps learnt. "
+                             "Feed-forward only, for scale: nominal reward 1.487, tension MAE 0.0631 N.\n\n"
+                             + "\n".join(rows)))
     bench = r(f"{RES}/bench")
     if bench.is_dir():
         body = "Each benchmark prints ratios against a peer measured in the same run; seconds depend on the load.\n"
