@@ -15,7 +15,6 @@ kept in this module and tested against the numpy functions (``tests/test_torch_e
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Optional
 
 import numpy as np
@@ -29,6 +28,7 @@ from r2r_toolkit.task import (
     Reference,
     RewardSpec,
     RewardTerms,
+    StepResult,
     TaskSpec,
     line_reward,
     local_reward,
@@ -95,20 +95,6 @@ def torch_reward_terms(spec: RewardSpec, T, v, T_ref, v_ref, u, u_prev) -> Rewar
     viol = outside if spec.violation == "hinge" else (outside > 0).to(T.dtype)
     success = (eT.abs() < spec.success_tension) & (ev.abs() < spec.success_velocity)
     return RewardTerms(eT**2, ev**2, u**2, (u - u_prev) ** 2, viol, success)
-
-
-@dataclass
-class TorchStepResult:
-    """What one batched torch step returns (leading dimension B on every tensor)."""
-
-    obs: torch.Tensor  # (B, 7N+1) float32, observation after the step (before any reset)
-    reward: torch.Tensor  # (B,) line reward
-    local_reward: torch.Tensor  # (B, N)
-    terminated: torch.Tensor  # (B,) bool
-    truncated: torch.Tensor  # (B,) bool
-    termination: torch.Tensor  # (B,) int64 index into r2r_toolkit.task.TERMINATION_REASONS
-    torque: torch.Tensor  # (B, N) applied torque [N m]
-    terms: RewardTerms
 
 
 class TorchLineTask:
@@ -204,7 +190,7 @@ class TorchLineTask:
             self.k.to(self.dtype) / self.spec.max_steps,
         )
 
-    def step(self, action: torch.Tensor) -> TorchStepResult:
+    def step(self, action: torch.Tensor) -> StepResult:
         """Apply normalised actions (B, N) for one control period (clipped to [-1, 1]).
 
         Unlike the numpy core this does not raise on out-of-range actions: a Gaussian PPO
@@ -244,7 +230,7 @@ class TorchLineTask:
         self.T, self.v, self.a_filt, self.a_prev_raw = T, v, a_filt, a
         self.k = self.k + 1
         truncated = (self.k >= s.max_steps) & ~bad
-        return TorchStepResult(self.observation(), reward, local, bad, truncated, termination, torque, terms)
+        return StepResult(self.observation(), reward, local, bad, truncated, termination, torque, terms)
 
     def _termination(self, T: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
         s = self.spec

@@ -27,7 +27,10 @@ class ActionError(ValueError):
 
 @dataclass
 class StepResult:
-    """What one batched step returns (every array has leading dimension B)."""
+    """What one batched step returns (every array has leading dimension B).
+
+    The batched torch task returns the same record with torch tensors in place of the arrays.
+    """
 
     obs: np.ndarray  # (B, 7N+1) float32
     reward: np.ndarray  # (B,) line reward
