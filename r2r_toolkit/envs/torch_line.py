@@ -34,6 +34,7 @@ from r2r_toolkit.task import (
     local_reward,
     observation_size,
 )
+from r2r_toolkit.task.action import apply_action
 
 # ---------------------------------------------------------------------------------------------
 # torch versions of the per-step task functions (numpy originals in r2r_toolkit.task)
@@ -205,21 +206,10 @@ class TorchLineTask:
         a = a.clamp(-1.0, 1.0)
         s = self.spec
         r, k = self._at_k()
-        w = self.noise[r, k]
-        a_in = a + w if s.noise_on == "action" else a
-        a_filt_old = self.a_filt
-        a_filt = s.ema_beta * a_in + (1.0 - s.ema_beta) * a_filt_old
-        applied = a_filt + w if s.noise_on == "torque" else a_filt
-        torque = s.u_scale * applied
-        if s.action_mode == "residual":
-            torque = torque + self.u_ff[r, k]
+        a_filt, torque, u, u_prev = apply_action(s, a, self.a_filt, self.a_prev_raw, self.noise[r, k], self.u_ff[r, k])
         p = self.params
         T, v = plant_step(self.T, self.v, self.v0[r, k], torque, self._c, p.dt, p.integrator, p.substeps)
-        T_ref, v_ref = self.T_ref[r, k], self.v_ref[r, k]
-        if s.reward.effort_signal == "smoothed":
-            terms = torch_reward_terms(s.reward, T, v, T_ref, v_ref, a_filt, a_filt_old)
-        else:
-            terms = torch_reward_terms(s.reward, T, v, T_ref, v_ref, a, self.a_prev_raw)
+        terms = torch_reward_terms(s.reward, T, v, self.T_ref[r, k], self.v_ref[r, k], u, u_prev)
         penalty = -s.reward.scale * s.reward.w_viol * 1e3
         reward = line_reward(s.reward, terms)
         local = local_reward(s.reward, terms)

@@ -13,6 +13,7 @@ from typing import Optional
 import numpy as np
 
 from r2r_toolkit.plant import Plant, PlantParams, feedforward_torque, steady_state_velocity
+from r2r_toolkit.task.action import apply_action
 from r2r_toolkit.task.observation import centralised_observation, observation_size
 from r2r_toolkit.task.references import Reference, ReferenceDistribution, ReferenceSchedule
 from r2r_toolkit.task.reward import RewardTerms, line_reward, local_reward, reward_terms
@@ -150,19 +151,9 @@ class LineTask:
         a = self.check_action(action)
         s, r = self.spec, self._rows
         k = np.minimum(self.k, s.max_steps - 1)
-        w = self.noise[r, k]
-        a_in = a + w if s.noise_on == "action" else a
-        a_filt_old = self.a_filt
-        a_filt = s.ema_beta * a_in + (1.0 - s.ema_beta) * a_filt_old
-        applied = a_filt + w if s.noise_on == "torque" else a_filt
-        torque = s.u_scale * applied
-        if s.action_mode == "residual":
-            torque = torque + self.u_ff[r, k]
+        a_filt, torque, u, u_prev = apply_action(s, a, self.a_filt, self.a_prev_raw, self.noise[r, k], self.u_ff[r, k])
         T, v = self.plant.step(self.T, self.v, self.v0[r, k], torque)
-        if s.reward.effort_signal == "smoothed":
-            terms = reward_terms(s.reward, T, v, self.T_ref[r, k], self.v_ref[r, k], a_filt, a_filt_old)
-        else:
-            terms = reward_terms(s.reward, T, v, self.T_ref[r, k], self.v_ref[r, k], a, self.a_prev_raw)
+        terms = reward_terms(s.reward, T, v, self.T_ref[r, k], self.v_ref[r, k], u, u_prev)
         reward = line_reward(s.reward, terms)
         local = local_reward(s.reward, terms)
         termination = self._termination(T, v)
