@@ -34,11 +34,12 @@ class UniformRandom(Controller):
 
 @pytest.mark.parametrize("view", ["centralised", "per_roller"])
 def test_tiny_run_end_to_end(tmp_path, view):
-    s = train_ppo(_cfg(f"algo.view={view}", "algo.local_ratio=0.5"), tmp_path)
+    # 10-step episodes end inside the 16-step rollouts, so rsl-rl logs an episode reward
+    s = train_ppo(_cfg(f"algo.view={view}", "algo.local_ratio=0.5", "task.max_steps=10"), tmp_path)
     curve = pd.read_csv(tmp_path / "learning_curve.csv")
     assert list(curve["iteration"]) == [0, 1]
     assert list(curve["env_steps"]) == [256, 512]  # line steps: 16 lines x 16 steps per iteration
-    assert {"Train_mean_reward", "Loss_value", "curriculum_phase"} <= set(curve.columns) or "Loss_value" in curve
+    assert {"train_mean_reward", "learning_rate", "Loss_value", "curriculum_phase"} <= set(curve.columns)
     assert sorted(p.name for p in (tmp_path / "checkpoints").glob("model_*.pt")) == ["model_0.pt", "model_1.pt"]
     ckpt = torch.load(tmp_path / "checkpoints" / "model_1.pt", weights_only=False)
     assert ckpt["iter"] == 1 and "actor_state_dict" in ckpt
@@ -186,7 +187,7 @@ def test_r2r_eval_controller_ppo(tmp_path):
 def test_lr_final_decays_linearly(tmp_path):
     train_ppo(_cfg("algo.max_iterations=3", "algo.lr_final=1e-5", "algo.eval_episodes=0",
                    "algo.algorithm.learning_rate=1e-4"), tmp_path)
-    lr = pd.read_csv(tmp_path / "learning_curve.csv")["Loss_learning_rate"].to_numpy()
+    lr = pd.read_csv(tmp_path / "learning_curve.csv")["learning_rate"].to_numpy()
     np.testing.assert_allclose(lr, [1e-4, 5.5e-5, 1e-5], rtol=1e-9)
     with pytest.raises(PPOConfigError, match="algo.lr_final"):
         train_ppo(_cfg("algo.lr_final=1e-5", "algo.algorithm.schedule=adaptive"), tmp_path / "b")

@@ -63,6 +63,22 @@ def _atomic_write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
+# rsl-rl renamed some tags between releases (5.x "Loss/learning_rate", "Train/mean_reward";
+# 6.x "Optimizer/learning_rate", "Training/mean_reward"): the CSV keeps one name for each.
+_STABLE_COLUMNS = {
+    "Loss/learning_rate": "learning_rate", "Optimizer/learning_rate": "learning_rate",
+    "Train/mean_reward": "train_mean_reward", "Training/mean_reward": "train_mean_reward",
+    "Train/mean_episode_length": "train_mean_episode_length",
+    "Training/mean_episode_length": "train_mean_episode_length",
+}
+
+
+def column_name(tag: str) -> str:
+    """CSV column for an rsl-rl scalar tag: a version-stable name, else the tag with ``/`` -> ``_``."""
+    tag = tag.strip("/")
+    return _STABLE_COLUMNS.get(tag, tag.replace("/", "_"))
+
+
 class CsvLogWriter(LogWriter):
     """rsl-rl log writer that keeps every scalar of every iteration in one CSV (pandas reads it).
 
@@ -84,7 +100,7 @@ class CsvLogWriter(LogWriter):
             self.flush()
         self._last = global_step
         row = self.rows.setdefault(int(global_step), {})
-        row[tag.strip("/").replace("/", "_")] = float(scalar_value)
+        row[column_name(tag)] = float(scalar_value)
 
     def flush(self) -> None:
         cols = sorted({c for r in self.rows.values() for c in r})
