@@ -68,9 +68,9 @@ def speed(args) -> None:
     sched = Schedule(total_timesteps=10 ** 9, learning_starts=args.warmup, batch_size=256, buffer_size=100_000,
                      eval_freq=0, checkpoint_freq=0)
 
-    def ours(E: int, bf16: bool) -> FastSACTrainer:
+    def ours(E: int, bf16: bool, engine: str = "manual") -> FastSACTrainer:
         tr = FastSACTrainer([RunSpec(s, cur) for s in range(E)], PlantParams(), TaskSpec(), schedule=sched,
-                            verbose=0, bf16=bf16)
+                            verbose=0, bf16=bf16, engine=engine)
         for _ in range(args.warmup + 5):
             tr.step()
         return tr
@@ -79,10 +79,12 @@ def speed(args) -> None:
         model.learn(n, reset_num_timesteps=False)
 
     configs = {"sb3": (1, args.steps, sb3_run)}
-    for E, n in ((1, args.steps), (args.runs, args.batched_steps)):
+    # the manual engine (default) for one run and E runs; the autograd engine for one run
+    for E, n, engine in ((1, args.steps, "autograd"), (1, args.steps, "manual"), (args.runs, args.batched_steps, "manual")):
         for bf16 in (False, True):
-            tr = ours(E, bf16)
-            configs[f"fast_{'bf16' if bf16 else 'fp32'}_E{E}"] = (E, n, lambda k, tr=tr: [tr.step() for _ in range(k)])
+            tr = ours(E, bf16, engine)
+            tag = "" if engine == "manual" else "_autograd"
+            configs[f"fast_{'bf16' if bf16 else 'fp32'}_E{E}{tag}"] = (E, n, lambda k, tr=tr: [tr.step() for _ in range(k)])
     rates: dict[str, list[float]] = {k: [] for k in configs}
     for _ in range(args.rounds):
         for key, (_, n, fn) in configs.items():
@@ -98,10 +100,10 @@ def speed(args) -> None:
                      "hours_per_500k_seed": 500_000 / r / 3600,
                      "hours_9_run_ablation": 500_000 / r / 3600 * (9 / E if E > 1 else 9),
                      "rounds": [round(x, 2) for x in rates[key]]})
-    print(f"{'config':18s} {'runs':>4s} {'steps/s/run':>11s} {'total':>8s} {'x SB3 run':>9s} "
+    print(f"{'config':22s} {'runs':>4s} {'steps/s/run':>11s} {'total':>8s} {'x SB3 run':>9s} "
           f"{'x SB3 tot':>9s} {'h/500k':>7s} {'h 9-run':>8s}")
     for r in rows:
-        print(f"{r['config']:18s} {r['runs']:4d} {r['steps_per_s_per_run']:11.1f} {r['steps_per_s_total']:8.1f} "
+        print(f"{r['config']:22s} {r['runs']:4d} {r['steps_per_s_per_run']:11.1f} {r['steps_per_s_total']:8.1f} "
               f"{r['ratio_vs_sb3_per_run']:9.2f} {r['ratio_vs_sb3_total']:9.2f} {r['hours_per_500k_seed']:7.2f} "
               f"{r['hours_9_run_ablation']:8.2f}")
     print(json.dumps({"threads": args.threads, "rows": rows}))

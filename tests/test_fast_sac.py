@@ -38,14 +38,14 @@ def _batch(obs_dim: int, n: int, B: int = 256, seed: int = 0):
     return obs, act, nxt, done, rew
 
 
-@pytest.mark.parametrize("optimizer_impl", ["fused", "default"])
-def test_one_update_equals_sb3(optimizer_impl):
+@pytest.mark.parametrize(("optimizer_impl", "engine"), [("fused", "manual"), ("fused", "autograd"), ("default", "manual")])
+def test_one_update_equals_sb3(optimizer_impl, engine):
     from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
     torch.set_num_threads(1)
     model = _sb3_model()
     n, obs_dim = 3, model.observation_space.shape[0]
-    hp = SACHyper(obs_dim=obs_dim, act_dim=n, optimizer_impl=optimizer_impl)
+    hp = SACHyper(obs_dim=obs_dim, act_dim=n, optimizer_impl=optimizer_impl, engine=engine)
     fast = BatchedSAC(1, hp)
     copy_from_sb3(model, fast)
     obs, act, nxt, done, rew = _batch(obs_dim, n)
@@ -183,3 +183,29 @@ def test_bf16_update_close_to_fp32():
     for key in ("critic_loss", "actor_loss", "ent_coef_loss"):
         assert out[True][key].item() == pytest.approx(out[False][key].item(), rel=0.03, abs=1e-3), key
     assert out[True]["critic_loss"].item() != out[False]["critic_loss"].item()  # bf16 really ran
+
+
+@pytest.mark.parametrize("activation", ["elu", "relu", "tanh"])
+def test_manual_engine_equals_autograd(activation):
+    """The hand-written passes give autograd's update for E = 3 lockstep runs and each activation."""
+    torch.set_num_threads(1)
+    g = torch.Generator().manual_seed(1)
+    E, B, n, obs_dim = 3, 64, 3, 22
+    obs, nxt = torch.randn(E, B, obs_dim, generator=g), torch.randn(E, B, obs_dim, generator=g)
+    act = torch.rand(E, B, n, generator=g) * 2 - 1
+    rew, done = torch.randn(E, B, generator=g) * 0.01, (torch.rand(E, B, generator=g) < 0.1).float()
+    nets = {}
+    for engine in ("manual", "autograd"):
+        sac = BatchedSAC(E, SACHyper(obs_dim=obs_dim, act_dim=n, net_arch=(64, 64), activation=activation,
+                                     engine=engine))
+        for step in range(2):
+            eps = torch.randn(2, E, B, n, generator=torch.Generator().manual_seed(step))
+            out = sac.update(obs, act, rew, nxt, done, eps)
+        nets[engine] = (sac, out)
+    (m, out_m), (a, out_a) = nets["manual"], nets["autograd"]
+    for key in out_m:
+        torch.testing.assert_close(out_m[key], out_a[key], rtol=1e-5, atol=1e-7, msg=key)
+    for name in ("actor", "critic", "critic_target"):
+        for p, q in zip(getattr(m, name).parameters(), getattr(a, name).parameters(), strict=True):
+            torch.testing.assert_close(p.detach(), q.detach(), rtol=1e-5, atol=2e-6, msg=name)
+    torch.testing.assert_close(m.act(obs), a.act(obs))

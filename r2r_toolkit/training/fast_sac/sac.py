@@ -26,7 +26,10 @@ from typing import Optional, Sequence
 
 import torch
 
+from r2r_toolkit.training.fast_sac import manual
 from r2r_toolkit.training.fast_sac.nets import BatchedMLP, squashed_gaussian
+
+ENGINES = ("manual", "autograd")
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,10 @@ class SACHyper:
         Run the network arithmetic under CPU bfloat16 autocast (weights and Adam stay fp32).
     optimizer_impl : {"fused", "foreach", "default"}
         Which ``torch.optim.Adam`` implementation steps the parameters.
+    engine : {"manual", "autograd"}
+        ``manual``: the MLP backward passes written out (:mod:`.manual`), bf16 weight copies
+        cast once per step; ``autograd``: the same update through torch autograd and autocast.
+        Both give the same numbers in fp32 (tested).
     """
 
     obs_dim: int
@@ -73,6 +80,7 @@ class SACHyper:
     critic_out_gain: float = 1.0
     bf16: bool = False
     optimizer_impl: str = "fused"
+    engine: str = "manual"
     adam_eps: float = field(default=1e-8)
 
     @property
@@ -119,6 +127,11 @@ class BatchedSAC:
         self._critic_params = self.critic.parameters()
         self._target_params = self.critic_target.parameters()
         self.target_entropy = hp.entropy_target
+        if hp.engine not in ENGINES:
+            raise ValueError(f"engine={hp.engine!r}: allowed {', '.join(ENGINES)}")
+        dtype = torch.bfloat16 if hp.bf16 else torch.float32
+        self._w = {name: manual.MLPWeights(getattr(self, name), dtype)
+                   for name in ("actor", "critic", "critic_target")}
 
     # ------------------------------------------------------------------ pieces
     def _autocast(self):
@@ -135,6 +148,9 @@ class BatchedSAC:
 
     def act(self, obs: torch.Tensor, eps: Optional[torch.Tensor] = None) -> torch.Tensor:
         """Actions (E, B, N) for observations (E, B, obs_dim): ``tanh(mean)`` when ``eps`` is None."""
+        if self.hp.engine == "manual":
+            out, _ = manual.forward(self._w["actor"], obs)
+            return squashed_gaussian(out, eps, self.hp.act_dim)[0]
         with torch.no_grad(), self._autocast():
             a, _ = squashed_gaussian(self.actor(obs).float(), eps, self.hp.act_dim)
         return a
@@ -163,6 +179,8 @@ class BatchedSAC:
             Per-run (E,) ``ent_coef`` (before the step), ``ent_coef_loss``, ``critic_loss``,
             ``actor_loss``.
         """
+        if self.hp.engine == "manual":
+            return self._update_manual(obs, action, reward, next_obs, done, eps)
         hp, A = self.hp, self.hp.act_dim
         alpha = self.log_alpha.detach().exp()  # (E,)
         # One autocast region up to the critic step, so each weight is cast to bf16 once.
@@ -196,6 +214,66 @@ class BatchedSAC:
         return {"ent_coef": alpha, "ent_coef_loss": ent_loss.detach(), "critic_loss": critic_loss.detach(),
                 "actor_loss": actor_loss.detach()}
 
+    def _critic_input(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        E, B = obs.shape[0], obs.shape[1]
+        x = torch.cat((obs, act), dim=-1)
+        return x.unsqueeze(1).expand(E, 2, B, x.shape[-1]).reshape(2 * E, B, x.shape[-1])
+
+    @staticmethod
+    def _set_grads(params: Sequence[torch.Tensor], grads: Sequence[torch.Tensor]) -> None:
+        for p, g in zip(params, grads, strict=True):
+            p.grad = g
+
+    def _update_manual(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
+                       next_obs: torch.Tensor, done: torch.Tensor, eps: torch.Tensor) -> dict[str, torch.Tensor]:
+        """:meth:`update` with the MLP passes of :mod:`.manual` (the same steps in the same order)."""
+        hp, A = self.hp, self.hp.act_dim
+        E, B = obs.shape[0], obs.shape[1]
+        w_actor, w_critic, w_target = self._w["actor"], self._w["critic"], self._w["critic_target"]
+        alpha = self.log_alpha.detach().exp()
+        # The actor on obs and next_obs in one pass (the same weights); only the obs rows get a gradient.
+        out_both, actor_tape = manual.forward(w_actor, torch.cat((obs, next_obs), dim=1), keep=True)
+        out = out_both[:, :B].detach().requires_grad_(True)
+        act_pi, log_prob = squashed_gaussian(out, eps[0], A)
+        ent_loss = -(self.log_alpha[:, None] * (log_prob.detach() + self.target_entropy)).mean(1)
+        with torch.no_grad():
+            next_act, next_log_prob = squashed_gaussian(out_both[:, B:], eps[1], A)
+            next_q, _ = manual.forward(w_target, self._critic_input(next_obs, next_act))
+            next_q = next_q.view(E, 2, B).amin(1) - alpha[:, None] * next_log_prob
+            target = reward + (1.0 - done) * hp.gamma * next_q
+            # critic loss 0.5 sum_c mean_b (q - y)^2 and its gradient (q - y) / B
+            q, critic_tape = manual.forward(w_critic, self._critic_input(obs, action), keep=True)
+            diff = q.view(E, 2, B) - target[:, None]
+            critic_loss = 0.5 * diff.square().mean(2).sum(1)
+            grads, _ = manual.backward(w_critic, critic_tape, (diff / B).view(2 * E, B, 1))
+        self._set_grads(self._critic_params, grads)
+        self.critic_opt.step()
+        w_critic.refresh()
+
+        # Actor loss through the updated critics: autograd on the (E, 2, B) critic outputs and on
+        # the actor head, the hand-written passes through both MLPs.
+        with torch.no_grad():
+            q_pi, pi_tape = manual.forward(w_critic, self._critic_input(obs, act_pi.detach()), keep=True)
+        q_pi = q_pi.view(E, 2, B).requires_grad_(True)
+        actor_loss = (alpha[:, None] * log_prob - q_pi.amin(1)).mean(1)
+        (g_q,) = torch.autograd.grad(actor_loss.sum(), [q_pi], retain_graph=True)
+        _, g_x = manual.backward(w_critic, pi_tape, g_q.view(2 * E, B, 1), weight_grads=False, input_grad=True)
+        g_act = g_x.view(E, 2, B, -1)[..., -A:].sum(1)
+        # d(actor loss)/d(actor output): the log-prob term, the critic term via act_pi, and d/d log alpha.
+        surrogate = (alpha[:, None] * log_prob).mean(1).sum() + (act_pi * g_act).sum() + ent_loss.sum()
+        g_out, g_log_alpha = torch.autograd.grad(surrogate, [out, self.log_alpha])
+        grads, _ = manual.backward(w_actor, actor_tape, g_out, rows=B)
+        self._set_grads([*self._actor_params, self.log_alpha], [*grads, g_log_alpha])
+        self.actor_opt.step()
+        w_actor.refresh()
+
+        with torch.no_grad():
+            torch._foreach_mul_(self._target_params, 1.0 - hp.tau)
+            torch._foreach_add_(self._target_params, self._critic_params, alpha=hp.tau)
+        w_target.refresh()
+        return {"ent_coef": alpha, "ent_coef_loss": ent_loss.detach(), "critic_loss": critic_loss.detach(),
+                "actor_loss": actor_loss.detach()}
+
     # ------------------------------------------------------------------ state
     def state_dict(self) -> dict:
         """Everything the update depends on (weights, targets, temperature, Adam moments)."""
@@ -211,6 +289,12 @@ class BatchedSAC:
             self.log_alpha.copy_(d["log_alpha"])
         self.critic_opt.load_state_dict(d["critic_opt"])
         self.actor_opt.load_state_dict(d["actor_opt"])
+        self.refresh_weights()
+
+    def refresh_weights(self) -> None:
+        """Re-read the parameters into the manual engine's weights (after changing them in place)."""
+        for w in self._w.values():
+            w.refresh()
 
     def run_actor(self, e: int) -> list[tuple[torch.Tensor, torch.Tensor]]:
         """Run ``e``'s actor layers as ``(W (in, out), b (out,))`` copies, for saving and export."""

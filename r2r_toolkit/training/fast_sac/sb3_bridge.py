@@ -40,4 +40,5 @@ def copy_from_sb3(model: Any, fast: BatchedSAC, run: int = 0) -> None:
                 net.weights[i][2 * run + c].copy_(lin.weight.t())
                 net.biases[i][2 * run + c, 0].copy_(lin.bias)
     fast.log_alpha[run] = model.log_ent_coef.detach().reshape(())
+    fast.refresh_weights()
 
