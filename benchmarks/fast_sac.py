@@ -25,6 +25,7 @@ import argparse
 import json
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -127,6 +128,12 @@ def learning(args) -> None:
     curves: dict[str, dict[int, list[float]]] = {}
     times: dict[str, float] = {}
 
+    import tempfile
+
+    from r2r_toolkit.training.fast_sac.trainer import save_numpy_actor
+
+    tmp = Path(tempfile.mkdtemp(prefix="fast_sac_learning_"))
+    models: dict[str, dict[int, tuple[str, Path]]] = {"sb3": {}}
     t0 = time.perf_counter()
     curves["sb3"] = {}
     for seed in args.seeds:
@@ -142,6 +149,7 @@ def learning(args) -> None:
             model.learn(args.eval_freq, reset_num_timesteps=False)
             curve.append(_evaluate(lambda o, m=model: m.predict(o, deterministic=True)[0], line, rng, spec.max_steps))
         curves["sb3"][seed] = curve
+        models["sb3"][seed] = ("sac", Path(model.save(tmp / f"sb3_s{seed}") or tmp / f"sb3_s{seed}.zip"))
     times["sb3"] = time.perf_counter() - t0
 
     cur = Curriculum("vanilla", (Phase(1.0, ref),))
@@ -155,6 +163,8 @@ def learning(args) -> None:
         tr.train()
         times[key] = time.perf_counter() - t0
         curves[key] = {s: [r["eval_mean_reward"] for r in tr.curves[e]] for e, s in enumerate(args.seeds)}
+        models[key] = {s: ("numpy_policy", save_numpy_actor(tmp / f"{key}_s{s}.npz", tr.sac, e))
+                       for e, s in enumerate(args.seeds)}
 
     steps = list(range(args.eval_freq, args.total + 1, args.eval_freq))
     print(f"eval at steps {steps}; nets {args.net}; seeds {args.seeds}")
@@ -169,7 +179,38 @@ def learning(args) -> None:
             print(f"  {key:10s} seed {s}: " + " ".join(f"{x:9.3f}" for x in c))
         print(f"{key:10s} final {final.mean():.3f} +- {final.std():.3f} [{final.min():.3f}, {final.max():.3f}]  "
               f"best {best.mean():.3f} +- {best.std():.3f}  wall {times[key]:.0f} s")
+    # the final models of every seed on both test cases, through the evaluation harness
+    print("final models on the test cases (mean +- std over seeds of each seed's 10-episode mean):")
+    for key, per_seed in models.items():
+        scores = {case: {m: [] for m in CASE_METRICS[case]} for case in CASE_METRICS}
+        for _seed, (controller, path) in per_seed.items():
+            for case, metrics in CASE_METRICS.items():
+                summ = _case_summary(case, controller, path)
+                for m in metrics:
+                    scores[case][m].append(summ[m]["mean"])
+        summary[key]["cases"] = scores
+        print(f"  {key:10s} " + "  ".join(f"{case} {m} {_mean_std(v)}" for case, ms in scores.items()
+                                          for m, v in ms.items()))
     print(json.dumps(summary))
+
+
+def _mean_std(values: list) -> str:
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    return f"{v.mean():.4g} +- {v.std():.2g} (n={v.size})" if v.size else "n/a (no finite value)"
+
+
+CASE_METRICS = {"nominal": ("episode_reward", "tension_mae"), "step": ("episode_reward", "step_mae", "rise_time")}
+
+
+def _case_summary(case: str, controller: str, path: Path) -> dict:
+    """Harness summary of one saved policy on ``case`` (as ``r2r eval case=... controller=...``)."""
+    from r2r_toolkit.config import compose
+    from r2r_toolkit.evaluation import evaluate
+
+    cfg = compose("eval", [f"case={case}", f"controller={controller}", f"checkpoint={path}"])
+    ev = evaluate(cfg)
+    return next(iter(ev.summary.values()))
 
 
 def main() -> None:
