@@ -48,15 +48,27 @@ def prepare_train_overrides(overrides: Sequence[str], multirun: bool) -> list[st
     return overrides
 
 
+def _algo_name(cfg: Any) -> str:
+    """The algorithm of the run: the saved run's own with ``resume=<run dir>``, else the composed one."""
+    if cfg.get("resume"):
+        from pathlib import Path
+
+        from omegaconf import OmegaConf
+
+        return str(OmegaConf.load(Path(str(cfg.resume)) / "config.yaml").algo.get("name", "sac"))
+    return str(cfg.algo.get("name", "sac"))
+
+
 def run_train(cfg: Any) -> dict:
-    """The ``@hydra.main`` task of ``r2r train``."""
-    if cfg.algo.get("name") == "ppo":
+    """The ``@hydra.main`` task of ``r2r train`` (SB3 SAC, ``algo=fast_sac`` or ``algo=ppo``)."""
+    algo = _algo_name(cfg)
+    if algo == "ppo":
         from hydra.core.hydra_config import HydraConfig
 
         from r2r_toolkit.training.ppo import train_ppo
 
         return train_ppo(cfg, HydraConfig.get().runtime.output_dir)
-    if cfg.algo.get("name") == "fast_sac":
+    if algo == "fast_sac":
         from r2r_toolkit.training.fast_sac.run import train_fast_sac
 
         return train_fast_sac(cfg)

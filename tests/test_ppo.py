@@ -191,3 +191,37 @@ def test_lr_final_decays_linearly(tmp_path):
     np.testing.assert_allclose(lr, [1e-4, 5.5e-5, 1e-5], rtol=1e-9)
     with pytest.raises(PPOConfigError, match="algo.lr_final"):
         train_ppo(_cfg("algo.lr_final=1e-5", "algo.algorithm.schedule=adaptive"), tmp_path / "b")
+
+
+def test_resume_continues_from_the_last_checkpoint(tmp_path):
+    """An interrupted run (its last checkpoint lost) resumes: same iterations, schedule and phase."""
+    import shutil
+    import subprocess
+    import sys
+
+    over = ("algo.max_iterations=4", "algo.save_interval=2", "algo.lr_final=1e-5", "algo.eval_interval=1",
+            "algo.eval_episodes=1", "task.max_steps=10")
+    full = tmp_path / "full"
+    train_ppo(_cfg(*over), full)
+    cut = tmp_path / "cut"
+    shutil.copytree(full, cut)
+    (cut / "checkpoints" / "model_3.pt").unlink()  # as if killed during the last iteration
+    env = dict(__import__("os").environ, PYTHONHASHSEED="0")
+    res = subprocess.run([sys.executable, "-m", "r2r_cli.main", "train", f"resume={cut}"], capture_output=True,
+                         text=True, env=env, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "from iteration 3 of 4" in res.stderr
+    a, b = (pd.read_csv(d / "learning_curve.csv") for d in (full, cut))
+    assert list(b["iteration"]) == [0, 1, 2, 3]
+    np.testing.assert_allclose(b["learning_rate"], a["learning_rate"], rtol=1e-12)  # the schedule went on
+    assert list(b["curriculum_phase"]) == list(a["curriculum_phase"])  # so did the curriculum progress
+    pd.testing.assert_frame_equal(a.iloc[:3], b.iloc[:3])  # rows before the checkpoint kept as they were
+    ea, eb = (pd.read_csv(d / "eval_curve.csv") for d in (full, cut))
+    assert list(eb["iteration"]) == [1, 2, 3, 4] and eb["wall_s"].is_monotonic_increasing
+    pd.testing.assert_frame_equal(ea.iloc[:3], eb.iloc[:3])
+    assert json.loads((cut / "summary.json").read_text())["iterations"] == 4
+    ckpt = torch.load(cut / "checkpoints" / "model_3.pt", weights_only=False)
+    assert ckpt["iter"] == 3
+    res = subprocess.run([sys.executable, "-m", "r2r_cli.main", "train", f"resume={tmp_path / 'none'}"],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 2 and "resume=" in res.stderr and len(res.stderr.strip().splitlines()) == 1

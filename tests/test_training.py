@@ -248,3 +248,14 @@ def test_short_training_fits_critic_and_improves_actor():
 
     trained, initial = actor_loss(model.actor), actor_loss(initial_actor)
     assert trained < initial - 0.01, (trained, initial)
+
+
+@pytest.mark.parametrize("algo", ["sac", "fast_sac", "ppo"])
+def test_resume_dispatches_on_the_saved_runs_algorithm(tmp_path, algo):
+    """`r2r train resume=<dir>` composes the default (SB3) config; the saved run's algo decides."""
+    from omegaconf import OmegaConf
+    from r2r_cli.train_cmd import _algo_name
+
+    (tmp_path / "config.yaml").write_text(OmegaConf.to_yaml({"algo": {"name": algo}}))
+    cfg = compose("train", [f"resume={tmp_path}"])
+    assert cfg.algo.name == "sac" and _algo_name(cfg) == algo

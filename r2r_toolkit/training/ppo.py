@@ -30,14 +30,16 @@ import csv
 import io
 import json
 import os
+import sys
 import time
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import Any, Callable, Optional, Union
 
 import numpy as np
 import torch
 from rsl_rl.utils.log_writer import LogWriter
 
+from r2r_toolkit.config import ConfigError
 from r2r_toolkit.controllers.base import Controller
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import TaskSpec, local_observation
@@ -50,7 +52,7 @@ ALGO_KEYS = ("learning_rate", "num_learning_epochs", "num_mini_batches", "clip_p
              "desired_kl", "normalize_advantage_per_mini_batch")
 
 
-class PPOConfigError(ValueError):
+class PPOConfigError(ConfigError):
     """A PPO option is not allowed (one line naming field and value)."""
 
 
@@ -87,11 +89,19 @@ class CsvLogWriter(LogWriter):
     iteration.
     """
 
-    def __init__(self, log_dir: str, csv_path: str, steps_per_iteration: int = 0) -> None:
+    def __init__(self, log_dir: str, csv_path: str, steps_per_iteration: int = 0,
+                 keep_until: Optional[int] = None) -> None:
         self.path = Path(csv_path)
         self.steps_per_iteration = int(steps_per_iteration)
         self.rows: dict[int, dict[str, float]] = {}
         self._last = None
+        if keep_until is not None and self.path.is_file():  # a resumed run: rows up to its checkpoint
+            with self.path.open(newline="") as f:
+                for row in csv.DictReader(f):
+                    it = int(row.pop("iteration"))
+                    row.pop("env_steps", None)
+                    if it <= keep_until:
+                        self.rows[it] = {k: float(v) for k, v in row.items() if v != ""}
 
     def add_scalar(self, tag: str, scalar_value: Any, global_step: int) -> None:
         if tag.endswith("/time"):  # rsl-rl's wall-time-indexed duplicates
@@ -134,9 +144,14 @@ def _runner_class():
     from rsl_rl.runners import OnPolicyRunner
 
     class AtomicOnPolicyRunner(OnPolicyRunner):
-        """OnPolicyRunner whose checkpoints are written through a temporary file."""
+        """OnPolicyRunner whose checkpoints are written through a temporary file and carry, as
+        ``infos["r2r"]``, what a resumed run needs beyond rsl-rl's own state (``extra_state``)."""
+
+        extra_state: Optional[Callable[[], dict]] = None
 
         def save(self, path: str, infos: Optional[dict] = None) -> None:
+            if self.extra_state is not None:
+                infos = {**(infos or {}), "r2r": self.extra_state()}
             tmp = f"{path}.{os.getpid()}.tmp"
             super().save(tmp, infos)
             os.replace(tmp, path)
@@ -145,7 +160,7 @@ def _runner_class():
 
 
 # ------------------------------------------------------------------------------ config
-def rsl_rl_train_cfg(algo: dict, steps_per_iteration: int, csv_path: str) -> dict:
+def rsl_rl_train_cfg(algo: dict, steps_per_iteration: int, csv_path: str, keep_until: Optional[int] = None) -> dict:
     """The plain dict rsl-rl 5.5 expects (``OnPolicyRunner(env, train_cfg)``) from ``algo``."""
     alg = {"class_name": "PPO", **{k: algo["algorithm"][k] for k in ALGO_KEYS if k in algo["algorithm"]}}
     unknown = sorted(set(algo["algorithm"]) - set(ALGO_KEYS))
@@ -169,7 +184,8 @@ def rsl_rl_train_cfg(algo: dict, steps_per_iteration: int, csv_path: str) -> dic
         "actor": actor,
         "critic": model(c),
         "logger": {"class_name": "r2r_toolkit.training.ppo:CsvLogWriter", "csv_path": csv_path,
-                   "steps_per_iteration": steps_per_iteration},
+                   "steps_per_iteration": steps_per_iteration,
+                   **({} if keep_until is None else {"keep_until": int(keep_until)})},
         "check_for_nan": True,
     }
 
@@ -364,31 +380,49 @@ class _EvalTracker:
                  path: Optional[Path] = None) -> None:
         self.rows: list[dict] = []
         self.eval_time = 0.0
+        self.t0 = t0
+        self.done = 0  # updates done
         self.best: Optional[tuple] = None  # (validation score, iteration, as_jit() actor)
         if every <= 0 or n_episodes <= 0:
             return
         update, steps = runner.alg.update, int(runner.cfg["num_steps_per_env"]) * env.lines
-        done = [0]
 
         def tracked_update(*args: Any, **kwargs: Any) -> Any:
             result = update(*args, **kwargs)
-            done[0] += 1
-            if done[0] % every == 0 or done[0] == iters:
+            self.done += 1
+            done = self.done
+            if done % every == 0 or done == iters:
                 t = time.perf_counter()
                 pol = runner.alg.get_policy().as_jit().to("cpu").eval()
                 score = float(np.mean(torch_score(pol, plant, spec, reference, n_episodes, seed, env.view)))
                 val = float(np.mean(torch_score(pol, plant, spec, reference, n_episodes, seed + VALIDATION_SEED_OFFSET,
                                                 env.view)))
-                self.rows.append({"iteration": done[0], "env_steps": done[0] * steps,
-                                  "wall_s": t - t0 - self.eval_time, "score": score, "validation_score": val})
+                self.rows.append({"iteration": done, "env_steps": done * steps,
+                                  "wall_s": t - self.t0 - self.eval_time, "score": score, "validation_score": val})
                 if self.best is None or val > self.best[0]:
-                    self.best = (val, done[0], pol)
+                    self.best = (val, done, pol)
                 self.eval_time += time.perf_counter() - t
                 if path is not None:
                     self.write(path)
             return result
 
         runner.alg.update = tracked_update
+
+    def wall(self) -> float:
+        """Training wall time so far [s], the scoring excluded."""
+        return time.perf_counter() - self.t0 - self.eval_time
+
+    def state(self) -> dict:
+        best = None if self.best is None else tuple(self.best)  # the actor module is pickled with it
+        return {"rows": list(self.rows), "eval_time": self.eval_time, "done": self.done, "wall": self.wall(),
+                "best": best}
+
+    def load_state(self, d: dict) -> None:
+        """Continue from :meth:`state`: rows, best policy, update count and wall-time clock."""
+        self.rows, self.eval_time, self.done = list(d["rows"]), float(d["eval_time"]), int(d["done"])
+        self.t0 = time.perf_counter() - float(d["wall"]) - self.eval_time
+        if d["best"] is not None:
+            self.best = tuple(d["best"])
 
     def first_above(self, threshold: float) -> Optional[dict]:
         """The first row whose score exceeds ``threshold`` (None if none does)."""
@@ -404,26 +438,50 @@ class _EvalTracker:
         _atomic_write(path, buf.getvalue().encode())
 
 
-def _linear_lr_decay(runner: Any, lr_final: Optional[float], iters: int) -> None:
+class _LinearLR:
     """With ``schedule: fixed``, move the learning rate linearly to ``lr_final`` over the run.
 
-    Update i (0-based) uses lr0 + (lr_final - lr0) i / max(iters - 1, 1). Late PPO iterates on
-    this plant swing by several reward points at a constant rate; a decaying rate damps that.
+    Update i (0-based, ``done`` before it) uses lr0 + (lr_final - lr0) i / max(iters - 1, 1).
+    Late PPO iterates on this plant swing by several reward points at a constant rate; a
+    decaying rate damps that. ``lr_final=None`` leaves the rate alone.
     """
-    if lr_final is None:
-        return
-    alg, update = runner.alg, runner.alg.update
-    lr0, done = float(alg.learning_rate), [0]
 
-    def decayed_update(*args: Any, **kwargs: Any) -> Any:
-        lr = lr0 + (float(lr_final) - lr0) * done[0] / max(iters - 1, 1)
-        alg.learning_rate = lr
-        for group in alg.optimizer.param_groups:
-            group["lr"] = lr
-        done[0] += 1
-        return update(*args, **kwargs)
+    def __init__(self, runner: Any, lr_final: Optional[float], iters: int) -> None:
+        self.done = 0
+        if lr_final is None:
+            return
+        alg, update = runner.alg, runner.alg.update
+        lr0 = float(alg.learning_rate)
 
-    alg.update = decayed_update
+        def decayed_update(*args: Any, **kwargs: Any) -> Any:
+            lr = lr0 + (float(lr_final) - lr0) * self.done / max(iters - 1, 1)
+            alg.learning_rate = lr
+            for group in alg.optimizer.param_groups:
+                group["lr"] = lr
+            self.done += 1
+            return update(*args, **kwargs)
+
+        alg.update = decayed_update
+
+
+CONFIG_FILE = "config.yaml"
+
+
+def _to_yaml(cfg: dict) -> str:
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_yaml(OmegaConf.create(cfg))
+
+
+def latest_checkpoint(run_dir: PathLike) -> Optional[Path]:
+    """The run's newest rsl-rl checkpoint ``checkpoints/model_<iteration>.pt`` (None if none)."""
+    found = []
+    for p in (Path(run_dir) / "checkpoints").glob("model_*.pt"):
+        try:
+            found.append((int(p.stem.split("_", 1)[1]), p))
+        except ValueError:
+            continue
+    return max(found)[1] if found else None
 
 
 def validate_ppo(cfg: Any) -> None:
@@ -459,6 +517,22 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
     from r2r_toolkit.envs.rsl_rl_env import R2RVecEnv
 
     cfg = to_plain(cfg)
+    ckpt, extra = None, None
+    if cfg.get("resume"):
+        run_dir = Path(str(cfg["resume"]))
+        if not (run_dir / CONFIG_FILE).is_file():
+            raise PPOConfigError(f"resume={run_dir}: no {CONFIG_FILE} there (not a PPO run dir)")
+        from omegaconf import OmegaConf
+
+        cfg = to_plain(OmegaConf.load(run_dir / CONFIG_FILE))
+        ckpt = latest_checkpoint(run_dir)
+        if ckpt is None:
+            raise PPOConfigError(f"resume={run_dir}: no checkpoint in {run_dir / 'checkpoints'}")
+        saved = torch.load(ckpt, weights_only=False, map_location="cpu")
+        extra = (saved.get("infos") or {}).get("r2r")
+        if extra is None:
+            raise PPOConfigError(f"resume={run_dir}: {ckpt.name} holds no resume state")
+        resumed_it = int(saved["iter"])
     algo = dict(cfg["algo"])
     _check_algo(algo)
     plant, spec = plant_from_cfg(cfg["plant"]), task_from_cfg(cfg["task"])
@@ -467,13 +541,16 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
     torch.manual_seed(seed)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    if ckpt is None:
+        _atomic_write(run_dir / CONFIG_FILE, _to_yaml(cfg).encode())
     iters, steps = int(algo["max_iterations"]), int(algo["num_steps_per_env"])
     env = R2RVecEnv(num_envs=int(algo["num_envs"]), view=algo["view"],
                     local_ratio=float(algo.get("local_ratio", 0.0)), device=str(algo["device"]),
                     dtype=getattr(torch, algo.get("dtype", "float32")), seed=seed,
                     curriculum=_phases(cfg, spec) or None, total_steps=iters * steps,
                     plant=plant, task=spec)
-    train_cfg = rsl_rl_train_cfg(algo, steps * env.lines, str(run_dir / "learning_curve.csv"))
+    train_cfg = rsl_rl_train_cfg(algo, steps * env.lines, str(run_dir / "learning_curve.csv"),
+                                 keep_until=None if ckpt is None else resumed_it)
     case = cfg.get("case") or {}
     ref = reference_from_dict(case["reference"]) if case.get("reference") else NOMINAL_REFERENCE
     cseed = int(case.get("seed", 2024))
@@ -486,11 +563,25 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
         lr_final = algo.get("lr_final")
         if lr_final is not None and algo["algorithm"].get("schedule", "fixed") != "fixed":
             raise PPOConfigError(f"algo.lr_final={lr_final}: needs algo.algorithm.schedule=fixed")
-        _linear_lr_decay(runner, None if lr_final is None else float(lr_final), iters)
+        lr = _LinearLR(runner, None if lr_final is None else float(lr_final), iters)
         tracker = _EvalTracker(runner, env, plant, spec, ref, n_eval, cseed, int(algo.get("eval_interval", 0)),
                                iters, t0, run_dir / "eval_curve.csv")
-        runner.learn(iters, init_at_random_ep_len=bool(algo.get("init_at_random_ep_len", True)))
-    wall = time.perf_counter() - t0 - tracker.eval_time
+        runner.extra_state = lambda: {"tracker": tracker.state(), "lr_done": lr.done,
+                                      "env_steps_per_line": int(env.common_step_counter),
+                                      "torch_rng": torch.get_rng_state()}
+        remaining = iters
+        if ckpt is not None:  # weights, optimiser, normalisers and iteration, then our counters
+            runner.load(str(ckpt))
+            tracker.load_state(extra["tracker"])
+            lr.done = int(extra["lr_done"])
+            env.common_step_counter = int(extra["env_steps_per_line"])
+            torch.set_rng_state(extra["torch_rng"])
+            remaining = iters - (resumed_it + 1)
+            print(f"[resume] {run_dir} from iteration {resumed_it + 1} of {iters}", file=sys.stderr, flush=True)
+        if remaining > 0:
+            runner.learn(remaining, init_at_random_ep_len=bool(algo.get("init_at_random_ep_len", True))
+                         and ckpt is None)
+    wall = tracker.wall()
     keep_best = bool(algo.get("keep_best", True)) and tracker.best is not None
     export_policy(runner, env, run_dir, name="policy_last.pt")
     if keep_best:
@@ -523,8 +614,6 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
 
 def main(argv: Optional[list] = None) -> int:
     """``python -m r2r_toolkit.training.ppo [overrides]``: compose plant/task/algo/curriculum and train."""
-    import sys
-
     from r2r_toolkit.config import ConfigError, compose, validate
 
     args = list(sys.argv[1:] if argv is None else argv)
