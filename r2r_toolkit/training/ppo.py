@@ -571,7 +571,12 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
                                       "torch_rng": torch.get_rng_state()}
         remaining = iters
         if ckpt is not None:  # weights, optimiser, normalisers and iteration, then our counters
+            # rsl-rl >= 6 starts at the loaded iteration + 1 (a fresh runner holds None); 5.x at
+            # the runner's counter itself (a fresh runner holds 0)
+            starts_after = runner.current_learning_iteration is None
             runner.load(str(ckpt))
+            if not starts_after:
+                runner.current_learning_iteration = resumed_it + 1
             tracker.load_state(extra["tracker"])
             lr.done = int(extra["lr_done"])
             env.common_step_counter = int(extra["env_steps_per_line"])
