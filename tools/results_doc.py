@@ -14,6 +14,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 RES = "runs/results"
 
@@ -32,6 +34,29 @@ ABLATE = f"r2r ablate algo=fast_sac 'algo.seeds=[42]' algo.total_timesteps=50000
 LAST = (f"for c in three_phase domain_randomization vanilla; do for k in nominal step; do r2r eval case=$k "
         f"controller=numpy_policy checkpoint={ABLATE_DIR}/fast_sac_lockstep/${{c}}_s42/last_actor.npz figures=false "
         f"hydra.run.dir={RES}/last_${{c}}_${{k}}; done; done")
+ABLATE3_DIR = "runs/ablate_fast_50k_3s_bf16"
+ABLATE3 = (f"r2r ablate algo=fast_sac 'algo.seeds=[42,43,44]' algo.total_timesteps=50000 algo.bf16=true "
+           f"ablate_dir={ABLATE3_DIR}")
+LAST3 = (f"for c in three_phase domain_randomization vanilla; do for s in 42 43 44; do for k in nominal step; do "
+         f"r2r eval case=$k controller=numpy_policy "
+         f"checkpoint={ABLATE3_DIR}/fast_sac_lockstep/${{c}}_s${{s}}/last_actor.npz figures=false "
+         f"hydra.run.dir={RES}/last3_${{c}}_s${{s}}_${{k}}; done; done; done")
+NOSTEP = ("'curriculum.phases=[{end:1.0,tension_range:[27.0,33.0],velocity_range:[0.0095,0.0105],"
+          "step_probability:0.0}]'")
+STEPS2 = ("'curriculum.phases=[{end:0.5,tension_range:[27.0,33.0],velocity_range:[0.0095,0.0105],"
+          "step_probability:0.0},{end:1.0,tension_range:[20.0,40.0],velocity_range:[0.0095,0.0105],"
+          "step_probability:0.5}]'")
+PPO_RUNS = {  # run dir -> training command
+    "runs/ppo_long400": (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {NOSTEP} seed=0 "
+                         f"algo.max_iterations=400 algo.lr_final=3e-5 algo.eval_interval=10 algo.save_interval=50 "
+                         f"hydra.run.dir=runs/ppo_long400"),
+    "runs/ppo_steps240": (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {STEPS2} +case=step seed=0 "
+                          f"algo.max_iterations=240 algo.lr_final=3e-5 algo.eval_interval=10 algo.save_interval=50 "
+                          f"hydra.run.dir=runs/ppo_steps240"),
+}
+PPO_EVAL = ("for r in ppo_long400 ppo_steps240; do for k in nominal step; do r2r eval case=$k "
+            f"'controllers=[ppo,lqr,feedforward]' checkpoint=runs/$r figures=false hydra.run.dir={RES}/$r-$k; "
+            "done; done")
 REPORT = f"r2r report runs=[{SAC_RUN},{RES}/eval_nominal,{RES}/eval_step,{RES}/bound_nominal,{RES}/bound_step] out={RES}/report"
 BENCH = f"python benchmarks/run_all.py --out {RES}/bench"
 
@@ -84,6 +109,85 @@ def section(title: str, cmds: list[str], body: str) -> str:
     return f"## {title}\n\n```bash\n{block}\n```\n\n{body}\n"
 
 
+KEPT_NOTE = ("*Kept from an earlier render: the run folders of this section are not on the machine that "
+             "rendered this page; the commands above regenerate them.*")
+
+
+def previous_sections(path: Path) -> dict[str, str]:
+    """The ``## `` sections of an earlier render of the page, by title (text up to the next one)."""
+    if not path.is_file():
+        return {}
+    out, title, lines = {}, None, []
+    for line in path.read_text().splitlines():
+        if line.startswith("## "):
+            if title is not None:
+                out[title] = "\n".join(lines).rstrip() + "\n"
+            title, lines = line[3:].strip(), [line]
+        elif title is not None:
+            lines.append(line)
+    if title is not None:
+        out[title] = "\n".join(lines).rstrip() + "\n"
+    return out
+
+
+def kept(previous: dict[str, str], title: str) -> list[str]:
+    """The earlier render of section ``title`` (marked as kept), or nothing."""
+    if title not in previous:
+        return []
+    text = previous[title]
+    return [text if KEPT_NOTE in text else text.rstrip() + "\n\n" + KEPT_NOTE + "\n"]
+
+
+def seed_stats_table(rows: dict[str, dict[str, list[float]]], cols: list[tuple[str, str]]) -> str:
+    """Markdown table of mean ± std over seeds: ``rows[label][metric] = [value per seed]``."""
+    head = "| curriculum | " + " | ".join(c[1] for c in cols) + " |"
+    lines = [head, "|---|" + "---|" * len(cols)]
+    for label, m in rows.items():
+        cells = []
+        for key, _ in cols:
+            v = np.asarray(m.get(key, []), float)
+            v = v[np.isfinite(v)]
+            cells.append(f"{fmt(v.mean())} ± {fmt(v.std())} (n={v.size})" if v.size else "—")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def frame_markdown(df) -> str:
+    """A pandas frame as a markdown table (numbers to 5 significant digits; no tabulate needed)."""
+    cell = lambda v: f"{v:.5g}" if isinstance(v, float) else str(v)  # noqa: E731
+    lines = ["| " + " | ".join(map(str, df.columns)) + " |", "|" + "---|" * len(df.columns)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in df.itertuples(index=False)]
+    return "\n".join(lines)
+
+
+def ppo_section(r) -> str:
+    """PPO runs: eval-curve milestones and both cases against the LQR and feed-forward."""
+    import pandas as pd
+
+    body = ("rsl-rl PPO on the batched torch line (512 lines, 128 steps per line per iteration, CPU, 1 torch "
+            "thread; wall time is training time with the scoring excluded). `eval_curve.csv` milestones "
+            "(nominal or step case, the case's own 10 test episodes):\n\n")
+    for run_dir in PPO_RUNS:
+        f = r(run_dir) / "eval_curve.csv"
+        if not (r(run_dir) / "summary.json").is_file():  # not finished
+            continue
+        c = pd.read_csv(f)
+        summ = json.loads((r(run_dir) / "summary.json").read_text())
+        case = summ.get("eval", {}).get("case", "nominal")
+        ff = summ.get("eval", {}).get("feedforward_mean_episode_reward")
+        body += f"`{run_dir}` (scored on `{case}`; feed-forward only: {fmt(ff)}):\n\n"
+        pick = sorted({0, len(c) // 4, len(c) // 2, 3 * len(c) // 4, len(c) - 1})
+        body += frame_markdown(c.iloc[pick]) + "\n\n"
+    for run_dir in PPO_RUNS:
+        name = Path(run_dir).name
+        for case in ("nominal", "step"):
+            f = r(f"{RES}/{name}-{case}")
+            if (f / "metrics.json").is_file():
+                body += f"`{run_dir}` policy on `{case}` (10 episodes):\n\n"
+                body += metrics_table(f, METRICS_NOMINAL if case == "nominal" else METRICS_STEP) + "\n\n"
+    return body
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rerun", action="store_true")
@@ -100,6 +204,7 @@ def main() -> None:
         run(REPORT)
         run(BENCH)
     r = lambda p: ROOT / p  # noqa: E731
+    previous = previous_sections(Path(args.out))
     parts = ["# Measured results", "",
              "Every number below was produced by the command printed above it, on this project's "
              "2-core CPU machine (no GPU); columns labelled *paper* are the paper's reported numbers, "
@@ -107,14 +212,21 @@ def main() -> None:
              "`--rerun` to rerun the commands first). The training budgets here are far below the "
              "paper's 500k steps per run: they are what the session could afford, and the SAC "
              "numbers are therefore those of under-trained policies, reported as measured.", ""]
-    parts.append(section("Baselines, Test Case 1 (nominal), 10 episodes", [EVAL["nominal"]],
-                         metrics_table(r(f"{RES}/eval_nominal"), METRICS_NOMINAL)))
-    parts.append(section("Baselines, Test Case 2 (step 20 -> 40 N on section 2), 10 episodes", [EVAL["step"]],
-                         metrics_table(r(f"{RES}/eval_step"), METRICS_STEP)))
-    parts.append(section("Physical bounds (what no controller can beat)", list(BOUND.values()),
-                         bounds_table([r(f"{RES}/bound_nominal"), r(f"{RES}/bound_step")])
-                         + "\n\nDefinitions and what is a rigorous bound: [bounds.md](bounds.md); the paper's "
-                           "claims against them: [reproduction.md](reproduction.md)."))
+    for case, title, metrics in (("nominal", "Baselines, Test Case 1 (nominal), 10 episodes", METRICS_NOMINAL),
+                                 ("step", "Baselines, Test Case 2 (step 20 -> 40 N on section 2), 10 episodes",
+                                  METRICS_STEP)):
+        if (r(f"{RES}/eval_{case}") / "metrics.json").is_file():
+            parts.append(section(title, [EVAL[case]], metrics_table(r(f"{RES}/eval_{case}"), metrics)))
+        else:
+            parts += kept(previous, title)
+    title = "Physical bounds (what no controller can beat)"
+    if all((r(f"{RES}/bound_{c}") / "bounds.json").is_file() for c in ("nominal", "step")):
+        parts.append(section(title, list(BOUND.values()),
+                             bounds_table([r(f"{RES}/bound_nominal"), r(f"{RES}/bound_step")])
+                             + "\n\nDefinitions and what is a rigorous bound: [bounds.md](bounds.md); the paper's "
+                               "claims against them: [reproduction.md](reproduction.md)."))
+    else:
+        parts += kept(previous, title)
     if (r(SAC_RUN) / "learning_curve.csv").is_file():
         import pandas as pd
 
@@ -128,15 +240,21 @@ def main() -> None:
                 body += f"\n\nBest model on `{case}` (10 episodes, the baselines' seeds):\n\n"
                 body += metrics_table(f, METRICS_NOMINAL if case == "nominal" else METRICS_STEP)
         parts.append(section("SB3 SAC, three-phase curriculum, 100k steps, seed 43", [TRAIN], body))
+    else:
+        parts += kept(previous, "SB3 SAC, three-phase curriculum, 100k steps, seed 43")
     if (r(f"{RES}/report") / "index.md").is_file():
         parts.append(section("Tables 2 and 3 with the SAC run, the baselines and the bounds", [REPORT],
                              f"The full report (figures, LaTeX, the list of disagreements with the paper): "
                              f"`{RES}/report/index.md`.\n\n"
                              + (r(f"{RES}/report/tables/table2_nominal.md")).read_text() + "\n"
                              + (r(f"{RES}/report/tables/table3_step.md")).read_text()))
+    else:
+        parts += kept(previous, "Tables 2 and 3 with the SAC run, the baselines and the bounds")
     if (r(ABLATE_DIR) / "table4_ablation.md").is_file():
         parts.append(section("Table 4: the ablation at 50k steps per run (fast SAC, seed 42, lockstep)", [ABLATE],
                              (r(ABLATE_DIR) / "table4_ablation.md").read_text()))
+    else:
+        parts += kept(previous, "Table 4: the ablation at 50k steps per run (fast SAC, seed 42, lockstep)")
     if (r(f"{RES}/last_vanilla_step") / "metrics.json").is_file():
         rows = ["| curriculum | nominal reward | nominal tension MAE (N) | nominal tension RMSE (N) | step section-2 MAE (N) "
                 "| step rise time (s) | step settling time (s) |", "|---|---|---|---|---|---|---|"]
@@ -152,12 +270,48 @@ def main() -> None:
                              "started), hence the identical columns; the last models show what 50k steps learnt. "
                              "Feed-forward only, for scale: nominal reward 1.487, tension MAE 0.0631 N.\n\n"
                              + "\n".join(rows)))
+    else:
+        parts += kept(previous, "The same runs' last models (50k steps), 10 episodes per case")
+    t4 = "Table 4: the ablation at 50k steps per run (fast SAC bf16, seeds 42-44, lockstep)"
+    if (r(ABLATE3_DIR) / "table4_ablation.md").is_file():
+        body = (r(ABLATE3_DIR) / "table4_ablation.md").read_text()
+        rows3: dict[str, dict[str, list[float]]] = {}
+        for cur in ("three_phase", "domain_randomization", "vanilla"):
+            m: dict[str, list[float]] = {}
+            for seed in (42, 43, 44):
+                for case, keys in (("nominal", ("episode_reward", "tension_mae")),
+                                   ("step", ("step_mae", "rise_time", "settling_time"))):
+                    f = r(f"{RES}/last3_{cur}_s{seed}_{case}") / "metrics.json"
+                    if f.is_file():
+                        d = json.loads(f.read_text())["numpy_policy"]
+                        for k in keys:
+                            m.setdefault(f"{case}_{k}", []).append(d[k]["mean"])
+            rows3[cur] = m
+        if any(rows3.values()):
+            body += ("\n\nThe last (50k-step) models of the same nine runs, 10 episodes per case, mean ± std over "
+                     "seeds of each seed's mean (n: seeds with a finite value; a rise or settling time is "
+                     "undefined when the tension never enters the band):\n\n")
+            body += seed_stats_table(rows3, [("nominal_episode_reward", "nominal reward"),
+                                             ("nominal_tension_mae", "nominal tension MAE (N)"),
+                                             ("step_step_mae", "step section-2 MAE (N)"),
+                                             ("step_rise_time", "step rise time (s)"),
+                                             ("step_settling_time", "step settling time (s)")])
+        parts.append(section(t4, [ABLATE3, LAST3], body))
+    else:
+        parts += kept(previous, t4)
+    tp = "PPO on the batched torch line (rsl-rl), CPU"
+    if any((r(d) / "summary.json").is_file() for d in PPO_RUNS):
+        parts.append(section(tp, [*PPO_RUNS.values(), PPO_EVAL], ppo_section(r)))
+    else:
+        parts += kept(previous, tp)
     bench = r(f"{RES}/bench")
     if bench.is_dir():
         body = "Each benchmark prints ratios against a peer measured in the same run; seconds depend on the load.\n"
         for f in sorted(bench.glob("*.txt")):
             body += f"\n```\n{f.read_text().strip()}\n```\n"
         parts.append(section("Benchmarks", [BENCH], body))
+    else:
+        parts += kept(previous, "Benchmarks")
     Path(args.out).write_text("\n".join(parts))
     print(f"wrote {args.out}")
 
