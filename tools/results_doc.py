@@ -50,11 +50,14 @@ PPO_RUNS = {  # run dir -> training command
     "runs/ppo_long400": (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {NOSTEP} seed=0 "
                          f"algo.max_iterations=400 algo.lr_final=3e-5 algo.eval_interval=10 algo.save_interval=50 "
                          f"hydra.run.dir=runs/ppo_long400"),
+    "runs/ppo_long800": (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {NOSTEP} seed=0 "
+                         f"algo.max_iterations=800 algo.lr_final=1e-5 algo.eval_interval=20 algo.save_interval=50 "
+                         f"hydra.run.dir=runs/ppo_long800"),
     "runs/ppo_steps240": (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {STEPS2} +case=step seed=0 "
                           f"algo.max_iterations=240 algo.lr_final=3e-5 algo.eval_interval=10 algo.save_interval=50 "
                           f"hydra.run.dir=runs/ppo_steps240"),
 }
-PPO_EVAL = ("for r in ppo_long400 ppo_steps240; do for k in nominal step; do r2r eval case=$k "
+PPO_EVAL = ("for r in ppo_long400 ppo_long800 ppo_steps240; do for k in nominal step; do r2r eval case=$k "
             f"'controllers=[ppo,lqr,feedforward]' checkpoint=runs/$r figures=false hydra.run.dir={RES}/$r-$k; "
             "done; done")
 REPORT = f"r2r report runs=[{SAC_RUN},{RES}/eval_nominal,{RES}/eval_step,{RES}/bound_nominal,{RES}/bound_step] out={RES}/report"
