@@ -139,12 +139,21 @@ class BatchedSAC:
             return torch.autocast("cpu", dtype=torch.bfloat16)
         return contextlib.nullcontext()
 
-    def _q(self, net: BatchedMLP, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        """Both critics of every run: (E, B, ·) inputs -> (E, 2, B)."""
+    @staticmethod
+    def _critic_input(obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """``concat(obs, act)`` (E, B, ·) repeated for both critics of each run: (2E, B, ·)."""
         E, B = obs.shape[0], obs.shape[1]
         x = torch.cat((obs, act), dim=-1)
-        x = x.unsqueeze(1).expand(E, 2, B, x.shape[-1]).reshape(2 * E, B, x.shape[-1])
-        return net(x).view(E, 2, B).float()
+        return x.unsqueeze(1).expand(E, 2, B, x.shape[-1]).reshape(2 * E, B, x.shape[-1])
+
+    @staticmethod
+    def _set_grads(params: Sequence[torch.Tensor], grads: Sequence[torch.Tensor]) -> None:
+        for p, g in zip(params, grads, strict=True):
+            p.grad = g
+
+    def _q(self, net: BatchedMLP, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """Both critics of every run: (E, B, ·) inputs -> (E, 2, B)."""
+        return net(self._critic_input(obs, act)).view(obs.shape[0], 2, obs.shape[1]).float()
 
     def act(self, obs: torch.Tensor, eps: Optional[torch.Tensor] = None) -> torch.Tensor:
         """Actions (E, B, N) for observations (E, B, obs_dim): ``tanh(mean)`` when ``eps`` is None."""
@@ -195,17 +204,14 @@ class BatchedSAC:
             next_q = next_q - alpha[:, None] * next_log_prob
             target = reward + (1.0 - done) * hp.gamma * next_q
         critic_loss = 0.5 * (q - target[:, None]).square().mean(2).sum(1)  # (E,)
-        grads = torch.autograd.grad(critic_loss.sum(), self._critic_params)
-        for p, g in zip(self._critic_params, grads, strict=True):
-            p.grad = g
+        self._set_grads(self._critic_params, torch.autograd.grad(critic_loss.sum(), self._critic_params))
         self.critic_opt.step()
 
         with self._autocast():
             q_pi = self._q(self.critic, obs, act_pi).amin(1)
         actor_loss = (alpha[:, None] * log_prob - q_pi).mean(1)
-        grads = torch.autograd.grad(actor_loss.sum() + ent_loss.sum(), [*self._actor_params, self.log_alpha])
-        for p, g in zip([*self._actor_params, self.log_alpha], grads, strict=True):
-            p.grad = g
+        params = [*self._actor_params, self.log_alpha]
+        self._set_grads(params, torch.autograd.grad(actor_loss.sum() + ent_loss.sum(), params))
         self.actor_opt.step()
 
         with torch.no_grad():
@@ -213,16 +219,6 @@ class BatchedSAC:
             torch._foreach_add_(self._target_params, self._critic_params, alpha=hp.tau)
         return {"ent_coef": alpha, "ent_coef_loss": ent_loss.detach(), "critic_loss": critic_loss.detach(),
                 "actor_loss": actor_loss.detach()}
-
-    def _critic_input(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        E, B = obs.shape[0], obs.shape[1]
-        x = torch.cat((obs, act), dim=-1)
-        return x.unsqueeze(1).expand(E, 2, B, x.shape[-1]).reshape(2 * E, B, x.shape[-1])
-
-    @staticmethod
-    def _set_grads(params: Sequence[torch.Tensor], grads: Sequence[torch.Tensor]) -> None:
-        for p, g in zip(params, grads, strict=True):
-            p.grad = g
 
     def _update_manual(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
                        next_obs: torch.Tensor, done: torch.Tensor, eps: torch.Tensor) -> dict[str, torch.Tensor]:
