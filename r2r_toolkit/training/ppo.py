@@ -473,7 +473,7 @@ def _to_yaml(cfg: dict) -> str:
     return OmegaConf.to_yaml(OmegaConf.create(cfg))
 
 
-def latest_checkpoint(run_dir: PathLike) -> Optional[Path]:
+def latest_rsl_rl_checkpoint(run_dir: PathLike) -> Optional[Path]:
     """The run's newest rsl-rl checkpoint ``checkpoints/model_<iteration>.pt`` (None if none)."""
     found = []
     for p in (Path(run_dir) / "checkpoints").glob("model_*.pt"):
@@ -525,7 +525,7 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
         from omegaconf import OmegaConf
 
         cfg = to_plain(OmegaConf.load(run_dir / CONFIG_FILE))
-        ckpt = latest_checkpoint(run_dir)
+        ckpt = latest_rsl_rl_checkpoint(run_dir)
         if ckpt is None:
             raise PPOConfigError(f"resume={run_dir}: no checkpoint in {run_dir / 'checkpoints'}")
         saved = torch.load(ckpt, weights_only=False, map_location="cpu")
