@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import statistics
 import time
 from pathlib import Path
@@ -149,7 +150,8 @@ def learning(args) -> None:
             model.learn(args.eval_freq, reset_num_timesteps=False)
             curve.append(_evaluate(lambda o, m=model: m.predict(o, deterministic=True)[0], line, rng, spec.max_steps))
         curves["sb3"][seed] = curve
-        models["sb3"][seed] = ("sac", Path(model.save(tmp / f"sb3_s{seed}") or tmp / f"sb3_s{seed}.zip"))
+        model.save(tmp / f"sb3_s{seed}.zip")
+        models["sb3"][seed] = ("sac", tmp / f"sb3_s{seed}.zip")
     times["sb3"] = time.perf_counter() - t0
 
     cur = Curriculum("vanilla", (Phase(1.0, ref),))
@@ -191,6 +193,7 @@ def learning(args) -> None:
         summary[key]["cases"] = scores
         print(f"  {key:10s} " + "  ".join(f"{case} {m} {_mean_std(v)}" for case, ms in scores.items()
                                           for m, v in ms.items()))
+    shutil.rmtree(tmp, ignore_errors=True)
     print(json.dumps(summary))
 
 

@@ -6,7 +6,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any, Optional
 
-from r2r_toolkit.training.fast_sac.sac import SACHyper
+from r2r_toolkit.training.fast_sac.sac import ENGINES, SACHyper
 from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
 
 HYPER_KEYS = ("learning_rate", "gamma", "tau", "target_entropy", "activation", "hidden_gain", "actor_out_gain",
@@ -24,8 +24,7 @@ def validate_fast_sac(cfg: Any) -> None:
         ("algo.activation", a.activation, a.activation in ("elu", "relu", "tanh"), "elu, relu or tanh"),
         ("algo.optimizer_impl", a.optimizer_impl, a.optimizer_impl in ("fused", "foreach", "default"),
          "fused, foreach or default"),
-        ("algo.engine", a.get("engine", "manual"), a.get("engine", "manual") in ("manual", "autograd"),
-         "manual or autograd"),
+        ("algo.engine", a.engine, a.engine in ENGINES, " or ".join(ENGINES)),
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(int(h) >= 1 for h in a.net_arch),
          "one or more positive widths"),
     ]
