@@ -70,9 +70,9 @@ def speed(args) -> None:
     sched = Schedule(total_timesteps=10 ** 9, learning_starts=args.warmup, batch_size=256, buffer_size=100_000,
                      eval_freq=0, checkpoint_freq=0)
 
-    def ours(E: int, bf16: bool, engine: str = "manual") -> FastSACTrainer:
+    def ours(E: int, bf16: bool, engine: str = "manual", elu_kernel: str = "auto") -> FastSACTrainer:
         tr = FastSACTrainer([RunSpec(s, cur) for s in range(E)], PlantParams(), TaskSpec(), schedule=sched,
-                            verbose=0, bf16=bf16, engine=engine)
+                            verbose=0, bf16=bf16, engine=engine, elu_kernel=elu_kernel)
         for _ in range(args.warmup + 5):
             tr.step()
         return tr
@@ -81,11 +81,14 @@ def speed(args) -> None:
         model.learn(n, reset_num_timesteps=False)
 
     configs = {"sb3": (1, args.steps, sb3_run)}
-    # the manual engine (default) for one run and E runs; the autograd engine for one run
-    for E, n, engine in ((1, args.steps, "autograd"), (1, args.steps, "manual"), (args.runs, args.batched_steps, "manual")):
+    # the manual engine (default: fused C ELU where it builds) for one run and E runs; for one run
+    # also the autograd engine and the manual engine with the eager ELU
+    variants = ((1, args.steps, "autograd", "auto"), (1, args.steps, "manual", "eager"),
+                (1, args.steps, "manual", "auto"), (args.runs, args.batched_steps, "manual", "auto"))
+    for E, n, engine, elu in variants:
         for bf16 in (False, True):
-            tr = ours(E, bf16, engine)
-            tag = "" if engine == "manual" else "_autograd"
+            tr = ours(E, bf16, engine, elu)
+            tag = "_autograd" if engine == "autograd" else ("_eager_elu" if elu == "eager" else "")
             configs[f"fast_{'bf16' if bf16 else 'fp32'}_E{E}{tag}"] = (E, n, lambda k, tr=tr: [tr.step() for _ in range(k)])
     rates: dict[str, list[float]] = {k: [] for k in configs}
     for _ in range(args.rounds):
@@ -102,13 +105,17 @@ def speed(args) -> None:
                      "hours_per_500k_seed": 500_000 / r / 3600,
                      "hours_9_run_ablation": 500_000 / r / 3600 * (9 / E if E > 1 else 9),
                      "rounds": [round(x, 2) for x in rates[key]]})
-    print(f"{'config':22s} {'runs':>4s} {'steps/s/run':>11s} {'total':>8s} {'x SB3 run':>9s} "
+    print(f"{'config':24s} {'runs':>4s} {'steps/s/run':>11s} {'total':>8s} {'x SB3 run':>9s} "
           f"{'x SB3 tot':>9s} {'h/500k':>7s} {'h 9-run':>8s}")
     for r in rows:
-        print(f"{r['config']:22s} {r['runs']:4d} {r['steps_per_s_per_run']:11.1f} {r['steps_per_s_total']:8.1f} "
+        print(f"{r['config']:24s} {r['runs']:4d} {r['steps_per_s_per_run']:11.1f} {r['steps_per_s_total']:8.1f} "
               f"{r['ratio_vs_sb3_per_run']:9.2f} {r['ratio_vs_sb3_total']:9.2f} {r['hours_per_500k_seed']:7.2f} "
               f"{r['hours_9_run_ablation']:8.2f}")
-    print(json.dumps({"threads": args.threads, "rows": rows}))
+    from r2r_toolkit.training.fast_sac import kernels
+
+    built = kernels.load() is not None
+    print(f"fused C ELU kernel: {'built and used' if built else 'unavailable, eager ops used'}")
+    print(json.dumps({"threads": args.threads, "fused_elu_kernel": built, "rows": rows}))
 
 
 def learning(args) -> None:

@@ -38,14 +38,16 @@ def _batch(obs_dim: int, n: int, B: int = 256, seed: int = 0):
     return obs, act, nxt, done, rew
 
 
-@pytest.mark.parametrize(("optimizer_impl", "engine"), [("fused", "manual"), ("fused", "autograd"), ("default", "manual")])
-def test_one_update_equals_sb3(optimizer_impl, engine):
+@pytest.mark.parametrize(("optimizer_impl", "engine", "elu_kernel"),
+                         [("fused", "manual", "auto"), ("fused", "manual", "eager"), ("fused", "autograd", "auto"),
+                          ("default", "manual", "auto")])
+def test_one_update_equals_sb3(optimizer_impl, engine, elu_kernel):
     from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
     torch.set_num_threads(1)
     model = _sb3_model()
     n, obs_dim = 3, model.observation_space.shape[0]
-    hp = SACHyper(obs_dim=obs_dim, act_dim=n, optimizer_impl=optimizer_impl, engine=engine)
+    hp = SACHyper(obs_dim=obs_dim, act_dim=n, optimizer_impl=optimizer_impl, engine=engine, elu_kernel=elu_kernel)
     fast = BatchedSAC(1, hp)
     copy_from_sb3(model, fast)
     obs, act, nxt, done, rew = _batch(obs_dim, n)
@@ -209,3 +211,44 @@ def test_manual_engine_equals_autograd(activation):
         for p, q in zip(getattr(m, name).parameters(), getattr(a, name).parameters(), strict=True):
             torch.testing.assert_close(p.detach(), q.detach(), rtol=1e-5, atol=2e-6, msg=name)
     torch.testing.assert_close(m.act(obs), a.act(obs))
+
+
+def test_fused_bias_elu_kernel_equals_eager_ops():
+    """The C kernel: fp32 within 2 ulp of ELU, bf16 rounded as the eager ops, specials kept."""
+    from r2r_toolkit.training.fast_sac import kernels
+    from r2r_toolkit.training.fast_sac.manual import _elu_forward
+
+    lib = kernels.load()
+    if lib is None:
+        pytest.skip("no C compiler here: the engine uses the eager ops")
+    g = torch.Generator().manual_seed(0)
+    special = torch.tensor([0.0, -0.0, 1e-30, -1e-30, -1e-4, -50.0, -87.0, -88.0, -1e4, 3.0, float("inf"),
+                            float("-inf"), float("nan")])
+    G, R, C = 3, 37, 1100  # C > 1024: the bf16 kernel's blocks
+    z = torch.randn(G, R, C, generator=g) * 3
+    z[0, 0, :13] = special
+    bias = torch.randn(G, 1, C, generator=g)
+    bias[0, 0, :13] = 0.0
+    for dtype in (torch.float32, torch.bfloat16):
+        x = z.to(dtype)
+        ours = kernels.bias_elu_(lib, x.clone(), bias)
+        pre = x.float() + bias  # the kernel adds in fp32
+        ref = torch.nn.functional.elu(pre.double())
+        s = ours[0, 0, :13]
+        assert torch.isnan(s[-1]) and s[-2].item() == -1.0 and s[-3].item() == float("inf")
+        body = (slice(None), slice(1, None))
+        if dtype == torch.float32:  # exp(z) - 1, as the eager kernel: within 2 ulp of max(|elu(z)|, 1)
+            tol = 2 * torch.finfo(torch.float32).eps * ref[body].abs().clamp(min=1.0)
+            assert ((ours[body].double() - ref[body]).abs() <= tol).all()
+            torch.testing.assert_close(ours[body], _elu_forward(pre)[body], rtol=2e-7, atol=6e-8)
+        else:
+            assert torch.equal(ours[body], _elu_forward(pre)[body].to(dtype))
+    with pytest.raises(ValueError, match="contiguous"):
+        kernels.bias_elu_(lib, torch.zeros(2, 4, 4).transpose(1, 2), torch.zeros(2, 1, 4))
+    with pytest.raises(ValueError, match="bias"):
+        kernels.bias_elu_(lib, torch.zeros(2, 4, 4), torch.zeros(2, 1, 3))
+
+
+def test_elu_kernel_choice_is_checked():
+    with pytest.raises(ValueError, match="elu_kernel='fast'"):
+        BatchedSAC(1, SACHyper(obs_dim=22, act_dim=3, net_arch=(8,), elu_kernel="fast"))

@@ -168,14 +168,23 @@ def rsl_rl_train_cfg(algo: dict, steps_per_iteration: int, csv_path: str, keep_u
         raise PPOConfigError(f"algo.algorithm.{unknown[0]}: unknown option; allowed: {', '.join(ALGO_KEYS)}")
     a, c = dict(algo["actor"]), dict(algo["critic"])
     init_std = float(a.pop("init_std", 1.0))
+    learn_std = a.pop("learn_std", True)
+    min_std = a.pop("min_std", None)
     a.pop("output_gain", None)
     if init_std <= 0:
         raise PPOConfigError(f"algo.actor.init_std={init_std}: must be > 0")
+    if not isinstance(learn_std, bool):
+        raise PPOConfigError(f"algo.actor.learn_std={learn_std!r}: must be true or false")
+    if min_std is not None and not 0 < float(min_std) <= init_std:
+        raise PPOConfigError(f"algo.actor.min_std={min_std}: must be null or in (0, init_std={init_std}]")
     model = lambda d: {"class_name": "MLPModel", "hidden_dims": list(d.get("hidden_dims", [128, 128])),  # noqa: E731
                        "activation": d.get("activation", "elu"),
                        "obs_normalization": bool(d.get("obs_normalization", True))}
     actor = model(a)
-    actor["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": init_std, "std_type": "log"}
+    actor["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": init_std, "std_type": "log",
+                                 "learn_std": learn_std}
+    if min_std is not None:  # rsl-rl clamps the std to this range in every forward pass
+        actor["distribution_cfg"]["std_range"] = (float(min_std), 1e6)
     return {
         "num_steps_per_env": int(algo["num_steps_per_env"]),
         "save_interval": int(algo["save_interval"]),

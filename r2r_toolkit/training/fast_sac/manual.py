@@ -23,7 +23,8 @@ from typing import Optional
 import torch
 from torch.nn import functional as F
 
-from r2r_toolkit.training.fast_sac.nets import BatchedMLP
+from r2r_toolkit.training.fast_sac import kernels
+from r2r_toolkit.training.fast_sac.nets import _HALF_LOG_2PI, _TANH_EPS, LOG_STD_MAX, LOG_STD_MIN, BatchedMLP
 
 
 def _elu_forward(z: torch.Tensor) -> torch.Tensor:
@@ -55,11 +56,21 @@ class MLPWeights:
         The fp32 master parameters (what Adam steps and checkpoints store).
     compute_dtype : torch.dtype
         ``float32`` (the masters themselves) or ``bfloat16`` (copies, see :meth:`refresh`).
+    elu_kernel : {"auto", "c", "eager"}
+        How an ELU layer is evaluated: the fused C kernel of :mod:`.kernels` (``c``; ``auto``:
+        where it builds, else eager) or the eager ops of :func:`_elu_forward`.
     """
 
-    def __init__(self, net: BatchedMLP, compute_dtype: torch.dtype = torch.float32) -> None:
+    def __init__(self, net: BatchedMLP, compute_dtype: torch.dtype = torch.float32,
+                 elu_kernel: str = "auto") -> None:
         self.net, self.dtype = net, compute_dtype
         self.activation = net.activation
+        if elu_kernel not in kernels.CHOICES:
+            raise ValueError(f"elu_kernel={elu_kernel!r}: allowed {', '.join(kernels.CHOICES)}")
+        lib = None
+        if net.activation == "elu" and elu_kernel != "eager":
+            lib = kernels.load(required=elu_kernel == "c")
+        self._lib = lib
         self._forward_act = _FORWARD[net.activation]
         self._masters = [t.detach() for t in (*net.weights, *net.biases)]
         if compute_dtype == torch.float32:  # the masters themselves: nothing to refresh
@@ -68,7 +79,19 @@ class MLPWeights:
             self._copies = [torch.empty_like(t, dtype=compute_dtype) for t in self._masters]
         n = len(net.weights)
         self.w, self.b = self._copies[:n], self._copies[n:]
+        self.b32 = self._masters[n:]
         self.refresh()
+
+    @property
+    def fused_elu(self) -> bool:
+        """Whether the hidden layers run through the fused bias + ELU kernel."""
+        return self._lib is not None
+
+    def hidden_layer(self, i: int, x: torch.Tensor) -> torch.Tensor:
+        """``act(b_i + x W_i)`` for hidden layer ``i``: ``bmm`` + fused kernel, or ``baddbmm`` + eager."""
+        if self._lib is not None:
+            return kernels.bias_elu_(self._lib, torch.bmm(x, self.w[i]), self.b32[i])
+        return self._forward_act(torch.baddbmm(self.b[i], x, self.w[i]))
 
     @torch.no_grad()
     def refresh(self) -> None:
@@ -91,12 +114,13 @@ def forward(weights: MLPWeights, x: torch.Tensor, keep: bool = False) -> tuple[t
     x = x.to(weights.dtype)
     inputs, hidden = [], []
     last = len(weights.w) - 1
-    for i, (w, b) in enumerate(zip(weights.w, weights.b, strict=True)):
+    for i in range(last + 1):
         inputs.append(x)
-        x = torch.baddbmm(b, x, w)
         if i < last:
-            x = weights._forward_act(x)
+            x = weights.hidden_layer(i, x)
             hidden.append(x)
+        else:
+            x = torch.baddbmm(weights.b[i], x, weights.w[i])
     return x.float(), (Tape(inputs, hidden) if keep else None)
 
 
@@ -136,3 +160,39 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
             g = g_in
     grads = [t for pair in zip(gw, gb, strict=True) for t in pair] if weight_grads else None
     return grads, gx
+
+
+@dataclass
+class HeadTape:
+    """The tanh-squashed Gaussian of :func:`.nets.squashed_gaussian` with what its backward needs."""
+
+    action: torch.Tensor      # (G, B, N) tanh(u)
+    log_prob: torch.Tensor    # (G, B)
+    std: torch.Tensor         # (G, B, N) exp(clamped log-std)
+    eps: torch.Tensor         # (G, B, N)
+    in_range: torch.Tensor    # (G, B, N) where the raw log-std lies inside the clamp (its gradient passes)
+
+
+@torch.no_grad()
+def squashed_gaussian_with_tape(out: torch.Tensor, eps: torch.Tensor, n_act: int) -> HeadTape:
+    """Action and log-prob as :func:`.nets.squashed_gaussian` (the same ops in the same order)."""
+    mean, raw = out[..., :n_act], out[..., n_act:]
+    log_std = raw.clamp(LOG_STD_MIN, LOG_STD_MAX)
+    std = log_std.exp()
+    a = torch.tanh(mean + std * eps)
+    log_prob = (-0.5 * eps.square() - log_std - _HALF_LOG_2PI).sum(-1)
+    log_prob = log_prob - torch.log(1.0 - a.square() + _TANH_EPS).sum(-1)
+    return HeadTape(a, log_prob, std, eps, (raw >= LOG_STD_MIN) & (raw <= LOG_STD_MAX))
+
+
+@torch.no_grad()
+def squashed_gaussian_backward(head: HeadTape, g_action: torch.Tensor, g_log_prob: torch.Tensor) -> torch.Tensor:
+    """``dL/d out`` (G, B, 2N) for ``L`` with ``dL/d action = g_action`` (G, B, N) and
+    ``dL/d log_prob = g_log_prob`` (broadcast to (G, B, 1)), through the tanh, the
+    reparameterisation ``u = mean + std eps`` and the log-std clamp."""
+    a = head.action
+    one_minus_a2 = 1.0 - a.square()
+    # d log_prob / d a = 2 a / (1 - a^2 + eps_tanh); d a / d u = 1 - a^2
+    g_u = (g_action + g_log_prob * (2.0 * a / (one_minus_a2 + _TANH_EPS))) * one_minus_a2
+    g_log_std = (g_u * head.std * head.eps - g_log_prob) * head.in_range
+    return torch.cat((g_u, g_log_std), dim=-1)

@@ -64,6 +64,9 @@ class SACHyper:
         ``manual``: the MLP backward passes written out (:mod:`.manual`), bf16 weight copies
         cast once per step; ``autograd``: the same update through torch autograd and autocast.
         Both give the same numbers in fp32 (tested).
+    elu_kernel : {"auto", "c", "eager"}
+        Manual engine, ELU: the fused C kernel (:mod:`.kernels`; ``auto`` falls back to the
+        eager ops where no C compiler is found) or the eager ops. Equal to an ulp (tested).
     """
 
     obs_dim: int
@@ -81,6 +84,7 @@ class SACHyper:
     bf16: bool = False
     optimizer_impl: str = "fused"
     engine: str = "manual"
+    elu_kernel: str = "auto"
     adam_eps: float = field(default=1e-8)
 
     @property
@@ -93,6 +97,45 @@ def _adam(params: Sequence[torch.Tensor], hp: SACHyper) -> torch.optim.Adam:
     if hp.optimizer_impl not in kw:
         raise ValueError(f"optimizer_impl={hp.optimizer_impl!r}: allowed fused, foreach, default")
     return torch.optim.Adam(list(params), lr=hp.learning_rate, eps=hp.adam_eps, **kw[hp.optimizer_impl])
+
+
+class _DirectFusedAdam:
+    """``opt.step()`` of a fused CPU Adam without its Python bookkeeping.
+
+    The first step goes through ``opt.step()`` (it creates the state); later steps call
+    ``torch._fused_adam_`` on the optimiser's own state tensors, as ``torch.optim.Adam``'s fused
+    path does (steps + 1, then the kernel), so ``opt.state_dict()`` stays valid. Call
+    :meth:`invalidate` after ``opt.load_state_dict`` (it replaces the state tensors).
+    """
+
+    def __init__(self, opt: torch.optim.Adam) -> None:
+        self.opt = opt
+        self._state: Optional[tuple] = None
+
+    def invalidate(self) -> None:
+        self._state = None
+
+    def step(self) -> None:
+        group = self.opt.param_groups[0]
+        if self._state is None:
+            self.opt.step()
+            params = list(group["params"])
+            st = [self.opt.state[p] for p in params]
+            self._state = (params, [s["exp_avg"] for s in st], [s["exp_avg_sq"] for s in st],
+                           [s["step"] for s in st])
+            return
+        params, exp_avgs, exp_avg_sqs, steps = self._state
+        torch._foreach_add_(steps, 1)
+        beta1, beta2 = group["betas"]
+        torch._fused_adam_(params, [p.grad for p in params], exp_avgs, exp_avg_sqs, [], steps,
+                           amsgrad=False, lr=group["lr"], beta1=beta1, beta2=beta2,
+                           weight_decay=group["weight_decay"], eps=group["eps"], maximize=False,
+                           grad_scale=None, found_inf=None)
+
+
+def _stepper(opt: torch.optim.Adam, hp: "SACHyper"):
+    """What the update calls to step ``opt``: the direct fused call for ``optimizer_impl=fused``."""
+    return _DirectFusedAdam(opt) if hp.optimizer_impl == "fused" else opt
 
 
 class BatchedSAC:
@@ -123,6 +166,7 @@ class BatchedSAC:
         self.log_alpha = torch.full((E,), float(hp.init_log_alpha), requires_grad=True)
         self.critic_opt = _adam(self.critic.parameters(), hp)
         self.actor_opt = _adam([*self.actor.parameters(), self.log_alpha], hp)
+        self._critic_step, self._actor_step = _stepper(self.critic_opt, hp), _stepper(self.actor_opt, hp)
         self._actor_params = self.actor.parameters()
         self._critic_params = self.critic.parameters()
         self._target_params = self.critic_target.parameters()
@@ -130,7 +174,7 @@ class BatchedSAC:
         if hp.engine not in ENGINES:
             raise ValueError(f"engine={hp.engine!r}: allowed {', '.join(ENGINES)}")
         dtype = torch.bfloat16 if hp.bf16 else torch.float32
-        self._w = {name: manual.MLPWeights(getattr(self, name), dtype)
+        self._w = {name: manual.MLPWeights(getattr(self, name), dtype, hp.elu_kernel)
                    for name in ("actor", "critic", "critic_target")}
 
     # ------------------------------------------------------------------ pieces
@@ -229,9 +273,11 @@ class BatchedSAC:
         alpha = self.log_alpha.detach().exp()
         # The actor on obs and next_obs in one pass (the same weights); only the obs rows get a gradient.
         out_both, actor_tape = manual.forward(w_actor, torch.cat((obs, next_obs), dim=1), keep=True)
-        out = out_both[:, :B].detach().requires_grad_(True)
-        act_pi, log_prob = squashed_gaussian(out, eps[0], A)
-        ent_loss = -(self.log_alpha[:, None] * (log_prob.detach() + self.target_entropy)).mean(1)
+        head = manual.squashed_gaussian_with_tape(out_both[:, :B], eps[0], A)
+        act_pi, log_prob = head.action, head.log_prob
+        ent_term = log_prob + self.target_entropy  # (E, B)
+        ent_loss = -(self.log_alpha.detach()[:, None] * ent_term).mean(1)
+        g_log_alpha = -ent_term.mean(1)  # d ent_loss / d log_alpha (log_prob detached, as SB3)
         with torch.no_grad():
             next_act, next_log_prob = squashed_gaussian(out_both[:, B:], eps[1], A)
             next_q, _ = manual.forward(w_target, self._critic_input(next_obs, next_act))
@@ -243,24 +289,22 @@ class BatchedSAC:
             critic_loss = 0.5 * diff.square().mean(2).sum(1)
             grads, _ = manual.backward(w_critic, critic_tape, (diff / B).view(2 * E, B, 1))
         self._set_grads(self._critic_params, grads)
-        self.critic_opt.step()
+        self._critic_step.step()
         w_critic.refresh()
 
-        # Actor loss through the updated critics: autograd on the (E, 2, B) critic outputs and on
-        # the actor head, the hand-written passes through both MLPs.
-        with torch.no_grad():
-            q_pi, pi_tape = manual.forward(w_critic, self._critic_input(obs, act_pi.detach()), keep=True)
-        q_pi = q_pi.view(E, 2, B).requires_grad_(True)
-        actor_loss = (alpha[:, None] * log_prob - q_pi.amin(1)).mean(1)
-        (g_q,) = torch.autograd.grad(actor_loss.sum(), [q_pi], retain_graph=True)
+        # Actor loss mean_b(alpha log_prob - min_c Q_c(s, a_pi)) through the updated critics.
+        q_pi, pi_tape = manual.forward(w_critic, self._critic_input(obs, act_pi), keep=True)
+        q_pi = q_pi.view(E, 2, B)
+        q_min = q_pi.amin(1)
+        actor_loss = (alpha[:, None] * log_prob - q_min).mean(1)
+        ties = (q_pi == q_min[:, None]).float()  # amin's gradient is shared among equal values
+        g_q = -ties / (ties.sum(1, keepdim=True) * B)
         _, g_x = manual.backward(w_critic, pi_tape, g_q.view(2 * E, B, 1), weight_grads=False, input_grad=True)
         g_act = g_x.view(E, 2, B, -1)[..., -A:].sum(1)
-        # d(actor loss)/d(actor output): the log-prob term, the critic term via act_pi, and d/d log alpha.
-        surrogate = (alpha[:, None] * log_prob).mean(1).sum() + (act_pi * g_act).sum() + ent_loss.sum()
-        g_out, g_log_alpha = torch.autograd.grad(surrogate, [out, self.log_alpha])
+        g_out = manual.squashed_gaussian_backward(head, g_act, (alpha / B)[:, None, None])
         grads, _ = manual.backward(w_actor, actor_tape, g_out, rows=B)
         self._set_grads([*self._actor_params, self.log_alpha], [*grads, g_log_alpha])
-        self.actor_opt.step()
+        self._actor_step.step()
         w_actor.refresh()
 
         with torch.no_grad():
@@ -285,6 +329,9 @@ class BatchedSAC:
             self.log_alpha.copy_(d["log_alpha"])
         self.critic_opt.load_state_dict(d["critic_opt"])
         self.actor_opt.load_state_dict(d["actor_opt"])
+        for stepper in (self._critic_step, self._actor_step):
+            if isinstance(stepper, _DirectFusedAdam):
+                stepper.invalidate()
         self.refresh_weights()
 
     def refresh_weights(self) -> None:

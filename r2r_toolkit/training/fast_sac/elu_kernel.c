@@ -1,0 +1,82 @@
+/* Fused in-place bias + ELU (alpha 1) for the fast SAC's manual engine.
+ *
+ * One pass over a layer's output instead of eager PyTorch's bias copy / cast / clamp / exp /
+ * subtract / maximum / cast: each element is read once, computed in fp32 and written once. The loops are plain C
+ * that the compiler vectorises (-O3 -march=native).
+ *
+ * exp is Cephes' expf (range reduction by ln 2 split in two, degree-5 polynomial, relative
+ * error ~1e-7 on the reduced range), evaluated only for z <= 0 where ELU needs it:
+ *   elu(z) = z for z > 0, exp(z) - 1 otherwise (as the eager kernel computes it).
+ * bf16 <-> fp32: bf16 is the top half of an fp32; rounding to bf16 is round-to-nearest-even,
+ * NaN stays NaN. Built and loaded by kernels.py.
+ */
+#include <stdint.h>
+#include <string.h>
+#include <math.h>
+
+static inline float exp_nonpositive(float x) {
+    x = x < -87.0f ? -87.0f : x;                   /* exp(-87) ~ 1.6e-38, still normal */
+    float k = floorf(x * 1.44269504088896341f + 0.5f);
+    float r = x - k * 0.693359375f;
+    r = r - k * -2.12194440e-4f;
+    float p = 1.9875691500e-4f;
+    p = p * r + 1.3981999507e-3f;
+    p = p * r + 8.3334519073e-3f;
+    p = p * r + 4.1665795894e-2f;
+    p = p * r + 1.6666665459e-1f;
+    p = p * r + 5.0000001201e-1f;
+    p = p * r * r + r + 1.0f;
+    int32_t n = (int32_t)k;                        /* in [-126, 0] */
+    uint32_t bits = (uint32_t)(n + 127) << 23;
+    float s;
+    memcpy(&s, &bits, sizeof s);
+    return p * s;
+}
+
+static inline float elu1(float z) {
+    float e = exp_nonpositive(z < 0.0f ? z : 0.0f) - 1.0f;
+    return z > 0.0f ? z : (z == z ? e : z);        /* z == z: keep NaN */
+}
+
+static inline float bf16_to_f32(uint16_t h) {
+    uint32_t u = (uint32_t)h << 16;
+    float f;
+    memcpy(&f, &u, sizeof f);
+    return f;
+}
+
+static inline uint16_t f32_to_bf16(float f) {
+    uint32_t u;
+    memcpy(&u, &f, sizeof u);
+    uint32_t rounded = (u + 0x7FFFu + ((u >> 16) & 1u)) >> 16;
+    uint32_t nan = ((u >> 16) | 0x40u);
+    return (uint16_t)(((u & 0x7FFFFFFFu) > 0x7F800000u) ? nan : rounded);
+}
+
+/* z (groups, rows, cols) <- elu(z + bias[group]), bias (groups, cols) fp32 */
+void bias_elu_f32(float *z, const float *bias, int64_t groups, int64_t rows, int64_t cols) {
+    for (int64_t g = 0; g < groups; ++g) {
+        const float *b = bias + g * cols;
+        for (int64_t r = 0; r < rows; ++r) {
+            float *zr = z + (g * rows + r) * cols;
+            for (int64_t c = 0; c < cols; ++c) zr[c] = elu1(zr[c] + b[c]);
+        }
+    }
+}
+
+/* the same for bf16 z (fp32 arithmetic, rounded once to bf16), in blocks of at most 1024 */
+void bias_elu_bf16(uint16_t *z, const float *bias, int64_t groups, int64_t rows, int64_t cols) {
+    float buf[1024];
+    for (int64_t g = 0; g < groups; ++g) {
+        const float *b = bias + g * cols;
+        for (int64_t r = 0; r < rows; ++r) {
+            uint16_t *zr = z + (g * rows + r) * cols;
+            for (int64_t start = 0; start < cols; start += 1024) {
+                int64_t m = cols - start < 1024 ? cols - start : 1024;
+                for (int64_t c = 0; c < m; ++c) buf[c] = bf16_to_f32(zr[start + c]) + b[start + c];
+                for (int64_t c = 0; c < m; ++c) buf[c] = elu1(buf[c]);
+                for (int64_t c = 0; c < m; ++c) zr[start + c] = f32_to_bf16(buf[c]);
+            }
+        }
+    }
+}
