@@ -133,7 +133,7 @@ class _DirectFusedAdam:
                            grad_scale=None, found_inf=None)
 
 
-def _stepper(opt: torch.optim.Adam, hp: "SACHyper"):
+def _stepper(opt: torch.optim.Adam, hp: SACHyper):
     """What the update calls to step ``opt``: the direct fused call for ``optimizer_impl=fused``."""
     return _DirectFusedAdam(opt) if hp.optimizer_impl == "fused" else opt
 
