@@ -243,6 +243,21 @@ def test_fused_bias_elu_kernel_equals_eager_ops():
             torch.testing.assert_close(ours[body], _elu_forward(pre)[body], rtol=2e-7, atol=6e-8)
         else:
             assert torch.equal(ours[body], _elu_forward(pre)[body].to(dtype))
+    # the backward: torch's elu_backward (from the result) and the bias gradient as the sum of it
+    h = kernels.bias_elu_(lib, torch.randn(G, 2 * R, C, generator=g), bias)[:, :R]  # first rows of a tape
+    gr = torch.randn(G, R, C, generator=g)
+    for dtype in (torch.float32, torch.bfloat16):
+        hd, gd = h.to(dtype)[:, :R], gr.to(dtype)
+        ref = torch.ops.aten.elu_backward(gd, 1.0, 1.0, 1.0, True, hd)
+        ours, gb = kernels.elu_backward_(lib, gd.clone(), h.to(dtype) if dtype == torch.float32 else hd)
+        assert torch.equal(ours, ref)
+        torch.testing.assert_close(gb, ref.sum(1, keepdim=True, dtype=torch.float32), rtol=1e-5, atol=1e-5)
+        assert kernels.elu_backward_(lib, gd.clone(), hd, bias_grad=False)[1] is None
+    # the casts: bit for bit torch's (round to nearest even; inf and NaN kept)
+    x32 = torch.cat([torch.randn(10_001, generator=g) * 100, special, torch.tensor([3.0e38, -3.4e38, 1e-40])])
+    b16 = kernels.copy_cast_(lib, torch.empty(x32.shape, dtype=torch.bfloat16), x32)
+    assert torch.equal(b16[~torch.isnan(x32)], x32.to(torch.bfloat16)[~torch.isnan(x32)]) and torch.isnan(b16[-4])
+    assert torch.equal(kernels.copy_cast_(lib, torch.empty(b16.shape), b16)[:-4], b16.float()[:-4])
     with pytest.raises(ValueError, match="contiguous"):
         kernels.bias_elu_(lib, torch.zeros(2, 4, 4).transpose(1, 2), torch.zeros(2, 1, 4))
     with pytest.raises(ValueError, match="bias"):

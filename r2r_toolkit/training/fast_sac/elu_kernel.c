@@ -80,3 +80,53 @@ void bias_elu_bf16(uint16_t *z, const float *bias, int64_t groups, int64_t rows,
         }
     }
 }
+
+/* dtype casts of contiguous buffers (the bf16 weight copies and the bf16 weight gradients) */
+void cast_f32_to_bf16(const float *src, uint16_t *dst, int64_t n) {
+    for (int64_t i = 0; i < n; ++i) dst[i] = f32_to_bf16(src[i]);
+}
+
+void cast_bf16_to_f32(const uint16_t *src, float *dst, int64_t n) {
+    for (int64_t i = 0; i < n; ++i) dst[i] = bf16_to_f32(src[i]);
+}
+
+/* ELU backward from the saved output h, in place on the gradient g (groups, rows, cols):
+ * g <- g * (h > 0 ? 1 : h + 1) (torch's elu_backward with is_result, alpha 1), and, where
+ * bias_grad (groups, cols) is not NULL, bias_grad[group] = sum over rows of the new g (fp32,
+ * of the values as stored). h's groups lie h_group_stride elements apart (rows contiguous), so
+ * h may be the first rows of a longer tape. */
+void elu_backward_f32(float *g, const float *h, int64_t h_group_stride, float *bias_grad,
+                      int64_t groups, int64_t rows, int64_t cols) {
+    for (int64_t k = 0; k < groups; ++k) {
+        float *bg = bias_grad ? bias_grad + k * cols : 0;
+        if (bg) for (int64_t c = 0; c < cols; ++c) bg[c] = 0.0f;
+        for (int64_t r = 0; r < rows; ++r) {
+            float *gr = g + (k * rows + r) * cols;
+            const float *hr = h + k * h_group_stride + r * cols;
+            for (int64_t c = 0; c < cols; ++c) gr[c] = hr[c] <= 0.0f ? gr[c] * (hr[c] + 1.0f) : gr[c];
+            if (bg) for (int64_t c = 0; c < cols; ++c) bg[c] += gr[c];
+        }
+    }
+}
+
+void elu_backward_bf16(uint16_t *g, const uint16_t *h, int64_t h_group_stride, float *bias_grad,
+                       int64_t groups, int64_t rows, int64_t cols) {
+    float buf[1024];
+    for (int64_t k = 0; k < groups; ++k) {
+        float *bg = bias_grad ? bias_grad + k * cols : 0;
+        if (bg) for (int64_t c = 0; c < cols; ++c) bg[c] = 0.0f;
+        for (int64_t r = 0; r < rows; ++r) {
+            uint16_t *gr = g + (k * rows + r) * cols;
+            const uint16_t *hr = h + k * h_group_stride + r * cols;
+            for (int64_t start = 0; start < cols; start += 1024) {
+                int64_t m = cols - start < 1024 ? cols - start : 1024;
+                for (int64_t c = 0; c < m; ++c) {
+                    float hv = bf16_to_f32(hr[start + c]), gv = bf16_to_f32(gr[start + c]);
+                    buf[c] = hv <= 0.0f ? gv * (hv + 1.0f) : gv;
+                }
+                for (int64_t c = 0; c < m; ++c) gr[start + c] = f32_to_bf16(buf[c]);
+                if (bg) for (int64_t c = 0; c < m; ++c) bg[start + c] += bf16_to_f32(gr[start + c]);
+            }
+        }
+    }
+}

@@ -71,6 +71,13 @@ def _build() -> ctypes.CDLL:
         getattr(lib, name).argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64,
                                        ctypes.c_int64]
         getattr(lib, name).restype = None
+    for name in ("elu_backward_f32", "elu_backward_bf16"):
+        getattr(lib, name).argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_void_p,
+                                       ctypes.c_int64, ctypes.c_int64, ctypes.c_int64]
+        getattr(lib, name).restype = None
+    for name in ("cast_f32_to_bf16", "cast_bf16_to_f32"):
+        getattr(lib, name).argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
+        getattr(lib, name).restype = None
     return lib
 
 
@@ -117,3 +124,43 @@ def bias_elu_(lib: ctypes.CDLL, z: torch.Tensor, bias: torch.Tensor) -> torch.Te
     else:
         raise ValueError(f"bias_elu_: dtype {z.dtype} not float32/bfloat16")
     return z
+
+
+def copy_cast_(lib: ctypes.CDLL, dst: torch.Tensor, src: torch.Tensor) -> torch.Tensor:
+    """``dst.copy_(src)`` between contiguous fp32 and bf16 CPU tensors of one size (bf16:
+    round to nearest even, as torch); returns ``dst``."""
+    if (src.numel() != dst.numel() or not src.is_contiguous() or not dst.is_contiguous()
+            or src.device.type != "cpu" or dst.device.type != "cpu"):
+        raise ValueError("copy_cast_: needs contiguous CPU tensors of one size")
+    if src.dtype == torch.float32 and dst.dtype == torch.bfloat16:
+        lib.cast_f32_to_bf16(src.data_ptr(), dst.data_ptr(), src.numel())
+    elif src.dtype == torch.bfloat16 and dst.dtype == torch.float32:
+        lib.cast_bf16_to_f32(src.data_ptr(), dst.data_ptr(), src.numel())
+    else:
+        raise ValueError(f"copy_cast_: {src.dtype} -> {dst.dtype} not float32 <-> bfloat16")
+    return dst
+
+
+def elu_backward_(lib: ctypes.CDLL, g: torch.Tensor, h: torch.Tensor, bias_grad: bool = True
+                  ) -> tuple[torch.Tensor, Optional[torch.Tensor]]:
+    """``dL/dz`` from ``dL/dh = g`` and the ELU output ``h``, in place on ``g``, and the bias gradient.
+
+    Parameters
+    ----------
+    g : torch.Tensor
+        (G, R, C) contiguous fp32 or bf16; overwritten with ``g * (h > 0 ? 1 : h + 1)``.
+    h : torch.Tensor
+        (G, R, C) of ``g``'s dtype, rows contiguous (e.g. the first R rows of a longer tape).
+    bias_grad : bool
+        Also return ``sum over R`` of the new ``g`` as (G, 1, C) fp32.
+    """
+    G, R, C = g.shape
+    if (not g.is_contiguous() or h.shape != g.shape or h.dtype != g.dtype or h.stride(2) != 1
+            or h.stride(1) != C or g.device.type != "cpu" or h.device.type != "cpu"):
+        raise ValueError("elu_backward_: g contiguous, h of g's shape and dtype with contiguous rows")
+    gb = torch.empty((G, 1, C), dtype=torch.float32) if bias_grad else None
+    fn = {torch.float32: lib.elu_backward_f32, torch.bfloat16: lib.elu_backward_bf16}.get(g.dtype)
+    if fn is None:
+        raise ValueError(f"elu_backward_: dtype {g.dtype} not float32/bfloat16")
+    fn(g.data_ptr(), h.data_ptr(), h.stride(0), None if gb is None else gb.data_ptr(), G, R, C)
+    return g, gb

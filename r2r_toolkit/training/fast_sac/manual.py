@@ -96,8 +96,21 @@ class MLPWeights:
     @torch.no_grad()
     def refresh(self) -> None:
         """Re-read the masters (call after every change of the parameters, e.g. an Adam step)."""
-        if self._copies is not self._masters:
+        if self._copies is self._masters:
+            return
+        if self._lib is None:
             torch._foreach_copy_(self._copies, self._masters)
+            return
+        for dst, src in zip(self._copies, self._masters, strict=True):
+            kernels.copy_cast_(self._lib, dst, src)
+
+    def to_float32(self, t: torch.Tensor) -> torch.Tensor:
+        """``t.float()`` (the C cast for a contiguous bf16 tensor where the kernel is built)."""
+        if t.dtype == torch.float32:
+            return t
+        if self._lib is None or not t.is_contiguous():
+            return t.float()
+        return kernels.copy_cast_(self._lib, torch.empty(t.shape, dtype=torch.float32), t)
 
 
 @dataclass
@@ -146,13 +159,19 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
     gb: list = [None] * n
     gx = None
     for i in range(n - 1, -1, -1):
+        bias_done = False
         if i < n - 1:
-            h = tape.hidden[i]
-            g = _act_backward(weights.activation, g, h if rows is None else h[:, :rows])
+            h = tape.hidden[i] if rows is None else tape.hidden[i][:, :rows]
+            if weights.fused_elu:  # g is a fresh bmm output here: overwrite it, bias gradient in the same pass
+                g, gb[i] = kernels.elu_backward_(weights._lib, g, h, bias_grad=weight_grads)
+                bias_done = True
+            else:
+                g = _act_backward(weights.activation, g, h)
         x = tape.inputs[i] if rows is None else tape.inputs[i][:, :rows]
         if weight_grads:
-            gw[i] = torch.bmm(x.transpose(1, 2), g).float()
-            gb[i] = g.sum(1, keepdim=True, dtype=torch.float32)
+            gw[i] = weights.to_float32(torch.bmm(x.transpose(1, 2), g))
+            if not bias_done:
+                gb[i] = g.sum(1, keepdim=True, dtype=torch.float32)
         if i > 0 or input_grad:
             g_in = torch.bmm(g, weights.w[i].transpose(1, 2))
             if i == 0:

@@ -176,6 +176,10 @@ class BatchedSAC:
         dtype = torch.bfloat16 if hp.bf16 else torch.float32
         self._w = {name: manual.MLPWeights(getattr(self, name), dtype, hp.elu_kernel)
                    for name in ("actor", "critic", "critic_target")}
+        # acting (one row per run) in fp32 on the masters: a bf16 matmul of one row costs ~7x an
+        # fp32 one on CPU, and the behaviour policy is then the actor itself
+        self._w_act = (self._w["actor"] if dtype == torch.float32
+                       else manual.MLPWeights(self.actor, torch.float32, hp.elu_kernel))
 
     # ------------------------------------------------------------------ pieces
     def _autocast(self):
@@ -202,7 +206,7 @@ class BatchedSAC:
     def act(self, obs: torch.Tensor, eps: Optional[torch.Tensor] = None) -> torch.Tensor:
         """Actions (E, B, N) for observations (E, B, obs_dim): ``tanh(mean)`` when ``eps`` is None."""
         if self.hp.engine == "manual":
-            out, _ = manual.forward(self._w["actor"], obs)
+            out, _ = manual.forward(self._w_act, obs)
             return squashed_gaussian(out, eps, self.hp.act_dim)[0]
         with torch.no_grad(), self._autocast():
             a, _ = squashed_gaussian(self.actor(obs).float(), eps, self.hp.act_dim)
