@@ -225,3 +225,29 @@ def test_resume_continues_from_the_last_checkpoint(tmp_path):
     res = subprocess.run([sys.executable, "-m", "r2r_cli.main", "train", f"resume={tmp_path / 'none'}"],
                          capture_output=True, text=True, env=env, timeout=300)
     assert res.returncode == 2 and "resume=" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_fixed_and_floored_std(tmp_path):
+    """learn_std=false keeps the exploration std at init_std; min_std floors the learned std."""
+    from rsl_rl.modules.distribution import GaussianDistribution
+
+    from r2r_toolkit.config import to_plain
+    from r2r_toolkit.training.ppo import rsl_rl_train_cfg
+
+    train_ppo(_cfg("algo.actor.learn_std=false", "algo.actor.init_std=0.05", "algo.max_iterations=3"), tmp_path / "fix")
+    std = pd.read_csv(tmp_path / "fix" / "learning_curve.csv")["Model_mean_policy_std"]
+    assert np.allclose(std, 0.05, rtol=1e-5)
+    train_ppo(_cfg("algo.max_iterations=3", "algo.actor.init_std=0.05"), tmp_path / "free")
+    free = pd.read_csv(tmp_path / "free" / "learning_curve.csv")["Model_mean_policy_std"]
+    assert not np.allclose(free.iloc[-1], 0.05, rtol=1e-5)  # the std does move when learned
+    # the floor: rsl-rl's distribution built from our config, its parameter pushed below it
+    algo = to_plain(_cfg("algo.actor.min_std=0.04", "algo.actor.init_std=0.05").algo)
+    dist_cfg = dict(rsl_rl_train_cfg(algo, 1, str(tmp_path / "c.csv"))["actor"]["distribution_cfg"])
+    dist_cfg.pop("class_name")
+    dist = GaussianDistribution(3, **dist_cfg)
+    with torch.no_grad():
+        dist.log_std_param.fill_(np.log(0.01))
+    dist.update(torch.zeros(5, 3))
+    assert torch.allclose(dist.std, torch.tensor(0.04))
+    with pytest.raises(PPOConfigError, match="algo.actor.learn_std='no'"):
+        train_ppo(_cfg("algo.actor.learn_std=no"), tmp_path / "bad")

@@ -57,7 +57,15 @@ PPO_RUNS = {  # run dir -> training command
                           f"algo.max_iterations=240 algo.lr_final=3e-5 algo.eval_interval=10 algo.save_interval=50 "
                           f"hydra.run.dir=runs/ppo_steps240"),
 }
-PPO_EVAL = ("for r in ppo_long400 ppo_long800 ppo_steps240; do for k in nominal step; do r2r eval case=$k "
+FIXED_STD = "algo.actor.learn_std=false algo.actor.init_std"
+for _name, _std, _extra in (("ppo_fix03", 0.03, "algo.max_iterations=400 algo.lr_final=3e-5 algo.eval_interval=10"),
+                            ("ppo_fix05", 0.05, "algo.max_iterations=400 algo.lr_final=3e-5 algo.eval_interval=10"),
+                            ("ppo_fix05_e1024", 0.05, "algo.num_envs=1024 algo.max_iterations=400 algo.lr_final=3e-5 "
+                                                      "algo.eval_interval=10"),
+                            ("ppo_fix05_800", 0.05, "algo.max_iterations=800 algo.lr_final=1e-5 algo.eval_interval=20")):
+    PPO_RUNS[f"runs/{_name}"] = (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {NOSTEP} seed=0 {_extra} "
+                                 f"algo.save_interval=50 {FIXED_STD}={_std} hydra.run.dir=runs/{_name}")
+PPO_EVAL = ("for r in ppo_long400 ppo_long800 ppo_steps240 ppo_fix03 ppo_fix05 ppo_fix05_e1024 ppo_fix05_800; do for k in nominal step; do r2r eval case=$k "
             f"'controllers=[ppo,lqr,feedforward]' checkpoint=runs/$r figures=false hydra.run.dir={RES}/$r-$k; "
             "done; done")
 REPORT = f"r2r report runs=[{SAC_RUN},{RES}/eval_nominal,{RES}/eval_step,{RES}/bound_nominal,{RES}/bound_step] out={RES}/report"
@@ -167,8 +175,8 @@ def ppo_section(r) -> str:
     """PPO runs: eval-curve milestones and both cases against the LQR and feed-forward."""
     import pandas as pd
 
-    body = ("rsl-rl PPO on the batched torch line (512 lines, 128 steps per line per iteration, CPU, 1 torch "
-            "thread; wall time is training time with the scoring excluded). `eval_curve.csv` milestones "
+    body = ("rsl-rl PPO on the batched torch line (512 lines unless the command says `num_envs`, 128 steps per "
+            "line per iteration, CPU, 1 torch thread; wall time is training time with the scoring excluded). `eval_curve.csv` milestones "
             "(nominal or step case, the case's own 10 test episodes):\n\n")
     for run_dir in PPO_RUNS:
         f = r(run_dir) / "eval_curve.csv"
