@@ -9,10 +9,13 @@ rule written out as ``bmm`` calls:
 ``dL/dW = x^T dL/dz``, ``dL/db = sum_batch dL/dz``, ``dL/dx = dL/dz W^T``.
 
 For ELU, ``act'(z) = 1`` where ``z > 0`` and ``h + 1`` elsewhere, so only ``h`` is kept.
-With ``compute_dtype=bfloat16`` the matmuls read bf16 copies of the weights (cast once per
-optimiser step by :meth:`MLPWeights.refresh`) and the ELU itself runs in fp32 (the exp-based
-kernel, cheaper on this kind of CPU than bf16 ``elu``); gradients come back in fp32 for Adam.
-The losses and the tanh-squashed Gaussian act on (G, B, <= 2N) tensors and keep autograd.
+Where the C kernels of :mod:`.kernels` are built, a hidden layer is ``bmm`` plus one fused pass
+(bias in fp32, ELU, rounding to the compute dtype) and its backward one more (ELU derivative and
+bias gradient); otherwise ``baddbmm`` and the eager ops. With ``compute_dtype=bfloat16`` the
+matmuls read bf16 copies of the weights (cast once per optimiser step by
+:meth:`MLPWeights.refresh`), the elementwise arithmetic is fp32, and gradients come back in fp32
+for Adam. :func:`squashed_gaussian_with_tape` / :func:`squashed_gaussian_backward` do the same
+for the actor's tanh-squashed Gaussian head.
 """
 
 from __future__ import annotations
