@@ -17,6 +17,9 @@ drawn from a generator seeded ``seed + 100000`` (the same episodes for both). Pr
 curve, and per method the mean, spread and range over seeds of the final and best return.
 Run: ``python benchmarks/fast_sac.py --mode learning [--total 8000 --learning-starts 1000
 --net 64 64 --seeds 0 1 2 --bf16]``.
+
+``--mode profile`` prints where one bf16 run's step time goes (cProfile shares by function):
+``python benchmarks/fast_sac.py --mode profile --steps 200``.
 """
 
 from __future__ import annotations
@@ -223,9 +226,60 @@ def _case_summary(case: str, controller: str, path: Path) -> dict:
     return next(iter(ev.summary.values()))
 
 
+PROFILE_GROUPS = (  # (label, substrings of cProfile function names)
+    ("bmm / baddbmm (matmuls)", ("torch.bmm", "torch.baddbmm")),
+    ("C kernel: bias + ELU", ("bias_elu_",)),
+    ("C kernel: casts", ("copy_cast_",)),
+    ("C kernel: ELU backward", ("elu_backward",)),
+    ("Adam", ("_fused_adam_", "fused_adam")),
+    ("Polyak update, Adam step counts (foreach)", ("_foreach_mul_", "_foreach_add_")),
+    ("env step (numpy line, numpy calls)", ("line_task.py", "reward.py", "observation.py", "numpy")),
+)
+
+
+def profile(args) -> None:
+    """Shares of one bf16 run's step time by function (cProfile ``tottime``), after the warm-up."""
+    import cProfile
+    import pstats
+
+    import torch
+
+    torch.set_num_threads(args.threads)
+    from r2r_toolkit.plant import PlantParams
+    from r2r_toolkit.task import ReferenceDistribution, TaskSpec
+    from r2r_toolkit.training.curriculum import Curriculum, Phase
+    from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
+
+    cur = Curriculum("vanilla", (Phase(1.0, ReferenceDistribution()),))
+    sched = Schedule(total_timesteps=10 ** 9, learning_starts=args.warmup, batch_size=256, buffer_size=100_000,
+                     eval_freq=0, checkpoint_freq=0)
+    tr = FastSACTrainer([RunSpec(0, cur)], PlantParams(), TaskSpec(), schedule=sched, verbose=0, bf16=True)
+    for _ in range(args.warmup + 20):
+        tr.step()
+    prof = cProfile.Profile()
+    prof.enable()
+    for _ in range(args.steps):
+        tr.step()
+    prof.disable()
+    stats = pstats.Stats(prof).stats
+    total = sum(v[2] for v in stats.values())  # tottime of every function: the whole profiled time
+    shares = {label: 0.0 for label, _ in PROFILE_GROUPS}
+    for (file, _, name), v in stats.items():
+        key = f"{file}:{name}"
+        for label, needles in PROFILE_GROUPS:
+            if any(n in key for n in needles):
+                shares[label] += v[2]
+                break
+    shares["Python and small tensor ops (the rest)"] = total - sum(shares.values())
+    print(f"bf16, one run, {args.steps} steps: {1e3 * total / args.steps:.2f} ms per step under cProfile")
+    for label, t in shares.items():
+        print(f"  {label:44s} {100 * t / total:5.1f} %")
+    print(json.dumps({"ms_per_step": 1e3 * total / args.steps, "shares": {k: v / total for k, v in shares.items()}}))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mode", choices=("speed", "learning"), default="speed")
+    ap.add_argument("--mode", choices=("speed", "learning", "profile"), default="speed")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--steps", type=int, default=100, help="speed: env steps per round, one-run configs")
@@ -240,7 +294,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--bf16", action="store_true", help="learning: also train ours with bf16 autocast")
     args = ap.parse_args()
-    (speed if args.mode == "speed" else learning)(args)
+    {"speed": speed, "learning": learning, "profile": profile}[args.mode](args)
 
 
 if __name__ == "__main__":
