@@ -176,7 +176,7 @@ class BatchedSAC:
         dtype = torch.bfloat16 if hp.bf16 else torch.float32
         self._w = {name: manual.MLPWeights(getattr(self, name), dtype, hp.elu_kernel)
                    for name in ("actor", "critic", "critic_target")}
-        # acting (one row per run) in fp32 on the masters: a bf16 matmul of one row costs ~7x an
+        # acting (one row per run) in fp32 on the masters: a bf16 matmul of one row is several times slower than an
         # fp32 one on CPU, and the behaviour policy is then the actor itself
         self._w_act = (self._w["actor"] if dtype == torch.float32
                        else manual.MLPWeights(self.actor, torch.float32, hp.elu_kernel))
