@@ -46,14 +46,16 @@ NOSTEP = ("'curriculum.phases=[{end:1.0,tension_range:[27.0,33.0],velocity_range
 STEPS2 = ("'curriculum.phases=[{end:0.5,tension_range:[27.0,33.0],velocity_range:[0.0095,0.0105],"
           "step_probability:0.0},{end:1.0,tension_range:[20.0,40.0],velocity_range:[0.0095,0.0105],"
           "step_probability:0.5}]'")
+LEARNED = "algo.actor.learn_std=true algo.actor.init_std=0.02"  # these runs' std (the default then)
 PPO_RUNS = {  # run dir -> training command
-    "runs/ppo_long400": (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {NOSTEP} seed=0 "
+    "runs/ppo_long400": (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {NOSTEP} seed=0 {LEARNED} "
                          f"algo.max_iterations=400 algo.lr_final=3e-5 algo.eval_interval=10 algo.save_interval=50 "
                          f"hydra.run.dir=runs/ppo_long400"),
-    "runs/ppo_long800": (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {NOSTEP} seed=0 "
+    "runs/ppo_long800": (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {NOSTEP} seed=0 {LEARNED} "
                          f"algo.max_iterations=800 algo.lr_final=1e-5 algo.eval_interval=20 algo.save_interval=50 "
                          f"hydra.run.dir=runs/ppo_long800"),
     "runs/ppo_steps240": (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {STEPS2} +case=step seed=0 "
+                          f"{LEARNED} "
                           f"algo.max_iterations=240 algo.lr_final=3e-5 algo.eval_interval=10 algo.save_interval=50 "
                           f"hydra.run.dir=runs/ppo_steps240"),
 }

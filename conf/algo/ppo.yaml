@@ -22,8 +22,8 @@ actor:
   hidden_dims: [128, 128]
   activation: elu
   obs_normalization: true  # needed: tension errors are ~1e-3 of the raw obs scale
-  init_std: 0.02           # initial Gaussian std of the normalised action (0.1/0.05 drown the signal)
-  learn_std: true          # false: the std stays at init_std for the whole run
+  init_std: 0.05           # Gaussian std of the normalised action (fixed 0.05 beat a learned 0.02 at every scoring)
+  learn_std: false         # false: the std stays at init_std for the whole run (true: learned, starting there)
   min_std: null            # floor of the learned std (null: none; rsl-rl clamps it in each forward)
   output_gain: 0.01        # scale of the initial mean head (0.01: starts at feed-forward only)
 critic:
