@@ -237,7 +237,7 @@ def test_fixed_and_floored_std(tmp_path):
     train_ppo(_cfg("algo.actor.learn_std=false", "algo.actor.init_std=0.05", "algo.max_iterations=3"), tmp_path / "fix")
     std = pd.read_csv(tmp_path / "fix" / "learning_curve.csv")["Model_mean_policy_std"]
     assert np.allclose(std, 0.05, rtol=1e-5)
-    train_ppo(_cfg("algo.max_iterations=3", "algo.actor.init_std=0.05"), tmp_path / "free")
+    train_ppo(_cfg("algo.max_iterations=3", "algo.actor.init_std=0.05", "algo.actor.learn_std=true"), tmp_path / "free")
     free = pd.read_csv(tmp_path / "free" / "learning_curve.csv")["Model_mean_policy_std"]
     assert not np.allclose(free.iloc[-1], 0.05, rtol=1e-5)  # the std does move when learned
     # the floor: rsl-rl's distribution built from our config, its parameter pushed below it
