@@ -16,6 +16,10 @@ matmuls read bf16 copies of the weights (cast once per optimiser step by
 :meth:`MLPWeights.refresh`), the elementwise arithmetic is fp32, and gradients come back in fp32
 for Adam. :func:`squashed_gaussian_with_tape` / :func:`squashed_gaussian_backward` do the same
 for the actor's tanh-squashed Gaussian head.
+
+None of these passes records an autograd graph as long as its inputs need no gradient (the
+weights here are detached views of the parameters); :class:`.sac.BatchedSAC` calls them under
+one ``torch.no_grad()`` per update rather than one per call.
 """
 
 from __future__ import annotations
@@ -124,7 +128,6 @@ class Tape:
     hidden: list
 
 
-@torch.no_grad()
 def forward(weights: MLPWeights, x: torch.Tensor, keep: bool = False) -> tuple[torch.Tensor, Optional[Tape]]:
     """Map ``x`` (G, B, in) to the output (G, B, out) in fp32; with ``keep`` also the tape."""
     x = x.to(weights.dtype)
@@ -140,7 +143,6 @@ def forward(weights: MLPWeights, x: torch.Tensor, keep: bool = False) -> tuple[t
     return x.float(), (Tape(inputs, hidden) if keep else None)
 
 
-@torch.no_grad()
 def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Optional[int] = None,
              weight_grads: bool = True, input_grad: bool = False
              ) -> tuple[Optional[list], Optional[torch.Tensor]]:
@@ -195,7 +197,6 @@ class HeadTape:
     in_range: torch.Tensor    # (G, B, N) where the raw log-std lies inside the clamp (its gradient passes)
 
 
-@torch.no_grad()
 def squashed_gaussian_with_tape(out: torch.Tensor, eps: torch.Tensor, n_act: int) -> HeadTape:
     """Action and log-prob as :func:`.nets.squashed_gaussian` (the same ops in the same order)."""
     mean, raw = out[..., :n_act], out[..., n_act:]
@@ -207,7 +208,6 @@ def squashed_gaussian_with_tape(out: torch.Tensor, eps: torch.Tensor, n_act: int
     return HeadTape(a, log_prob, std, eps, (raw >= LOG_STD_MIN) & (raw <= LOG_STD_MAX))
 
 
-@torch.no_grad()
 def squashed_gaussian_backward(head: HeadTape, g_action: torch.Tensor, g_log_prob: torch.Tensor) -> torch.Tensor:
     """``dL/d out`` (G, B, 2N) for ``L`` with ``dL/d action = g_action`` (G, B, N) and
     ``dL/d log_prob = g_log_prob`` (broadcast to (G, B, 1)), through the tanh, the

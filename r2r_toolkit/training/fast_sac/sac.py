@@ -206,8 +206,9 @@ class BatchedSAC:
     def act(self, obs: torch.Tensor, eps: Optional[torch.Tensor] = None) -> torch.Tensor:
         """Actions (E, B, N) for observations (E, B, obs_dim): ``tanh(mean)`` when ``eps`` is None."""
         if self.hp.engine == "manual":
-            out, _ = manual.forward(self._w_act, obs)
-            return squashed_gaussian(out, eps, self.hp.act_dim)[0]
+            with torch.no_grad():
+                out, _ = manual.forward(self._w_act, obs)
+                return squashed_gaussian(out, eps, self.hp.act_dim)[0]
         with torch.no_grad(), self._autocast():
             a, _ = squashed_gaussian(self.actor(obs).float(), eps, self.hp.act_dim)
         return a
@@ -237,7 +238,8 @@ class BatchedSAC:
             ``actor_loss``.
         """
         if self.hp.engine == "manual":
-            return self._update_manual(obs, action, reward, next_obs, done, eps)
+            with torch.no_grad():
+                return self._update_manual(obs, action, reward, next_obs, done, eps)
         hp, A = self.hp, self.hp.act_dim
         alpha = self.log_alpha.detach().exp()  # (E,)
         # One autocast region up to the critic step, so each weight is cast to bf16 once.
