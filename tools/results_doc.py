@@ -68,7 +68,9 @@ for _name, _std, _extra in (("ppo_fix03", 0.03, "algo.max_iterations=400 algo.lr
     _save = 100 if _name.endswith("1600") else 50
     PPO_RUNS[f"runs/{_name}"] = (f"OMP_NUM_THREADS=1 r2r train algo=ppo curriculum=vanilla {NOSTEP} seed=0 {_extra} "
                                  f"algo.save_interval={_save} {FIXED_STD}={_std} hydra.run.dir=runs/{_name}")
-PPO_EVAL = ("for r in ppo_long400 ppo_long800 ppo_steps240 ppo_fix03 ppo_fix05 ppo_fix05_800 ppo_fix05_1600 ppo_fix07_800; do for k in nominal step; do r2r eval case=$k "
+PPO_RUNS["runs/ppo_fix05_s1"] = PPO_RUNS["runs/ppo_fix05"].replace("seed=0", "seed=1").replace(
+    "runs/ppo_fix05", "runs/ppo_fix05_s1")
+PPO_EVAL = ("for r in ppo_long400 ppo_long800 ppo_steps240 ppo_fix03 ppo_fix05 ppo_fix05_800 ppo_fix05_1600 ppo_fix07_800 ppo_fix05_s1; do for k in nominal step; do r2r eval case=$k "
             f"'controllers=[ppo,lqr,feedforward]' checkpoint=runs/$r figures=false hydra.run.dir={RES}/$r-$k; "
             "done; done")
 REPORT = f"r2r report runs=[{SAC_RUN},{RES}/eval_nominal,{RES}/eval_step,{RES}/bound_nominal,{RES}/bound_step] out={RES}/report"
