@@ -14,8 +14,8 @@ Where the C kernels of :mod:`.kernels` are built, a hidden layer is ``bmm`` plus
 bias gradient); otherwise ``baddbmm`` and the eager ops. With ``compute_dtype=bfloat16`` the
 matmuls read bf16 copies of the weights (cast once per optimiser step by
 :meth:`MLPWeights.refresh`), the elementwise arithmetic is fp32, and gradients come back in fp32
-for Adam. :func:`squashed_gaussian_with_tape` / :func:`squashed_gaussian_backward` do the same
-for the actor's tanh-squashed Gaussian head.
+for Adam. :func:`squashed_gaussian_backward` does the same for the actor's tanh-squashed Gaussian head
+(forward: :func:`.nets.squashed_gaussian_with_tape`).
 
 None of these passes records an autograd graph as long as its inputs need no gradient (the
 weights here are detached views of the parameters); :class:`.sac.BatchedSAC` calls them under
@@ -31,7 +31,7 @@ import torch
 from torch.nn import functional as F
 
 from r2r_toolkit.training.fast_sac import kernels
-from r2r_toolkit.training.fast_sac.nets import _HALF_LOG_2PI, _TANH_EPS, LOG_STD_MAX, LOG_STD_MIN, BatchedMLP
+from r2r_toolkit.training.fast_sac.nets import _TANH_EPS, BatchedMLP, HeadTape
 
 
 def _elu_forward(z: torch.Tensor) -> torch.Tensor:
@@ -184,28 +184,6 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
             g = g_in
     grads = [t for pair in zip(gw, gb, strict=True) for t in pair] if weight_grads else None
     return grads, gx
-
-
-@dataclass
-class HeadTape:
-    """The tanh-squashed Gaussian of :func:`.nets.squashed_gaussian` with what its backward needs."""
-
-    action: torch.Tensor      # (G, B, N) tanh(u)
-    log_prob: torch.Tensor    # (G, B)
-    std: torch.Tensor         # (G, B, N) exp(clamped log-std)
-    eps: torch.Tensor         # (G, B, N)
-    in_range: torch.Tensor    # (G, B, N) where the raw log-std lies inside the clamp (its gradient passes)
-
-
-def squashed_gaussian_with_tape(out: torch.Tensor, eps: torch.Tensor, n_act: int) -> HeadTape:
-    """Action and log-prob as :func:`.nets.squashed_gaussian` (the same ops in the same order)."""
-    mean, raw = out[..., :n_act], out[..., n_act:]
-    log_std = raw.clamp(LOG_STD_MIN, LOG_STD_MAX)
-    std = log_std.exp()
-    a = torch.tanh(mean + std * eps)
-    log_prob = (-0.5 * eps.square() - log_std - _HALF_LOG_2PI).sum(-1)
-    log_prob = log_prob - torch.log(1.0 - a.square() + _TANH_EPS).sum(-1)
-    return HeadTape(a, log_prob, std, eps, (raw >= LOG_STD_MIN) & (raw <= LOG_STD_MAX))
 
 
 def squashed_gaussian_backward(head: HeadTape, g_action: torch.Tensor, g_log_prob: torch.Tensor) -> torch.Tensor:

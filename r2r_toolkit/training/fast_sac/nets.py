@@ -9,6 +9,7 @@ with G = 2E (group ``2 e + c`` is critic ``c`` of run ``e``). Weights are stored
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Optional, Sequence
 
 import torch
@@ -118,6 +119,28 @@ class BatchedMLP:
             p.copy_(t)
 
 
+@dataclass
+class HeadTape:
+    """One pass of the tanh-squashed Gaussian with what its hand-written backward needs."""
+
+    action: torch.Tensor      # (G, B, N) tanh(u)
+    log_prob: torch.Tensor    # (G, B)
+    std: torch.Tensor         # (G, B, N) exp(clamped log-std)
+    eps: torch.Tensor         # (G, B, N)
+    in_range: torch.Tensor    # (G, B, N) where the raw log-std lies inside the clamp (its gradient passes)
+
+
+def squashed_gaussian_with_tape(out: torch.Tensor, eps: torch.Tensor, n_act: int) -> HeadTape:
+    """:func:`squashed_gaussian` with noise, keeping ``std``, ``eps`` and the clamp mask."""
+    mean, raw = out[..., :n_act], out[..., n_act:]
+    log_std = raw.clamp(LOG_STD_MIN, LOG_STD_MAX)
+    std = log_std.exp()
+    a = torch.tanh(mean + std * eps)
+    log_prob = (-0.5 * eps.square() - log_std - _HALF_LOG_2PI).sum(-1)
+    log_prob = log_prob - torch.log(1.0 - a.square() + _TANH_EPS).sum(-1)
+    return HeadTape(a, log_prob, std, eps, (raw >= LOG_STD_MIN) & (raw <= LOG_STD_MAX))
+
+
 def squashed_gaussian(out: torch.Tensor, eps: Optional[torch.Tensor], n_act: int
                       ) -> tuple[torch.Tensor, Optional[torch.Tensor]]:
     """Actions and log-probabilities of SB3's tanh-squashed diagonal Gaussian.
@@ -138,12 +161,7 @@ def squashed_gaussian(out: torch.Tensor, eps: Optional[torch.Tensor], n_act: int
     log_prob : torch.Tensor or None
         (G, B): ``sum_i log N(u_i; mean_i, std_i) - sum_i log(1 - tanh(u_i)^2 + 1e-6)``.
     """
-    mean = out[..., :n_act]
     if eps is None:
-        return torch.tanh(mean), None
-    log_std = out[..., n_act:].clamp(LOG_STD_MIN, LOG_STD_MAX)
-    u = mean + log_std.exp() * eps
-    a = torch.tanh(u)
-    log_prob = (-0.5 * eps.square() - log_std - _HALF_LOG_2PI).sum(-1)
-    log_prob = log_prob - torch.log(1.0 - a.square() + _TANH_EPS).sum(-1)
-    return a, log_prob
+        return torch.tanh(out[..., :n_act]), None
+    tape = squashed_gaussian_with_tape(out, eps, n_act)
+    return tape.action, tape.log_prob

@@ -27,7 +27,7 @@ from typing import Optional, Sequence
 import torch
 
 from r2r_toolkit.training.fast_sac import manual
-from r2r_toolkit.training.fast_sac.nets import BatchedMLP, squashed_gaussian
+from r2r_toolkit.training.fast_sac.nets import BatchedMLP, squashed_gaussian, squashed_gaussian_with_tape
 
 ENGINES = ("manual", "autograd")
 
@@ -272,28 +272,30 @@ class BatchedSAC:
 
     def _update_manual(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
                        next_obs: torch.Tensor, done: torch.Tensor, eps: torch.Tensor) -> dict[str, torch.Tensor]:
-        """:meth:`update` with the MLP passes of :mod:`.manual` (the same steps in the same order)."""
+        """:meth:`update` with the MLP passes of :mod:`.manual` (the same steps in the same order).
+
+        Runs under the caller's ``torch.no_grad()``: no step needs autograd.
+        """
         hp, A = self.hp, self.hp.act_dim
         E, B = obs.shape[0], obs.shape[1]
         w_actor, w_critic, w_target = self._w["actor"], self._w["critic"], self._w["critic_target"]
         alpha = self.log_alpha.detach().exp()
         # The actor on obs and next_obs in one pass (the same weights); only the obs rows get a gradient.
         out_both, actor_tape = manual.forward(w_actor, torch.cat((obs, next_obs), dim=1), keep=True)
-        head = manual.squashed_gaussian_with_tape(out_both[:, :B], eps[0], A)
+        head = squashed_gaussian_with_tape(out_both[:, :B], eps[0], A)
         act_pi, log_prob = head.action, head.log_prob
         ent_term = log_prob + self.target_entropy  # (E, B)
         ent_loss = -(self.log_alpha.detach()[:, None] * ent_term).mean(1)
         g_log_alpha = -ent_term.mean(1)  # d ent_loss / d log_alpha (log_prob detached, as SB3)
-        with torch.no_grad():
-            next_act, next_log_prob = squashed_gaussian(out_both[:, B:], eps[1], A)
-            next_q, _ = manual.forward(w_target, self._critic_input(next_obs, next_act))
-            next_q = next_q.view(E, 2, B).amin(1) - alpha[:, None] * next_log_prob
-            target = reward + (1.0 - done) * hp.gamma * next_q
-            # critic loss 0.5 sum_c mean_b (q - y)^2 and its gradient (q - y) / B
-            q, critic_tape = manual.forward(w_critic, self._critic_input(obs, action), keep=True)
-            diff = q.view(E, 2, B) - target[:, None]
-            critic_loss = 0.5 * diff.square().mean(2).sum(1)
-            grads, _ = manual.backward(w_critic, critic_tape, (diff / B).view(2 * E, B, 1))
+        next_act, next_log_prob = squashed_gaussian(out_both[:, B:], eps[1], A)
+        next_q, _ = manual.forward(w_target, self._critic_input(next_obs, next_act))
+        next_q = next_q.view(E, 2, B).amin(1) - alpha[:, None] * next_log_prob
+        target = reward + (1.0 - done) * hp.gamma * next_q
+        # critic loss 0.5 sum_c mean_b (q - y)^2 and its gradient (q - y) / B
+        q, critic_tape = manual.forward(w_critic, self._critic_input(obs, action), keep=True)
+        diff = q.view(E, 2, B) - target[:, None]
+        critic_loss = 0.5 * diff.square().mean(2).sum(1)
+        grads, _ = manual.backward(w_critic, critic_tape, (diff / B).view(2 * E, B, 1))
         self._set_grads(self._critic_params, grads)
         self._critic_step.step()
         w_critic.refresh()
@@ -313,9 +315,8 @@ class BatchedSAC:
         self._actor_step.step()
         w_actor.refresh()
 
-        with torch.no_grad():
-            torch._foreach_mul_(self._target_params, 1.0 - hp.tau)
-            torch._foreach_add_(self._target_params, self._critic_params, alpha=hp.tau)
+        torch._foreach_mul_(self._target_params, 1.0 - hp.tau)
+        torch._foreach_add_(self._target_params, self._critic_params, alpha=hp.tau)
         w_target.refresh()
         return {"ent_coef": alpha, "ent_coef_loss": ent_loss.detach(), "critic_loss": critic_loss.detach(),
                 "actor_loss": actor_loss.detach()}
