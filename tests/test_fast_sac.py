@@ -65,9 +65,11 @@ def test_one_update_equals_sb3(optimizer_impl, engine, elu_kernel):
             assert out[key].item() == pytest.approx(logged[f"train/{key}"], rel=1e-5, abs=1e-7), key
     ref = BatchedSAC(1, hp)
     copy_from_sb3(model, ref)  # SB3's new weights, in our layout
+    # Adam moves a weight whose gradient is below its eps by lr g / eps, so rounding noise in such a
+    # gradient (a different summation order) moves it by a small fraction of a step: atol = 2 % of lr.
     for name in ("actor", "critic", "critic_target"):
         for a, b in zip(getattr(fast, name).parameters(), getattr(ref, name).parameters(), strict=True):
-            torch.testing.assert_close(a.detach(), b.detach(), rtol=1e-5, atol=2e-6, msg=name)
+            torch.testing.assert_close(a.detach(), b.detach(), rtol=1e-5, atol=0.02 * hp.learning_rate, msg=name)
     torch.testing.assert_close(fast.log_alpha.detach(), ref.log_alpha.detach(), rtol=1e-6, atol=1e-7)
 
 

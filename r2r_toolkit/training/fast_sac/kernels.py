@@ -29,9 +29,29 @@ from typing import Optional
 
 import torch
 
-SOURCE = Path(__file__).with_name("elu_kernel.c")
+SOURCES = (Path(__file__).with_name("elu_kernel.c"), Path(__file__).with_name("sac_kernels.c"))
 FLAGS = ("-O3", "-march=native", "-fno-math-errno", "-fno-trapping-math", "-mprefer-vector-width=512",
          "-shared", "-fPIC")
+_P, _I64, _I, _F = ctypes.c_void_p, ctypes.c_int64, ctypes.c_int, ctypes.c_float
+# argument types of every exported function (all return void)
+SIGNATURES = {
+    "bias_elu_f32": [_P, _P, _I64, _I64, _I64],
+    "bias_elu_bf16": [_P, _P, _I64, _I64, _I64],
+    "elu_backward_f32": [_P, _P, _I64, _P, _I64, _I64, _I64],
+    "elu_backward_bf16": [_P, _P, _I64, _P, _I64, _I64, _I64],
+    "cast_f32_to_bf16": [_P, _P, _I64],
+    "cast_bf16_to_f32": [_P, _P, _I64],
+    "squashed_gaussian_fwd": [_P, _I64, _P, _I64, _I64, _I64, _I64, _P, _P, _P, _P, _P],
+    "squashed_gaussian_bwd": [_P, _P, _P, _I64, _P, _P, _I, _I64, _P, _I64, _I64, _I64, _P],
+    "critic_input": [_P, _I64, _P, _I64, _I64, _I64, _I64, _I64, _P, _I],
+    "actor_input": [_P, _P, _I64, _I64, _I64, _P, _I],
+    "sac_target": [_P, _P, _P, _P, _P, _F, _I64, _I64, _P],
+    "critic_loss_grad": [_P, _P, _I64, _I64, _P, _P, _I],
+    "actor_loss_grad": [_P, _P, _P, _I64, _I64, _P, _P, _I],
+    "dense1_forward": [_P, _I, _P, _P, _I64, _I64, _I64, _P],
+    "dense1_elu_backward": [_P, _I, _I64, _P, _P, _I64, _I64, _I64, _P, _P, _P, _P],
+    "polyak_cast": [_P, _P, _F, _P, _I64],
+}
 CHOICES = ("auto", "c", "eager")
 
 _lib: Optional[ctypes.CDLL] = None
@@ -51,15 +71,15 @@ def _build() -> ctypes.CDLL:
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
     if not cc:
         raise KernelBuildError("no C compiler found (set CC, or use algo.elu_kernel=eager)")
-    src = SOURCE.read_bytes()
+    src = b"".join(f.read_bytes() for f in SOURCES)
     key = hashlib.sha256(src + " ".join((cc, *FLAGS, platform.machine(), platform.node())).encode()).hexdigest()[:16]
-    out = cache_dir() / f"elu_{key}.so"
+    out = cache_dir() / f"sac_{key}.so"
     if not out.is_file():
         out.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
         os.close(fd)
         try:
-            res = subprocess.run([cc, *FLAGS, "-o", tmp, str(SOURCE)], capture_output=True, text=True)
+            res = subprocess.run([cc, *FLAGS, "-o", tmp, *map(str, SOURCES), "-lm"], capture_output=True, text=True)
             if res.returncode != 0:
                 raise KernelBuildError(f"{cc} failed: {res.stderr.strip().splitlines()[-1:] or res.returncode}")
             os.replace(tmp, out)  # atomic: a concurrent build sees the old state or the whole file
@@ -67,16 +87,8 @@ def _build() -> ctypes.CDLL:
             if os.path.exists(tmp):
                 os.unlink(tmp)
     lib = ctypes.CDLL(str(out))
-    for name in ("bias_elu_f32", "bias_elu_bf16"):
-        getattr(lib, name).argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64,
-                                       ctypes.c_int64]
-        getattr(lib, name).restype = None
-    for name in ("elu_backward_f32", "elu_backward_bf16"):
-        getattr(lib, name).argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_void_p,
-                                       ctypes.c_int64, ctypes.c_int64, ctypes.c_int64]
-        getattr(lib, name).restype = None
-    for name in ("cast_f32_to_bf16", "cast_bf16_to_f32"):
-        getattr(lib, name).argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
+    for name, argtypes in SIGNATURES.items():
+        getattr(lib, name).argtypes = argtypes
         getattr(lib, name).restype = None
     return lib
 
@@ -141,8 +153,8 @@ def copy_cast_(lib: ctypes.CDLL, dst: torch.Tensor, src: torch.Tensor) -> torch.
     return dst
 
 
-def elu_backward_(lib: ctypes.CDLL, g: torch.Tensor, h: torch.Tensor, bias_grad: bool = True
-                  ) -> tuple[torch.Tensor, Optional[torch.Tensor]]:
+def elu_backward_(lib: ctypes.CDLL, g: torch.Tensor, h: torch.Tensor, bias_grad: bool = True,
+                  out: Optional[torch.Tensor] = None) -> tuple[torch.Tensor, Optional[torch.Tensor]]:
     """``dL/dz`` from ``dL/dh = g`` and the ELU output ``h``, in place on ``g``, and the bias gradient.
 
     Parameters
@@ -153,14 +165,200 @@ def elu_backward_(lib: ctypes.CDLL, g: torch.Tensor, h: torch.Tensor, bias_grad:
         (G, R, C) of ``g``'s dtype, rows contiguous (e.g. the first R rows of a longer tape).
     bias_grad : bool
         Also return ``sum over R`` of the new ``g`` as (G, 1, C) fp32.
+    out : torch.Tensor, optional
+        Contiguous fp32 (G, 1, C) to write that sum into (implies ``bias_grad``).
     """
     G, R, C = g.shape
     if (not g.is_contiguous() or h.shape != g.shape or h.dtype != g.dtype or h.stride(2) != 1
             or h.stride(1) != C or g.device.type != "cpu" or h.device.type != "cpu"):
         raise ValueError("elu_backward_: g contiguous, h of g's shape and dtype with contiguous rows")
-    gb = torch.empty((G, 1, C), dtype=torch.float32) if bias_grad else None
+    if out is not None:
+        _check(out, torch.float32, G * C, "elu_backward_: out")
+    gb = out if out is not None else (torch.empty((G, 1, C), dtype=torch.float32) if bias_grad else None)
     fn = {torch.float32: lib.elu_backward_f32, torch.bfloat16: lib.elu_backward_bf16}.get(g.dtype)
     if fn is None:
         raise ValueError(f"elu_backward_: dtype {g.dtype} not float32/bfloat16")
     fn(g.data_ptr(), h.data_ptr(), h.stride(0), None if gb is None else gb.data_ptr(), G, R, C)
     return g, gb
+
+
+# ---------------------------------------------------------------------------------------------
+# The small SAC steps (sac_kernels.c). Callers pass the layouts documented there; these wrappers
+# check them, so a wrong layout is an error, not wrong numbers.
+
+def _check(t: torch.Tensor, dtype: Optional[torch.dtype], numel: int, what: str) -> None:
+    if t.device.type != "cpu" or not t.is_contiguous() or (dtype is not None and t.dtype != dtype) \
+            or t.numel() != numel:
+        raise ValueError(f"{what}: needs a contiguous CPU {dtype or 'fp32/bf16'} tensor of {numel} values, "
+                         f"got {t.dtype} {tuple(t.shape)}")
+
+
+def _rows_contiguous(t: torch.Tensor, width: int, what: str) -> int:
+    """The group stride of a (G, R, width) tensor whose rows are contiguous."""
+    if t.dim() != 3 or t.shape[2] != width or t.stride(2) != 1 or t.stride(1) != width or t.dtype != torch.float32:
+        raise ValueError(f"{what}: needs fp32 (G, R, {width}) with contiguous rows, got {tuple(t.shape)}")
+    return t.stride(0)
+
+
+def _ptr(t: Optional[torch.Tensor]) -> Optional[int]:
+    return None if t is None else t.data_ptr()
+
+
+def _is_bf16(t: torch.Tensor, what: str) -> int:
+    if t.dtype not in (torch.float32, torch.bfloat16):
+        raise ValueError(f"{what}: dtype {t.dtype} not float32/bfloat16")
+    return int(t.dtype == torch.bfloat16)
+
+
+def squashed_gaussian(lib: ctypes.CDLL, out: torch.Tensor, eps: torch.Tensor, n_act: int, tape: bool):
+    """SB3's tanh-squashed Gaussian on the actor output ``out`` (G, R, 2A) with noise ``eps`` (G, R, A).
+
+    Returns ``(action, log_prob, std, in_range, lp_mean)``; the last three are ``None`` unless ``tape``.
+    """
+    G, R = out.shape[0], out.shape[1]
+    out_gs, eps_gs = _rows_contiguous(out, 2 * n_act, "squashed_gaussian: out"), \
+        _rows_contiguous(eps, n_act, "squashed_gaussian: eps")
+    if eps.shape[:2] != (G, R):
+        raise ValueError(f"squashed_gaussian: eps {tuple(eps.shape)} for out {tuple(out.shape)}")
+    action, log_prob = torch.empty(G, R, n_act), torch.empty(G, R)
+    std = in_range = lp_mean = None
+    if tape:
+        std, in_range, lp_mean = torch.empty(G, R, n_act), torch.empty(G, R, n_act), torch.empty(G)
+    lib.squashed_gaussian_fwd(out.data_ptr(), out_gs, eps.data_ptr(), eps_gs, G, R, n_act, action.data_ptr(),
+                              log_prob.data_ptr(), _ptr(std), _ptr(in_range), _ptr(lp_mean))
+    return action, log_prob, std, in_range, lp_mean
+
+
+def squashed_gaussian_backward(lib: ctypes.CDLL, action: torch.Tensor, std: torch.Tensor, eps: torch.Tensor,
+                               in_range: torch.Tensor, g_x: torch.Tensor, g_log_prob: torch.Tensor) -> torch.Tensor:
+    """``dL/d out`` (G, R, 2A) fp32; ``g_x`` (2G, R, D) is the critics' input gradient (its last
+    A columns, summed over the two critics, are dL/d action) and ``g_log_prob`` (G,) dL/d log_prob."""
+    G, R, A = action.shape
+    for t, name in ((action, "action"), (std, "std"), (in_range, "in_range")):
+        _check(t, torch.float32, G * R * A, f"squashed_gaussian_backward: {name}")
+    eps_gs = _rows_contiguous(eps, A, "squashed_gaussian_backward: eps")
+    D = g_x.shape[-1]
+    _check(g_x, None, 2 * G * R * D, "squashed_gaussian_backward: g_x")
+    _check(g_log_prob, torch.float32, G, "squashed_gaussian_backward: g_log_prob")
+    g_out = torch.empty(G, R, 2 * A)
+    lib.squashed_gaussian_bwd(action.data_ptr(), std.data_ptr(), eps.data_ptr(), eps_gs, in_range.data_ptr(),
+                              g_x.data_ptr(), _is_bf16(g_x, "g_x"), D, g_log_prob.data_ptr(), G, R, A,
+                              g_out.data_ptr())
+    return g_out
+
+
+def critic_input(lib: ctypes.CDLL, obs: torch.Tensor, act: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+    """``concat(obs, act)`` for both critics of each run: (2G, R, D + A) in ``dtype``."""
+    G, R, D = obs.shape
+    A = act.shape[2]
+    obs_gs, act_gs = _rows_contiguous(obs, D, "critic_input: obs"), _rows_contiguous(act, A, "critic_input: act")
+    dst = torch.empty(2 * G, R, D + A, dtype=dtype)
+    lib.critic_input(obs.data_ptr(), obs_gs, act.data_ptr(), act_gs, G, R, D, A, dst.data_ptr(),
+                     _is_bf16(dst, "critic_input"))
+    return dst
+
+
+def actor_input(lib: ctypes.CDLL, obs: torch.Tensor, next_obs: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+    """``obs`` and ``next_obs`` (G, R, D) stacked along rows: (G, 2R, D) in ``dtype``."""
+    G, R, D = obs.shape
+    _check(obs, torch.float32, G * R * D, "actor_input: obs")
+    _check(next_obs, torch.float32, G * R * D, "actor_input: next_obs")
+    dst = torch.empty(G, 2 * R, D, dtype=dtype)
+    lib.actor_input(obs.data_ptr(), next_obs.data_ptr(), G, R, D, dst.data_ptr(), _is_bf16(dst, "actor_input"))
+    return dst
+
+
+def sac_target(lib: ctypes.CDLL, next_q: torch.Tensor, next_log_prob: torch.Tensor, alpha: torch.Tensor,
+               reward: torch.Tensor, done: torch.Tensor, gamma: float) -> torch.Tensor:
+    """``r + (1 - done) gamma (min_c Q'_c - alpha log_prob)``: next_q (2G, R, 1), the rest (G, R), alpha (G,)."""
+    G, R = reward.shape
+    _check(next_q, torch.float32, 2 * G * R, "sac_target: next_q")
+    for t, name in ((next_log_prob, "next_log_prob"), (reward, "reward"), (done, "done")):
+        _check(t, torch.float32, G * R, f"sac_target: {name}")
+    _check(alpha, torch.float32, G, "sac_target: alpha")
+    target = torch.empty(G, R)
+    lib.sac_target(next_q.data_ptr(), next_log_prob.data_ptr(), alpha.data_ptr(), reward.data_ptr(),
+                   done.data_ptr(), float(gamma), G, R, target.data_ptr())
+    return target
+
+
+def critic_loss_grad(lib: ctypes.CDLL, q: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-run critic loss (G,) and its gradient (2G, R, 1) fp32 w.r.t. ``q`` (2G, R, 1)."""
+    G, R = target.shape
+    _check(q, torch.float32, 2 * G * R, "critic_loss_grad: q")
+    _check(target, torch.float32, G * R, "critic_loss_grad: target")
+    loss, gq = torch.empty(G), torch.empty(2 * G, R, 1)
+    lib.critic_loss_grad(q.data_ptr(), target.data_ptr(), G, R, loss.data_ptr(), gq.data_ptr(), 0)
+    return loss, gq
+
+
+def actor_loss_grad(lib: ctypes.CDLL, q: torch.Tensor, log_prob: torch.Tensor, alpha: torch.Tensor
+                    ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-run actor loss (G,) and its gradient (2G, R, 1) fp32 w.r.t. the critics' ``q`` (2G, R, 1)."""
+    G, R = log_prob.shape
+    _check(q, torch.float32, 2 * G * R, "actor_loss_grad: q")
+    _check(log_prob, torch.float32, G * R, "actor_loss_grad: log_prob")
+    _check(alpha, torch.float32, G, "actor_loss_grad: alpha")
+    loss, gq = torch.empty(G), torch.empty(2 * G, R, 1)
+    lib.actor_loss_grad(q.data_ptr(), log_prob.data_ptr(), alpha.data_ptr(), G, R, loss.data_ptr(),
+                        gq.data_ptr(), 0)
+    return loss, gq
+
+
+def dense1_forward(lib: ctypes.CDLL, h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """A width-1 output layer ``h w + b``: h (G, R, H) fp32/bf16, w (G, H, 1) and b (G, 1, 1) fp32 -> (G, R, 1) fp32."""
+    G, R, H = h.shape
+    _check(h, None, G * R * H, "dense1_forward: h")
+    _check(w, torch.float32, G * H, "dense1_forward: w")
+    _check(b, torch.float32, G, "dense1_forward: b")
+    q = torch.empty(G, R, 1)
+    lib.dense1_forward(h.data_ptr(), _is_bf16(h, "h"), w.data_ptr(), b.data_ptr(), G, R, H, q.data_ptr())
+    return q
+
+
+def dense1_elu_backward(lib: ctypes.CDLL, h: torch.Tensor, w: torch.Tensor, grad_q: torch.Tensor,
+                        grads_out: Optional[tuple] = None) -> torch.Tensor:
+    """Backward of a width-1 output layer and the ELU before it.
+
+    Parameters
+    ----------
+    h : torch.Tensor
+        (G, R, H) the ELU output (fp32 or bf16), rows contiguous.
+    w : torch.Tensor
+        (G, H, 1) fp32 output weights.
+    grad_q : torch.Tensor
+        (G, R, 1) fp32 dL/dq.
+    grads_out : tuple of torch.Tensor, optional
+        ``(gw (G, H, 1), gb (G, 1, 1), gb_hidden (G, 1, H))`` fp32 to write the output layer's and
+        the hidden layer's bias gradients into; ``None``: no parameter gradients.
+
+    Returns
+    -------
+    torch.Tensor
+        dL/dz of the hidden layer, (G, R, H) in ``h``'s dtype.
+    """
+    G, R, H = h.shape
+    if h.stride(2) != 1 or h.stride(1) != H:
+        raise ValueError("dense1_elu_backward: h needs contiguous rows")
+    _check(w, torch.float32, G * H, "dense1_elu_backward: w")
+    _check(grad_q, torch.float32, G * R, "dense1_elu_backward: grad_q")
+    g_z = torch.empty(G, R, H, dtype=h.dtype)
+    ptrs = [None, None, None]
+    if grads_out is not None:
+        for k, (t, n) in enumerate(zip(grads_out, (G * H, G, G * H), strict=True)):
+            _check(t, torch.float32, n, "dense1_elu_backward: grads_out")
+            ptrs[k] = t.data_ptr()
+    lib.dense1_elu_backward(h.data_ptr(), _is_bf16(h, "h"), h.stride(0), w.data_ptr(), grad_q.data_ptr(), G, R, H,
+                            g_z.data_ptr(), *ptrs)
+    return g_z
+
+
+def polyak_(lib: ctypes.CDLL, target: torch.Tensor, source: torch.Tensor, tau: float,
+            copy: Optional[torch.Tensor] = None) -> None:
+    """``target <- (1 - tau) target + tau source`` on flat fp32 buffers, and ``copy`` (bf16) of the result."""
+    n = target.numel()
+    _check(target, torch.float32, n, "polyak_: target")
+    _check(source, torch.float32, n, "polyak_: source")
+    if copy is not None:
+        _check(copy, torch.bfloat16, n, "polyak_: copy")
+    lib.polyak_cast(target.data_ptr(), source.data_ptr(), float(tau), None if copy is None else copy.data_ptr(), n)

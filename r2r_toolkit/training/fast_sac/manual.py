@@ -31,7 +31,7 @@ import torch
 from torch.nn import functional as F
 
 from r2r_toolkit.training.fast_sac import kernels
-from r2r_toolkit.training.fast_sac.nets import _TANH_EPS, BatchedMLP, HeadTape
+from r2r_toolkit.training.fast_sac.nets import _TANH_EPS, BatchedMLP, HeadTape, flat_views
 
 
 def _elu_forward(z: torch.Tensor) -> torch.Tensor:
@@ -64,8 +64,17 @@ class MLPWeights:
     compute_dtype : torch.dtype
         ``float32`` (the masters themselves) or ``bfloat16`` (copies, see :meth:`refresh`).
     elu_kernel : {"auto", "c", "eager"}
-        How an ELU layer is evaluated: the fused C kernel of :mod:`.kernels` (``c``; ``auto``:
-        where it builds, else eager) or the eager ops of :func:`_elu_forward`.
+        Whether the C kernels of :mod:`.kernels` are used (``c``; ``auto``: where they build,
+        else the eager ops; ``eager``: never): the fused bias + ELU of the hidden layers (ELU
+        nets), the width-1 output layer (critics) and the casts.
+
+    Attributes
+    ----------
+    lib : ctypes.CDLL or None
+        The C kernels, where used.
+    grads : list of torch.Tensor
+        fp32 gradient buffers in ``BatchedMLP.parameters()`` order, views of one flat buffer;
+        :func:`backward` writes into them, so they can stay the parameters' ``.grad``.
     """
 
     def __init__(self, net: BatchedMLP, compute_dtype: torch.dtype = torch.float32,
@@ -74,25 +83,35 @@ class MLPWeights:
         self.activation = net.activation
         if elu_kernel not in kernels.CHOICES:
             raise ValueError(f"elu_kernel={elu_kernel!r}: allowed {', '.join(kernels.CHOICES)}")
-        lib = None
-        if net.activation == "elu" and elu_kernel != "eager":
-            lib = kernels.load(required=elu_kernel == "c")
-        self._lib = lib
+        self.lib = None if elu_kernel == "eager" else kernels.load(required=elu_kernel == "c")
+        self._lib = self.lib if net.activation == "elu" else None  # the fused ELU layers
         self._forward_act = _FORWARD[net.activation]
-        self._masters = [t.detach() for t in (*net.weights, *net.biases)]
+        self._masters = [t.detach() for t in net.parameters()]
+        self._flat32 = net.flat
+        shapes = [t.shape for t in self._masters]
         if compute_dtype == torch.float32:  # the masters themselves: nothing to refresh
-            self._copies = self._masters
+            self._flat_copy, copies = None, self._masters
         else:
-            self._copies = [torch.empty_like(t, dtype=compute_dtype) for t in self._masters]
-        n = len(net.weights)
-        self.w, self.b = self._copies[:n], self._copies[n:]
-        self.b32 = self._masters[n:]
+            self._flat_copy = torch.empty(net.flat.numel(), dtype=compute_dtype)
+            copies = flat_views(self._flat_copy, shapes)
+        self._grad_flat = torch.zeros(net.flat.numel())
+        self.grads = flat_views(self._grad_flat, shapes)
+        self.w, self.b = copies[0::2], copies[1::2]
+        self.w32, self.b32 = self._masters[0::2], self._masters[1::2]
+        self.gw32, self.gb32 = self.grads[0::2], self.grads[1::2]
+        # a width-1 output after an ELU layer (the critics): one C pass forward, one backward
+        self.dense1 = self._lib is not None and net.sizes[-1] == 1 and len(net.sizes) > 2
         self.refresh()
 
     @property
     def fused_elu(self) -> bool:
         """Whether the hidden layers run through the fused bias + ELU kernel."""
         return self._lib is not None
+
+    @property
+    def flat_copy(self) -> Optional[torch.Tensor]:
+        """The compute-dtype copy of ``net.flat`` (``None`` in fp32: the masters are used)."""
+        return self._flat_copy
 
     def hidden_layer(self, i: int, x: torch.Tensor) -> torch.Tensor:
         """``act(b_i + x W_i)`` for hidden layer ``i``: ``bmm`` + fused kernel, or ``baddbmm`` + eager."""
@@ -103,21 +122,18 @@ class MLPWeights:
     @torch.no_grad()
     def refresh(self) -> None:
         """Re-read the masters (call after every change of the parameters, e.g. an Adam step)."""
-        if self._copies is self._masters:
+        if self._flat_copy is None:
             return
-        if self._lib is None:
-            torch._foreach_copy_(self._copies, self._masters)
-            return
-        for dst, src in zip(self._copies, self._masters, strict=True):
-            kernels.copy_cast_(self._lib, dst, src)
+        if self.lib is None:
+            self._flat_copy.copy_(self._flat32)
+        else:
+            kernels.copy_cast_(self.lib, self._flat_copy, self._flat32)
 
-    def to_float32(self, t: torch.Tensor) -> torch.Tensor:
-        """``t.float()`` (the C cast for a contiguous bf16 tensor where the kernel is built)."""
-        if t.dtype == torch.float32:
-            return t
-        if self._lib is None or not t.is_contiguous():
-            return t.float()
-        return kernels.copy_cast_(self._lib, torch.empty(t.shape, dtype=torch.float32), t)
+    def grad_into(self, out: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        """``out.copy_(t)`` for a bf16 ``t`` (the C cast where the kernels are built); returns ``out``."""
+        if self.lib is None or not t.is_contiguous():
+            return out.copy_(t)
+        return kernels.copy_cast_(self.lib, out, t)
 
 
 @dataclass
@@ -138,9 +154,21 @@ def forward(weights: MLPWeights, x: torch.Tensor, keep: bool = False) -> tuple[t
         if i < last:
             x = weights.hidden_layer(i, x)
             hidden.append(x)
+        elif weights.dense1:
+            x = kernels.dense1_forward(weights.lib, x, weights.w32[i], weights.b32[i])
         else:
             x = torch.baddbmm(weights.b[i], x, weights.w[i])
     return x.float(), (Tape(inputs, hidden) if keep else None)
+
+
+def _rows(t: torch.Tensor, rows: Optional[int]) -> torch.Tensor:
+    """The first ``rows`` rows of a tape entry (G, B, C); for G = 1 with the strides of a
+    contiguous tensor (a strided batch axis makes ``bmm`` copy a transposed operand)."""
+    if rows is None or rows == t.shape[1]:
+        return t
+    if t.shape[0] == 1:
+        return t.as_strided((1, rows, t.shape[2]), (rows * t.shape[2], t.shape[2], 1))
+    return t[:, :rows]
 
 
 def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Optional[int] = None,
@@ -154,36 +182,45 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
         Use only the first ``rows`` batch rows of the tape (a forward over a larger batch whose
         other rows carry no gradient); ``None``: all.
     weight_grads : bool
-        Return the parameter gradients (fp32, the order of ``BatchedMLP.parameters()``).
+        Write the parameter gradients into ``weights.grads`` (fp32) and return that list.
     input_grad : bool
-        Return ``dL/dx`` (fp32).
+        Return ``dL/dx`` (in the compute dtype).
     """
-    g = grad_out.to(weights.dtype)
     n = len(weights.w)
-    gw: list = [None] * n
-    gb: list = [None] * n
     gx = None
-    for i in range(n - 1, -1, -1):
-        bias_done = False
-        if i < n - 1:
-            h = tape.hidden[i] if rows is None else tape.hidden[i][:, :rows]
+    top = n - 1
+    done = False  # g already holds dL/dz of layer i, its bias gradient written
+    if weights.dense1:
+        g = kernels.dense1_elu_backward(weights.lib, _rows(tape.hidden[n - 2], rows), weights.w32[n - 1],
+                                        grad_out.float(),
+                                        (weights.gw32[n - 1], weights.gb32[n - 1], weights.gb32[n - 2])
+                                        if weight_grads else None)
+        top, done = n - 2, True
+    else:
+        g = grad_out.to(weights.dtype)
+    for i in range(top, -1, -1):
+        if i < n - 1 and not done:
+            h = _rows(tape.hidden[i], rows)
             if weights.fused_elu:  # g is a fresh bmm output here: overwrite it, bias gradient in the same pass
-                g, gb[i] = kernels.elu_backward_(weights._lib, g, h, bias_grad=weight_grads)
-                bias_done = True
+                g, _ = kernels.elu_backward_(weights._lib, g, h, out=weights.gb32[i] if weight_grads else None)
+                done = True
             else:
                 g = _act_backward(weights.activation, g, h)
-        x = tape.inputs[i] if rows is None else tape.inputs[i][:, :rows]
+        x = _rows(tape.inputs[i], rows)
         if weight_grads:
-            gw[i] = weights.to_float32(torch.bmm(x.transpose(1, 2), g))
-            if not bias_done:
-                gb[i] = g.sum(1, keepdim=True, dtype=torch.float32)
+            if weights.dtype == torch.float32:
+                torch.bmm(x.transpose(1, 2), g, out=weights.gw32[i])
+            else:
+                weights.grad_into(weights.gw32[i], torch.bmm(x.transpose(1, 2), g))
+            if not done:
+                torch.sum(g, 1, keepdim=True, dtype=torch.float32, out=weights.gb32[i])
+        done = False
         if i > 0 or input_grad:
             g_in = torch.bmm(g, weights.w[i].transpose(1, 2))
             if i == 0:
-                gx = g_in.float()
+                gx = g_in
             g = g_in
-    grads = [t for pair in zip(gw, gb, strict=True) for t in pair] if weight_grads else None
-    return grads, gx
+    return (weights.grads if weight_grads else None), gx
 
 
 def squashed_gaussian_backward(head: HeadTape, g_action: torch.Tensor, g_log_prob: torch.Tensor) -> torch.Tensor:

@@ -47,6 +47,18 @@ _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 _TANH_EPS = 1e-6  # SB3's TanhBijector epsilon in log(1 - tanh(x)^2 + eps)
 
 
+def flat_views(flat: torch.Tensor, shapes: Sequence[Sequence[int]]) -> list[torch.Tensor]:
+    """Consecutive views of ``flat`` with the given shapes (their sizes must add up to its length)."""
+    views, at = [], 0
+    for shape in shapes:
+        n = math.prod(shape)
+        views.append(flat[at:at + n].view(*shape))
+        at += n
+    if at != flat.numel():
+        raise ValueError(f"flat_views: shapes hold {at} values, the buffer {flat.numel()}")
+    return views
+
+
 class BatchedMLP:
     """G independent MLPs of the same shape, as tensors with a leading group axis.
 
@@ -59,6 +71,12 @@ class BatchedMLP:
     activation : {"elu", "relu", "tanh"}
         Applied after every hidden layer (not after the output layer).
     dtype : torch.dtype
+
+    Attributes
+    ----------
+    flat : torch.Tensor
+        All parameters, one after another in :meth:`parameters` order; ``weights`` and
+        ``biases`` are views of it.
     """
 
     def __init__(self, groups: int, sizes: Sequence[int], activation: str = "elu",
@@ -67,9 +85,13 @@ class BatchedMLP:
             raise ValueError(f"activation={activation!r}: allowed {', '.join(ACTIVATIONS)}")
         self.groups, self.sizes, self.activation = int(groups), tuple(int(s) for s in sizes), activation
         self._act = ACTIVATIONS[activation]
-        self.weights = [torch.zeros(groups, a, b, dtype=dtype, requires_grad=True)
-                        for a, b in zip(self.sizes[:-1], self.sizes[1:], strict=True)]
-        self.biases = [torch.zeros(groups, 1, b, dtype=dtype, requires_grad=True) for b in self.sizes[1:]]
+        shapes = [((groups, a, b), (groups, 1, b)) for a, b in zip(self.sizes[:-1], self.sizes[1:], strict=True)]
+        # one flat buffer in parameters() order: whole-network copies, casts and Polyak steps are one call
+        self.flat = torch.zeros(sum(math.prod(s) for pair in shapes for s in pair), dtype=dtype)
+        views = flat_views(self.flat, [s for pair in shapes for s in pair])
+        for v in views:
+            v.requires_grad_(True)
+        self.weights, self.biases = views[0::2], views[1::2]
 
     def parameters(self) -> list[torch.Tensor]:
         """Weights then biases, layer by layer (a fixed order for optimisers and checkpoints)."""

@@ -26,8 +26,13 @@ from typing import Optional, Sequence
 
 import torch
 
-from r2r_toolkit.training.fast_sac import manual
-from r2r_toolkit.training.fast_sac.nets import BatchedMLP, squashed_gaussian, squashed_gaussian_with_tape
+from r2r_toolkit.training.fast_sac import kernels, manual
+from r2r_toolkit.training.fast_sac.nets import (
+    BatchedMLP,
+    HeadTape,
+    squashed_gaussian,
+    squashed_gaussian_with_tape,
+)
 
 ENGINES = ("manual", "autograd")
 
@@ -208,6 +213,8 @@ class BatchedSAC:
         if self.hp.engine == "manual":
             with torch.no_grad():
                 out, _ = manual.forward(self._w_act, obs)
+                if eps is not None and self._w_act.lib is not None:
+                    return kernels.squashed_gaussian(self._w_act.lib, out, eps, self.hp.act_dim, False)[0]
                 return squashed_gaussian(out, eps, self.hp.act_dim)[0]
         with torch.no_grad(), self._autocast():
             a, _ = squashed_gaussian(self.actor(obs).float(), eps, self.hp.act_dim)
@@ -274,52 +281,85 @@ class BatchedSAC:
                        next_obs: torch.Tensor, done: torch.Tensor, eps: torch.Tensor) -> dict[str, torch.Tensor]:
         """:meth:`update` with the MLP passes of :mod:`.manual` (the same steps in the same order).
 
-        Runs under the caller's ``torch.no_grad()``: no step needs autograd.
+        Runs under the caller's ``torch.no_grad()``: no step needs autograd. Where the C kernels
+        are built, the small steps between the MLP passes (inputs, head, target, losses and their
+        gradients, Polyak) are one C call each (:mod:`.kernels`); otherwise eager ops.
         """
         hp, A = self.hp, self.hp.act_dim
         E, B = obs.shape[0], obs.shape[1]
         w_actor, w_critic, w_target = self._w["actor"], self._w["critic"], self._w["critic_target"]
+        lib, dtype = w_actor.lib, w_actor.dtype
         alpha = self.log_alpha.detach().exp()
         # The actor on obs and next_obs in one pass (the same weights); only the obs rows get a gradient.
-        out_both, actor_tape = manual.forward(w_actor, torch.cat((obs, next_obs), dim=1), keep=True)
-        head = squashed_gaussian_with_tape(out_both[:, :B], eps[0], A)
-        act_pi, log_prob = head.action, head.log_prob
-        ent_term = log_prob + self.target_entropy  # (E, B)
-        ent_loss = -(self.log_alpha.detach()[:, None] * ent_term).mean(1)
-        g_log_alpha = -ent_term.mean(1)  # d ent_loss / d log_alpha (log_prob detached, as SB3)
-        next_act, next_log_prob = squashed_gaussian(out_both[:, B:], eps[1], A)
-        next_q, _ = manual.forward(w_target, self._critic_input(next_obs, next_act))
-        next_q = next_q.view(E, 2, B).amin(1) - alpha[:, None] * next_log_prob
-        target = reward + (1.0 - done) * hp.gamma * next_q
+        x = kernels.actor_input(lib, obs, next_obs, dtype) if lib else torch.cat((obs, next_obs), dim=1)
+        out_both, actor_tape = manual.forward(w_actor, x, keep=True)
+        if lib:
+            act_pi, log_prob, std, in_range, lp_mean = kernels.squashed_gaussian(lib, out_both[:, :B], eps[0], A, True)
+            head = HeadTape(act_pi, log_prob, std, eps[0], in_range)
+            next_act, next_log_prob = kernels.squashed_gaussian(lib, out_both[:, B:], eps[1], A, False)[:2]
+            ent_mean = lp_mean + self.target_entropy  # (E,) mean over the batch of log_prob + target
+        else:
+            head = squashed_gaussian_with_tape(out_both[:, :B], eps[0], A)
+            act_pi, log_prob = head.action, head.log_prob
+            next_act, next_log_prob = squashed_gaussian(out_both[:, B:], eps[1], A)
+            ent_mean = (log_prob + self.target_entropy).mean(1)
+        ent_loss = -self.log_alpha.detach() * ent_mean
+        g_log_alpha = -ent_mean  # d ent_loss / d log_alpha (log_prob detached, as SB3)
+        next_q, _ = manual.forward(w_target, self._critic_input_as(lib, next_obs, next_act, dtype))
+        if lib:
+            target = kernels.sac_target(lib, next_q, next_log_prob, alpha, reward, done, hp.gamma)
+        else:
+            next_q = next_q.view(E, 2, B).amin(1) - alpha[:, None] * next_log_prob
+            target = reward + (1.0 - done) * hp.gamma * next_q
         # critic loss 0.5 sum_c mean_b (q - y)^2 and its gradient (q - y) / B
-        q, critic_tape = manual.forward(w_critic, self._critic_input(obs, action), keep=True)
-        diff = q.view(E, 2, B) - target[:, None]
-        critic_loss = 0.5 * diff.square().mean(2).sum(1)
-        grads, _ = manual.backward(w_critic, critic_tape, (diff / B).view(2 * E, B, 1))
+        q, critic_tape = manual.forward(w_critic, self._critic_input_as(lib, obs, action, dtype), keep=True)
+        if lib:
+            critic_loss, g_q = kernels.critic_loss_grad(lib, q, target)
+        else:
+            diff = q.view(E, 2, B) - target[:, None]
+            critic_loss = 0.5 * diff.square().mean(2).sum(1)
+            g_q = (diff / B).view(2 * E, B, 1)
+        grads, _ = manual.backward(w_critic, critic_tape, g_q)
         self._set_grads(self._critic_params, grads)
         self._critic_step.step()
         w_critic.refresh()
 
         # Actor loss mean_b(alpha log_prob - min_c Q_c(s, a_pi)) through the updated critics.
-        q_pi, pi_tape = manual.forward(w_critic, self._critic_input(obs, act_pi), keep=True)
-        q_pi = q_pi.view(E, 2, B)
-        q_min = q_pi.amin(1)
-        actor_loss = (alpha[:, None] * log_prob - q_min).mean(1)
-        ties = (q_pi == q_min[:, None]).float()  # amin's gradient is shared among equal values
-        g_q = -ties / (ties.sum(1, keepdim=True) * B)
-        _, g_x = manual.backward(w_critic, pi_tape, g_q.view(2 * E, B, 1), weight_grads=False, input_grad=True)
-        g_act = g_x.view(E, 2, B, -1)[..., -A:].sum(1)
-        g_out = manual.squashed_gaussian_backward(head, g_act, (alpha / B)[:, None, None])
+        q_pi, pi_tape = manual.forward(w_critic, self._critic_input_as(lib, obs, act_pi, dtype), keep=True)
+        if lib:
+            actor_loss, g_q = kernels.actor_loss_grad(lib, q_pi, log_prob, alpha)
+        else:
+            q_pi = q_pi.view(E, 2, B)
+            q_min = q_pi.amin(1)
+            actor_loss = (alpha[:, None] * log_prob - q_min).mean(1)
+            ties = (q_pi == q_min[:, None]).float()  # amin's gradient is shared among equal values
+            g_q = (-ties / (ties.sum(1, keepdim=True) * B)).view(2 * E, B, 1)
+        _, g_x = manual.backward(w_critic, pi_tape, g_q, weight_grads=False, input_grad=True)
+        if lib:
+            g_out = kernels.squashed_gaussian_backward(lib, head.action, head.std, head.eps, head.in_range, g_x,
+                                                       (alpha / B).contiguous())
+        else:
+            g_act = g_x.float().view(E, 2, B, -1)[..., -A:].sum(1)
+            g_out = manual.squashed_gaussian_backward(head, g_act, (alpha / B)[:, None, None])
         grads, _ = manual.backward(w_actor, actor_tape, g_out, rows=B)
-        self._set_grads([*self._actor_params, self.log_alpha], [*grads, g_log_alpha])
+        self._set_grads(self._actor_params, grads)
+        self.log_alpha.grad = g_log_alpha
         self._actor_step.step()
         w_actor.refresh()
 
-        torch._foreach_mul_(self._target_params, 1.0 - hp.tau)
-        torch._foreach_add_(self._target_params, self._critic_params, alpha=hp.tau)
-        w_target.refresh()
-        return {"ent_coef": alpha, "ent_coef_loss": ent_loss.detach(), "critic_loss": critic_loss.detach(),
-                "actor_loss": actor_loss.detach()}
+        if lib:
+            kernels.polyak_(lib, self.critic_target.flat, self.critic.flat, hp.tau, w_target.flat_copy)
+        else:
+            torch._foreach_mul_(self._target_params, 1.0 - hp.tau)
+            torch._foreach_add_(self._target_params, self._critic_params, alpha=hp.tau)
+            w_target.refresh()
+        return {"ent_coef": alpha, "ent_coef_loss": ent_loss, "critic_loss": critic_loss, "actor_loss": actor_loss}
+
+    def _critic_input_as(self, lib, obs: torch.Tensor, act: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+        """:meth:`_critic_input` in the compute dtype (one C pass where the kernels are built)."""
+        if lib:
+            return kernels.critic_input(lib, obs, act, dtype)
+        return self._critic_input(obs, act).to(dtype)
 
     # ------------------------------------------------------------------ state
     def state_dict(self) -> dict:

@@ -1,0 +1,260 @@
+/* Fused small steps of the fast SAC's manual engine (built with elu_kernel.c by kernels.py).
+ *
+ * Each function replaces a chain of small eager ops (5 to 30 ATen calls of a few microseconds
+ * each, on a few hundred to a few thousand numbers) with one pass. Shapes: G groups (runs, or
+ * critics 2 e + c), R batch rows, A action size, H hidden width. Unless a group stride is
+ * passed, tensors are contiguous. "bf16" pointers hold bfloat16 bit patterns (uint16_t); a
+ * flag says whether a buffer is bf16 or fp32. Arithmetic is fp32, sums in row order.
+ */
+#include <stdint.h>
+#include <string.h>
+#include <math.h>
+
+static inline float bf(uint16_t h) {
+    uint32_t u = (uint32_t)h << 16;
+    float f;
+    memcpy(&f, &u, sizeof f);
+    return f;
+}
+
+static inline uint16_t to_bf(float f) {  /* round to nearest even, NaN kept quiet (as torch) */
+    uint32_t u;
+    memcpy(&u, &f, sizeof u);
+    uint32_t rounded = (u + 0x7FFFu + ((u >> 16) & 1u)) >> 16;
+    return (uint16_t)(((u & 0x7FFFFFFFu) > 0x7F800000u) ? ((u >> 16) | 0x40u) : rounded);
+}
+
+static inline float load(const void *p, int is_bf16, int64_t i) {
+    return is_bf16 ? bf(((const uint16_t *)p)[i]) : ((const float *)p)[i];
+}
+
+static inline void store(void *p, int is_bf16, int64_t i, float v) {
+    if (is_bf16) ((uint16_t *)p)[i] = to_bf(v);
+    else ((float *)p)[i] = v;
+}
+
+#define LOG_STD_MIN (-20.0f)
+#define LOG_STD_MAX 2.0f
+#define HALF_LOG_2PI 0.91893853320467274178f
+#define TANH_EPS 1e-6f
+
+/* The tanh-squashed Gaussian head (SB3's): out (G, R, 2A) mean then raw log-std, rows 2A apart,
+ * groups out_gs apart; eps (G, R, A), groups eps_gs apart. Writes action (G, R, A),
+ * log_prob (G, R) and, where not NULL, std and in_range (G, R, A; 1 where the raw log-std is
+ * inside the clamp) and lp_mean (G) = mean over rows of log_prob. */
+void squashed_gaussian_fwd(const float *out, int64_t out_gs, const float *eps, int64_t eps_gs,
+                           int64_t G, int64_t R, int64_t A, float *action, float *log_prob,
+                           float *std_out, float *in_range, float *lp_mean) {
+    for (int64_t g = 0; g < G; ++g) {
+        double acc = 0.0;
+        for (int64_t r = 0; r < R; ++r) {
+            const float *o = out + g * out_gs + r * 2 * A;
+            const float *e = eps + g * eps_gs + r * A;
+            int64_t k = (g * R + r) * A;
+            float gauss = 0.0f, squash = 0.0f;
+            for (int64_t i = 0; i < A; ++i) {
+                float raw = o[A + i];
+                float ls = raw < LOG_STD_MIN ? LOG_STD_MIN : (raw > LOG_STD_MAX ? LOG_STD_MAX : raw);
+                float s = expf(ls);
+                float a = tanhf(o[i] + s * e[i]);
+                action[k + i] = a;
+                gauss += -0.5f * e[i] * e[i] - ls - HALF_LOG_2PI;
+                squash += logf(1.0f - a * a + TANH_EPS);
+                if (std_out) std_out[k + i] = s;
+                if (in_range) in_range[k + i] = (raw >= LOG_STD_MIN && raw <= LOG_STD_MAX) ? 1.0f : 0.0f;
+            }
+            float lp = gauss - squash;
+            log_prob[g * R + r] = lp;
+            acc += lp;
+        }
+        if (lp_mean) lp_mean[g] = (float)(acc / (double)R);
+    }
+}
+
+/* Its backward: dL/d out (G, R, 2A) fp32 for dL/d action = sum over the two critics c of the
+ * last A columns of g_x (2G, R, D) (bf16 or fp32: the critics' input gradient) and
+ * dL/d log_prob = glp[g] (per group). */
+void squashed_gaussian_bwd(const float *action, const float *std_, const float *eps, int64_t eps_gs,
+                           const float *in_range, const void *g_x, int gx_bf16, int64_t D,
+                           const float *glp, int64_t G, int64_t R, int64_t A, float *g_out) {
+    for (int64_t g = 0; g < G; ++g) {
+        for (int64_t r = 0; r < R; ++r) {
+            int64_t k = (g * R + r) * A;
+            const float *e = eps + g * eps_gs + r * A;
+            int64_t x0 = ((2 * g) * R + r) * D + D - A, x1 = ((2 * g + 1) * R + r) * D + D - A;
+            float *go = g_out + (g * R + r) * 2 * A;
+            for (int64_t i = 0; i < A; ++i) {
+                float a = action[k + i];
+                float one_minus_a2 = 1.0f - a * a;
+                float g_a = load(g_x, gx_bf16, x0 + i) + load(g_x, gx_bf16, x1 + i);
+                float g_u = (g_a + glp[g] * (2.0f * a / (one_minus_a2 + TANH_EPS))) * one_minus_a2;
+                go[i] = g_u;
+                go[A + i] = (g_u * std_[k + i] * e[i] - glp[g]) * in_range[k + i];
+            }
+        }
+    }
+}
+
+/* concat(obs, act) along features, written for both critics of each run: dst (2G, R, D + A)
+ * (bf16 or fp32) from obs (G, R, D) and act (G, R, A), groups obs_gs and act_gs apart. */
+void critic_input(const float *obs, int64_t obs_gs, const float *act, int64_t act_gs, int64_t G,
+                  int64_t R, int64_t D, int64_t A, void *dst, int dst_bf16) {
+    int64_t W = D + A;
+    for (int64_t g = 0; g < G; ++g)
+        for (int64_t r = 0; r < R; ++r) {
+            const float *o = obs + g * obs_gs + r * D, *a = act + g * act_gs + r * A;
+            for (int64_t c = 0; c < 2; ++c) {
+                int64_t base = ((2 * g + c) * R + r) * W;
+                for (int64_t i = 0; i < D; ++i) store(dst, dst_bf16, base + i, o[i]);
+                for (int64_t i = 0; i < A; ++i) store(dst, dst_bf16, base + D + i, a[i]);
+            }
+        }
+}
+
+/* The actor's input: obs then next_obs stacked along rows, dst (G, 2R, D) (bf16 or fp32). */
+void actor_input(const float *obs, const float *next_obs, int64_t G, int64_t R, int64_t D, void *dst,
+                 int dst_bf16) {
+    for (int64_t g = 0; g < G; ++g) {
+        for (int64_t i = 0; i < R * D; ++i) store(dst, dst_bf16, g * 2 * R * D + i, obs[g * R * D + i]);
+        for (int64_t i = 0; i < R * D; ++i) store(dst, dst_bf16, g * 2 * R * D + R * D + i, next_obs[g * R * D + i]);
+    }
+}
+
+/* SAC target y = r + (1 - done) gamma (min_c Q'_c - alpha log pi(a'|s')): nq (2G, R) (G runs x 2
+ * critics), nlp, reward, done (G, R), alpha (G) -> target (G, R). */
+void sac_target(const float *nq, const float *nlp, const float *alpha, const float *reward,
+                const float *done, float gamma, int64_t G, int64_t R, float *target) {
+    for (int64_t g = 0; g < G; ++g)
+        for (int64_t r = 0; r < R; ++r) {
+            float q0 = nq[(2 * g) * R + r], q1 = nq[(2 * g + 1) * R + r];
+            float m = q1 < q0 ? q1 : q0;
+            float v = m - alpha[g] * nlp[g * R + r];
+            target[g * R + r] = reward[g * R + r] + (1.0f - done[g * R + r]) * gamma * v;
+        }
+}
+
+/* Critic loss 0.5 sum_c mean_r (q - y)^2 per run (loss (G)) and its gradient (q - y) / R per
+ * critic and row, gq (2G, R) (bf16 or fp32); q (2G, R), target (G, R). */
+void critic_loss_grad(const float *q, const float *target, int64_t G, int64_t R, float *loss, void *gq,
+                      int gq_bf16) {
+    for (int64_t g = 0; g < G; ++g) {
+        double total = 0.0;
+        for (int64_t c = 0; c < 2; ++c) {
+            double s = 0.0;
+            for (int64_t r = 0; r < R; ++r) {
+                float d = q[(2 * g + c) * R + r] - target[g * R + r];
+                s += (double)d * d;
+                store(gq, gq_bf16, (2 * g + c) * R + r, d / (float)R);
+            }
+            total += s / (double)R;
+        }
+        loss[g] = (float)(0.5 * total);
+    }
+}
+
+/* Actor loss mean_r(alpha log_prob - min_c Q_c) per run (loss (G)) and its gradient with respect
+ * to each critic's output, -1 / R shared equally among the critics at the minimum (amin's rule),
+ * gq (2G, R) (bf16 or fp32); q (2G, R), log_prob (G, R), alpha (G). */
+void actor_loss_grad(const float *q, const float *log_prob, const float *alpha, int64_t G, int64_t R,
+                     float *loss, void *gq, int gq_bf16) {
+    for (int64_t g = 0; g < G; ++g) {
+        double s = 0.0;
+        for (int64_t r = 0; r < R; ++r) {
+            float q0 = q[(2 * g) * R + r], q1 = q[(2 * g + 1) * R + r];
+            float m = q1 < q0 ? q1 : q0;
+            s += (double)(alpha[g] * log_prob[g * R + r] - m);
+            float t0 = q0 == m ? 1.0f : 0.0f, t1 = q1 == m ? 1.0f : 0.0f;
+            float share = -1.0f / ((t0 + t1) * (float)R);
+            store(gq, gq_bf16, (2 * g) * R + r, t0 * share);
+            store(gq, gq_bf16, (2 * g + 1) * R + r, t1 * share);
+        }
+        loss[g] = (float)(s / (double)R);
+    }
+}
+
+/* A width-1 output layer: q (G, R) = h (G, R, H) w (G, H) + b (G), h bf16 or fp32, w and b fp32.
+ * The dot product keeps 16 partial sums (lane j sums the elements i = j mod 16), so the compiler
+ * vectorises it without reassociating; the partial sums are added in a fixed order. */
+static inline float dot16(const float *x, const float *w, int64_t n) {
+    float acc[16] = {0};
+    int64_t i = 0;
+    for (; i + 16 <= n; i += 16)
+        for (int j = 0; j < 16; ++j) acc[j] += x[i + j] * w[i + j];
+    for (int j = 0; i < n; ++i, ++j) acc[j] += x[i] * w[i];
+    for (int step = 8; step > 0; step /= 2)
+        for (int j = 0; j < step; ++j) acc[j] += acc[j + step];
+    return acc[0];
+}
+
+void dense1_forward(const void *h, int h_bf16, const float *w, const float *b, int64_t G, int64_t R, int64_t H,
+                    float *q) {
+    float row[1024];
+    for (int64_t g = 0; g < G; ++g)
+        for (int64_t r = 0; r < R; ++r) {
+            int64_t base = (g * R + r) * H;
+            const float *wg = w + g * H;
+            float s = 0.0f;
+            for (int64_t start = 0; start < H; start += 1024) {
+                int64_t m = H - start < 1024 ? H - start : 1024;
+                const float *x = row;
+                if (h_bf16) {
+                    const uint16_t *hb = (const uint16_t *)h + base + start;
+                    for (int64_t i = 0; i < m; ++i) row[i] = bf(hb[i]);
+                } else {
+                    x = (const float *)h + base + start;
+                }
+                s += dot16(x, wg + start, m);
+            }
+            q[g * R + r] = s + b[g];
+        }
+}
+
+/* Backward of a width-1 output layer and the ELU before it, from dL/dq = gq (G, R):
+ * g_z (G, R, H) = gq w * elu'(h) (bf16 or fp32, h's dtype; elu' = 1 where h > 0, h + 1 elsewhere),
+ * and where gw is not NULL: gw (G, H) = sum_r h gq, gb (G) = sum_r gq, gb_hidden (G, H) = sum_r
+ * g_z (of the values as stored). h's groups lie h_gs elements apart (rows contiguous). */
+void dense1_elu_backward(const void *h, int is_bf16, int64_t h_gs, const float *w, const float *gq,
+                         int64_t G, int64_t R, int64_t H, void *g_z, float *gw, float *gb, float *gb_hidden) {
+    for (int64_t g = 0; g < G; ++g) {
+        const float *wg = w + g * H;
+        float *gwg = gw ? gw + g * H : 0, *gbh = gw ? gb_hidden + g * H : 0;
+        if (gw) {
+            for (int64_t i = 0; i < H; ++i) gwg[i] = 0.0f, gbh[i] = 0.0f;
+            gb[g] = 0.0f;
+        }
+        for (int64_t r = 0; r < R; ++r) {
+            float d = gq[g * R + r];
+            int64_t hb = g * h_gs + r * H, zb = (g * R + r) * H;
+            if (is_bf16) {
+                const uint16_t *hr = (const uint16_t *)h + hb;
+                uint16_t *zr = (uint16_t *)g_z + zb;
+                for (int64_t i = 0; i < H; ++i) {
+                    float hv = bf(hr[i]), v = d * wg[i];
+                    zr[i] = to_bf(hv <= 0.0f ? v * (hv + 1.0f) : v);
+                }
+                if (gw) for (int64_t i = 0; i < H; ++i) gwg[i] += bf(hr[i]) * d, gbh[i] += bf(zr[i]);
+            } else {
+                const float *hr = (const float *)h + hb;
+                float *zr = (float *)g_z + zb;
+                for (int64_t i = 0; i < H; ++i) {
+                    float hv = hr[i], v = d * wg[i];
+                    zr[i] = hv <= 0.0f ? v * (hv + 1.0f) : v;
+                }
+                if (gw) for (int64_t i = 0; i < H; ++i) gwg[i] += hr[i] * d, gbh[i] += zr[i];
+            }
+            if (gw) gb[g] += d;
+        }
+    }
+}
+
+/* Polyak update of the target parameters and, where dst_bf16 is not NULL, their bf16 copy in
+ * the same pass: t <- (1 - tau) t + tau src (as torch: t * (1 - tau), then + tau src). */
+void polyak_cast(float *t, const float *src, float tau, uint16_t *dst_bf16, int64_t n) {
+    float keep = 1.0f - tau;
+    for (int64_t i = 0; i < n; ++i) {
+        float v = t[i] * keep;
+        v = v + tau * src[i];
+        t[i] = v;
+        if (dst_bf16) dst_bf16[i] = to_bf(v);
+    }
+}
