@@ -269,3 +269,81 @@ def test_fused_bias_elu_kernel_equals_eager_ops():
 def test_elu_kernel_choice_is_checked():
     with pytest.raises(ValueError, match="elu_kernel='fast'"):
         BatchedSAC(1, SACHyper(obs_dim=22, act_dim=3, net_arch=(8,), elu_kernel="fast"))
+
+
+def test_step_kernels_equal_eager_ops():
+    """Each C kernel of the small update steps gives the eager ops' numbers (fp32 and bf16)."""
+    from r2r_toolkit.training.fast_sac import kernels, manual
+    from r2r_toolkit.training.fast_sac.nets import squashed_gaussian_with_tape
+
+    lib = kernels.load()
+    if lib is None:
+        pytest.skip("no C compiler here: the engine uses the eager ops")
+    g = torch.Generator().manual_seed(5)
+    E, B, A, D, H = 2, 37, 3, 22, 70  # H not a multiple of 16: the vector tails
+    close = dict(rtol=2e-6, atol=1e-6)
+    # the head on the obs rows of a stacked actor output, noise in the trainer's (E, 2, B, A) layout
+    out = torch.randn(E, 2 * B, 2 * A, generator=g) * 2
+    out[0, :4, A:] = torch.tensor([-30.0, 5.0, 2.0, -20.0])[:, None]  # log-std outside, on the clamp
+    eps = torch.randn(E, 2, B, A, generator=g).transpose(0, 1)
+    ref = squashed_gaussian_with_tape(out[:, :B], eps[0], A)
+    a, lp, std, in_range, lp_mean = kernels.squashed_gaussian(lib, out[:, :B], eps[0], A, True)
+    # near |a| = 1, log(1 - a^2 + 1e-6) turns a 1-ulp difference of the two tanh into ~1e-4 (SB3 has it too)
+    lp_close = dict(rtol=1e-5, atol=2e-4)
+    for ours, theirs, tol in ((a, ref.action, close), (lp, ref.log_prob, lp_close), (std, ref.std, close),
+                              (in_range, ref.in_range.float(), close), (lp_mean, ref.log_prob.mean(1), lp_close)):
+        torch.testing.assert_close(ours, theirs, **tol)
+    a2, lp2 = kernels.squashed_gaussian(lib, out[:, B:], eps[1], A, False)[:2]
+    ref2 = squashed_gaussian_with_tape(out[:, B:], eps[1], A)
+    torch.testing.assert_close(a2, ref2.action, **close)
+    torch.testing.assert_close(lp2, ref2.log_prob, **lp_close)
+    obs, nxt = torch.randn(E, B, D, generator=g), torch.randn(E, B, D, generator=g)
+    q = torch.randn(2 * E, B, 1, generator=g)
+    q[1, :3] = q[0, :3]  # ties between the two critics of run 0
+    lp_, alpha = torch.randn(E, B, generator=g), torch.rand(E, generator=g)
+    for dtype in (torch.float32, torch.bfloat16):
+        x = torch.cat((obs, a), -1).unsqueeze(1).expand(E, 2, B, D + A).reshape(2 * E, B, D + A).to(dtype)
+        assert torch.equal(kernels.critic_input(lib, obs, a, dtype), x)
+        assert torch.equal(kernels.actor_input(lib, obs, nxt, dtype), torch.cat((obs, nxt), 1).to(dtype))
+        g_x = torch.randn(2 * E, B, D + A, generator=g).to(dtype)
+        glp = torch.rand(E, generator=g)
+        g_act = g_x.float().view(E, 2, B, -1)[..., -A:].sum(1)
+        torch.testing.assert_close(kernels.squashed_gaussian_backward(lib, a, std, eps[0], in_range, g_x, glp),
+                                   manual.squashed_gaussian_backward(ref, g_act, glp[:, None, None]), **close)
+        # the width-1 output layer and the ELU before it
+        h = torch.nn.functional.elu(torch.randn(2 * E, 2 * B, H, generator=g)).to(dtype)[:, :B]  # tape rows
+        w, bias = torch.randn(2 * E, H, 1, generator=g), torch.randn(2 * E, 1, 1, generator=g)
+        torch.testing.assert_close(kernels.dense1_forward(lib, h.contiguous(), w, bias),  # another sum order
+                                   torch.baddbmm(bias, h.float(), w), rtol=1e-5, atol=1e-5)
+        gq = torch.randn(2 * E, B, 1, generator=g)
+        grads = (torch.empty(2 * E, H, 1), torch.empty(2 * E, 1, 1), torch.empty(2 * E, 1, H))
+        gz = kernels.dense1_elu_backward(lib, h, w, gq, grads)
+        ref_gz = torch.ops.aten.elu_backward(gq * w.transpose(1, 2), 1.0, 1.0, 1.0, True, h.float()).to(dtype)
+        torch.testing.assert_close(gz, ref_gz, rtol=1e-2 if dtype == torch.bfloat16 else 2e-6, atol=1e-6)
+        torch.testing.assert_close(grads[0], torch.bmm(h.float().transpose(1, 2), gq), rtol=1e-5, atol=1e-5)
+        torch.testing.assert_close(grads[1], gq.sum(1, keepdim=True), rtol=1e-5, atol=1e-5)
+        torch.testing.assert_close(grads[2], gz.float().sum(1, keepdim=True), rtol=1e-5, atol=1e-5)
+    # target, losses and their gradients (amin's gradient split among ties)
+    r, d = torch.randn(E, B, generator=g), (torch.rand(E, B, generator=g) < 0.2).float()
+    y = kernels.sac_target(lib, q, lp_, alpha, r, d, 0.99)
+    torch.testing.assert_close(y, r + (1 - d) * 0.99 * (q.view(E, 2, B).amin(1) - alpha[:, None] * lp_), **close)
+    loss, gq = kernels.critic_loss_grad(lib, q, y)
+    diff = q.view(E, 2, B) - y[:, None]
+    torch.testing.assert_close(loss, 0.5 * diff.square().mean(2).sum(1), **close)
+    torch.testing.assert_close(gq, (diff / B).reshape(2 * E, B, 1), **close)
+    qv = q.view(E, 2, B).clone().requires_grad_(True)
+    ref_loss = (alpha[:, None] * lp_ - qv.amin(1)).mean(1)
+    (ref_g,) = torch.autograd.grad(ref_loss.sum(), qv)
+    loss, gq = kernels.actor_loss_grad(lib, q, lp_, alpha)
+    torch.testing.assert_close(loss, ref_loss.detach(), **close)
+    torch.testing.assert_close(gq, ref_g.reshape(2 * E, B, 1), **close)
+    assert gq[0, 0].item() == gq[1, 0].item() == pytest.approx(-0.5 / B)
+    # Polyak with the bf16 copy in the same pass
+    t, s = torch.randn(1000, generator=g), torch.randn(1000, generator=g)
+    ref_t = t.clone().mul_(0.995).add_(s, alpha=0.005)
+    copy = torch.empty(1000, dtype=torch.bfloat16)
+    kernels.polyak_(lib, t, s, 0.005, copy)
+    torch.testing.assert_close(t, ref_t, rtol=1e-6, atol=1e-7)
+    assert torch.equal(copy, t.to(torch.bfloat16))
+    with pytest.raises(ValueError, match="critic_loss_grad: q"):
+        kernels.critic_loss_grad(lib, q[:, :5], y)
