@@ -310,19 +310,22 @@ def test_step_kernels_equal_eager_ops():
         g_act = g_x.float().view(E, 2, B, -1)[..., -A:].sum(1)
         torch.testing.assert_close(kernels.squashed_gaussian_backward(lib, a, std, eps[0], in_range, g_x, glp),
                                    manual.squashed_gaussian_backward(ref, g_act, glp[:, None, None]), **close)
-        # the width-1 output layer and the ELU before it
+        # a narrow output layer (the critics' 1, the actor's 2A) and the ELU before it
         h = torch.nn.functional.elu(torch.randn(2 * E, 2 * B, H, generator=g)).to(dtype)[:, :B]  # tape rows
-        w, bias = torch.randn(2 * E, H, 1, generator=g), torch.randn(2 * E, 1, 1, generator=g)
-        torch.testing.assert_close(kernels.dense1_forward(lib, h.contiguous(), w, bias),  # another sum order
-                                   torch.baddbmm(bias, h.float(), w), rtol=1e-5, atol=1e-5)
-        gq = torch.randn(2 * E, B, 1, generator=g)
-        grads = (torch.empty(2 * E, H, 1), torch.empty(2 * E, 1, 1), torch.empty(2 * E, 1, H))
-        gz = kernels.dense1_elu_backward(lib, h, w, gq, grads)
-        ref_gz = torch.ops.aten.elu_backward(gq * w.transpose(1, 2), 1.0, 1.0, 1.0, True, h.float()).to(dtype)
-        torch.testing.assert_close(gz, ref_gz, rtol=1e-2 if dtype == torch.bfloat16 else 2e-6, atol=1e-6)
-        torch.testing.assert_close(grads[0], torch.bmm(h.float().transpose(1, 2), gq), rtol=1e-5, atol=1e-5)
-        torch.testing.assert_close(grads[1], gq.sum(1, keepdim=True), rtol=1e-5, atol=1e-5)
-        torch.testing.assert_close(grads[2], gz.float().sum(1, keepdim=True), rtol=1e-5, atol=1e-5)
+        for N in (1, 2 * A):
+            w, bias = torch.randn(2 * E, H, N, generator=g), torch.randn(2 * E, 1, N, generator=g)
+            torch.testing.assert_close(kernels.dense_forward(lib, h, w, bias),  # another summation order
+                                       torch.baddbmm(bias, h.float(), w), rtol=1e-5, atol=1e-5)
+            go = torch.randn(2 * E, B, N, generator=g)
+            grads = (torch.empty(2 * E, H, N), torch.empty(2 * E, 1, N), torch.empty(2 * E, 1, H))
+            gz = kernels.dense_elu_backward(lib, h, w, go, grads)
+            ref_gz = torch.ops.aten.elu_backward(go @ w.transpose(1, 2), 1.0, 1.0, 1.0, True, h.float()).to(dtype)
+            torch.testing.assert_close(gz, ref_gz, rtol=1e-2 if dtype == torch.bfloat16 else 1e-5, atol=1e-5)
+            torch.testing.assert_close(grads[0], torch.bmm(h.float().transpose(1, 2), go), rtol=1e-5, atol=1e-5)
+            torch.testing.assert_close(grads[1], go.sum(1, keepdim=True), rtol=1e-5, atol=1e-5)
+            torch.testing.assert_close(grads[2], gz.float().sum(1, keepdim=True), rtol=1e-5, atol=1e-5)
+        with pytest.raises(ValueError, match="output width 17"):
+            kernels.dense_forward(lib, h, torch.zeros(2 * E, H, 17), torch.zeros(2 * E, 1, 17))
     # target, losses and their gradients (amin's gradient split among ties)
     r, d = torch.randn(E, B, generator=g), (torch.rand(E, B, generator=g) < 0.2).float()
     y = kernels.sac_target(lib, q, lp_, alpha, r, d, 0.99)

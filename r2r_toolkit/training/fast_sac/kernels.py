@@ -48,8 +48,8 @@ SIGNATURES = {
     "sac_target": [_P, _P, _P, _P, _P, _F, _I64, _I64, _P],
     "critic_loss_grad": [_P, _P, _I64, _I64, _P, _P, _I],
     "actor_loss_grad": [_P, _P, _P, _I64, _I64, _P, _P, _I],
-    "dense1_forward": [_P, _I, _P, _P, _I64, _I64, _I64, _P],
-    "dense1_elu_backward": [_P, _I, _I64, _P, _P, _I64, _I64, _I64, _P, _P, _P, _P],
+    "dense_forward": [_P, _I, _I64, _P, _P, _I64, _I64, _I64, _I64, _P],
+    "dense_elu_backward": [_P, _I, _I64, _P, _P, _I64, _I64, _I64, _I64, _P, _P, _P, _P],
     "polyak_cast": [_P, _P, _F, _P, _I64],
 }
 CHOICES = ("auto", "c", "eager")
@@ -89,7 +89,7 @@ def _build() -> ctypes.CDLL:
     lib = ctypes.CDLL(str(out))
     for name, argtypes in SIGNATURES.items():
         getattr(lib, name).argtypes = argtypes
-        getattr(lib, name).restype = None
+        getattr(lib, name).restype = ctypes.c_int if name.startswith("dense_") else None
     return lib
 
 
@@ -305,31 +305,45 @@ def actor_loss_grad(lib: ctypes.CDLL, q: torch.Tensor, log_prob: torch.Tensor, a
     return loss, gq
 
 
-def dense1_forward(lib: ctypes.CDLL, h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """A width-1 output layer ``h w + b``: h (G, R, H) fp32/bf16, w (G, H, 1) and b (G, 1, 1) fp32 -> (G, R, 1) fp32."""
+DENSE_MAX_OUT = 16  # widest output layer the C dense kernels take (DENSE_MAX_N in sac_kernels.c)
+
+
+def _rows_of(h: torch.Tensor, what: str) -> int:
+    """The group stride of a (G, R, H) tensor whose rows are contiguous (e.g. the first rows of a tape)."""
+    if h.dim() != 3 or h.stride(2) != 1 or h.stride(1) != h.shape[2] or h.device.type != "cpu":
+        raise ValueError(f"{what}: needs a CPU (G, R, H) tensor with contiguous rows, got {tuple(h.shape)}")
+    return h.stride(0)
+
+
+def dense_forward(lib: ctypes.CDLL, h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """A narrow output layer ``h w + b``: h (G, R, H) fp32/bf16, w (G, H, N) and b (G, 1, N) fp32
+    with N <= :data:`DENSE_MAX_OUT` -> (G, R, N) fp32."""
     G, R, H = h.shape
-    _check(h, None, G * R * H, "dense1_forward: h")
-    _check(w, torch.float32, G * H, "dense1_forward: w")
-    _check(b, torch.float32, G, "dense1_forward: b")
-    q = torch.empty(G, R, 1)
-    lib.dense1_forward(h.data_ptr(), _is_bf16(h, "h"), w.data_ptr(), b.data_ptr(), G, R, H, q.data_ptr())
-    return q
+    N = w.shape[-1]
+    h_gs = _rows_of(h, "dense_forward: h")
+    _check(w, torch.float32, G * H * N, "dense_forward: w")
+    _check(b, torch.float32, G * N, "dense_forward: b")
+    out = torch.empty(G, R, N)
+    if lib.dense_forward(h.data_ptr(), _is_bf16(h, "h"), h_gs, w.data_ptr(), b.data_ptr(), G, R, H, N,
+                         out.data_ptr()) != 0:
+        raise ValueError(f"dense_forward: output width {N} > {DENSE_MAX_OUT}, or out of memory")
+    return out
 
 
-def dense1_elu_backward(lib: ctypes.CDLL, h: torch.Tensor, w: torch.Tensor, grad_q: torch.Tensor,
-                        grads_out: Optional[tuple] = None) -> torch.Tensor:
-    """Backward of a width-1 output layer and the ELU before it.
+def dense_elu_backward(lib: ctypes.CDLL, h: torch.Tensor, w: torch.Tensor, grad_out: torch.Tensor,
+                       grads_out: Optional[tuple] = None) -> torch.Tensor:
+    """Backward of a narrow output layer and the ELU before it.
 
     Parameters
     ----------
     h : torch.Tensor
         (G, R, H) the ELU output (fp32 or bf16), rows contiguous.
     w : torch.Tensor
-        (G, H, 1) fp32 output weights.
-    grad_q : torch.Tensor
-        (G, R, 1) fp32 dL/dq.
+        (G, H, N) fp32 output weights.
+    grad_out : torch.Tensor
+        (G, R, N) fp32 dL/d out.
     grads_out : tuple of torch.Tensor, optional
-        ``(gw (G, H, 1), gb (G, 1, 1), gb_hidden (G, 1, H))`` fp32 to write the output layer's and
+        ``(gw (G, H, N), gb (G, 1, N), gb_hidden (G, 1, H))`` fp32 to write the output layer's and
         the hidden layer's bias gradients into; ``None``: no parameter gradients.
 
     Returns
@@ -338,18 +352,19 @@ def dense1_elu_backward(lib: ctypes.CDLL, h: torch.Tensor, w: torch.Tensor, grad
         dL/dz of the hidden layer, (G, R, H) in ``h``'s dtype.
     """
     G, R, H = h.shape
-    if h.stride(2) != 1 or h.stride(1) != H:
-        raise ValueError("dense1_elu_backward: h needs contiguous rows")
-    _check(w, torch.float32, G * H, "dense1_elu_backward: w")
-    _check(grad_q, torch.float32, G * R, "dense1_elu_backward: grad_q")
+    N = w.shape[-1]
+    h_gs = _rows_of(h, "dense_elu_backward: h")
+    _check(w, torch.float32, G * H * N, "dense_elu_backward: w")
+    _check(grad_out, torch.float32, G * R * N, "dense_elu_backward: grad_out")
     g_z = torch.empty(G, R, H, dtype=h.dtype)
     ptrs = [None, None, None]
     if grads_out is not None:
-        for k, (t, n) in enumerate(zip(grads_out, (G * H, G, G * H), strict=True)):
-            _check(t, torch.float32, n, "dense1_elu_backward: grads_out")
+        for k, (t, n) in enumerate(zip(grads_out, (G * H * N, G * N, G * H), strict=True)):
+            _check(t, torch.float32, n, "dense_elu_backward: grads_out")
             ptrs[k] = t.data_ptr()
-    lib.dense1_elu_backward(h.data_ptr(), _is_bf16(h, "h"), h.stride(0), w.data_ptr(), grad_q.data_ptr(), G, R, H,
-                            g_z.data_ptr(), *ptrs)
+    if lib.dense_elu_backward(h.data_ptr(), _is_bf16(h, "h"), h_gs, w.data_ptr(), grad_out.data_ptr(), G, R, H, N,
+                              g_z.data_ptr(), *ptrs) != 0:
+        raise ValueError(f"dense_elu_backward: output width {N} > {DENSE_MAX_OUT}, or out of memory")
     return g_z
 
 

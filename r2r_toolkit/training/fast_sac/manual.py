@@ -99,8 +99,9 @@ class MLPWeights:
         self.w, self.b = copies[0::2], copies[1::2]
         self.w32, self.b32 = self._masters[0::2], self._masters[1::2]
         self.gw32, self.gb32 = self.grads[0::2], self.grads[1::2]
-        # a width-1 output after an ELU layer (the critics): one C pass forward, one backward
-        self.dense1 = self._lib is not None and net.sizes[-1] == 1 and len(net.sizes) > 2
+        # a width-1 output layer after an ELU layer (the critics): one C pass forward, one backward (for the
+        # actor's 2A outputs bmm is as fast: benchmarks/fast_sac.py --mode kernels)
+        self.narrow_out = self._lib is not None and net.sizes[-1] == 1 and len(net.sizes) > 2
         self.refresh()
 
     @property
@@ -154,8 +155,8 @@ def forward(weights: MLPWeights, x: torch.Tensor, keep: bool = False) -> tuple[t
         if i < last:
             x = weights.hidden_layer(i, x)
             hidden.append(x)
-        elif weights.dense1:
-            x = kernels.dense1_forward(weights.lib, x, weights.w32[i], weights.b32[i])
+        elif weights.narrow_out:
+            x = kernels.dense_forward(weights.lib, x, weights.w32[i], weights.b32[i])
         else:
             x = torch.baddbmm(weights.b[i], x, weights.w[i])
     return x.float(), (Tape(inputs, hidden) if keep else None)
@@ -163,7 +164,7 @@ def forward(weights: MLPWeights, x: torch.Tensor, keep: bool = False) -> tuple[t
 
 def _rows(t: torch.Tensor, rows: Optional[int]) -> torch.Tensor:
     """The first ``rows`` rows of a tape entry (G, B, C); for G = 1 with the strides of a
-    contiguous tensor (a strided batch axis makes ``bmm`` copy a transposed operand)."""
+    contiguous tensor (a strided batch axis makes ``bmm`` copy a transposed operand, slowly)."""
     if rows is None or rows == t.shape[1]:
         return t
     if t.shape[0] == 1:
@@ -190,11 +191,11 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
     gx = None
     top = n - 1
     done = False  # g already holds dL/dz of layer i, its bias gradient written
-    if weights.dense1:
-        g = kernels.dense1_elu_backward(weights.lib, _rows(tape.hidden[n - 2], rows), weights.w32[n - 1],
-                                        grad_out.float(),
-                                        (weights.gw32[n - 1], weights.gb32[n - 1], weights.gb32[n - 2])
-                                        if weight_grads else None)
+    if weights.narrow_out:
+        g = kernels.dense_elu_backward(weights.lib, _rows(tape.hidden[n - 2], rows), weights.w32[n - 1],
+                                       grad_out.float().contiguous(),
+                                       (weights.gw32[n - 1], weights.gb32[n - 1], weights.gb32[n - 2])
+                                       if weight_grads else None)
         top, done = n - 2, True
     else:
         g = grad_out.to(weights.dtype)
@@ -208,6 +209,7 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
                 g = _act_backward(weights.activation, g, h)
         x = _rows(tape.inputs[i], rows)
         if weight_grads:
+            x = x.contiguous()  # bmm copies a transposed strided operand more slowly than this
             if weights.dtype == torch.float32:
                 torch.bmm(x.transpose(1, 2), g, out=weights.gw32[i])
             else:

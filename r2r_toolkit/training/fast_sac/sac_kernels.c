@@ -9,6 +9,7 @@
 #include <stdint.h>
 #include <string.h>
 #include <math.h>
+#include <stdlib.h>
 
 static inline float bf(uint16_t h) {
     uint32_t u = (uint32_t)h << 16;
@@ -172,9 +173,10 @@ void actor_loss_grad(const float *q, const float *log_prob, const float *alpha, 
     }
 }
 
-/* A width-1 output layer: q (G, R) = h (G, R, H) w (G, H) + b (G), h bf16 or fp32, w and b fp32.
- * The dot product keeps 16 partial sums (lane j sums the elements i = j mod 16), so the compiler
- * vectorises it without reassociating; the partial sums are added in a fixed order. */
+/* A narrow output layer (N <= 16 outputs: the critics' 1, the actor's 2A): out (G, R, N) =
+ * h (G, R, H) w (G, H, N) + b (G, N), h bf16 or fp32 (groups h_gs apart, rows contiguous), w, b,
+ * out fp32. The dot products keep 16 partial sums (lane j sums the elements i = j mod 16), so
+ * the compiler vectorises them without reassociating; the partial sums are added in a fixed order. */
 static inline float dot16(const float *x, const float *w, int64_t n) {
     float acc[16] = {0};
     int64_t i = 0;
@@ -186,65 +188,83 @@ static inline float dot16(const float *x, const float *w, int64_t n) {
     return acc[0];
 }
 
-void dense1_forward(const void *h, int h_bf16, const float *w, const float *b, int64_t G, int64_t R, int64_t H,
-                    float *q) {
-    float row[1024];
-    for (int64_t g = 0; g < G; ++g)
-        for (int64_t r = 0; r < R; ++r) {
-            int64_t base = (g * R + r) * H;
-            const float *wg = w + g * H;
-            float s = 0.0f;
-            for (int64_t start = 0; start < H; start += 1024) {
-                int64_t m = H - start < 1024 ? H - start : 1024;
-                const float *x = row;
-                if (h_bf16) {
-                    const uint16_t *hb = (const uint16_t *)h + base + start;
-                    for (int64_t i = 0; i < m; ++i) row[i] = bf(hb[i]);
-                } else {
-                    x = (const float *)h + base + start;
-                }
-                s += dot16(x, wg + start, m);
-            }
-            q[g * R + r] = s + b[g];
-        }
+#define DENSE_MAX_N 16
+
+/* row (H) of h as fp32: a pointer into h itself, or into buf after conversion */
+static inline const float *row_f32(const void *h, int is_bf16, int64_t at, int64_t H, float *buf) {
+    if (!is_bf16) return (const float *)h + at;
+    const uint16_t *hb = (const uint16_t *)h + at;
+    for (int64_t i = 0; i < H; ++i) buf[i] = bf(hb[i]);
+    return buf;
 }
 
-/* Backward of a width-1 output layer and the ELU before it, from dL/dq = gq (G, R):
- * g_z (G, R, H) = gq w * elu'(h) (bf16 or fp32, h's dtype; elu' = 1 where h > 0, h + 1 elsewhere),
- * and where gw is not NULL: gw (G, H) = sum_r h gq, gb (G) = sum_r gq, gb_hidden (G, H) = sum_r
- * g_z (of the values as stored). h's groups lie h_gs elements apart (rows contiguous). */
-void dense1_elu_backward(const void *h, int is_bf16, int64_t h_gs, const float *w, const float *gq,
-                         int64_t G, int64_t R, int64_t H, void *g_z, float *gw, float *gb, float *gb_hidden) {
+/* returns 0, or -1 where N > DENSE_MAX_N or the scratch memory cannot be had */
+int dense_forward(const void *h, int h_bf16, int64_t h_gs, const float *w, const float *b, int64_t G, int64_t R,
+                  int64_t H, int64_t N, float *out) {
+    float *wt = N <= DENSE_MAX_N ? malloc(sizeof(float) * (size_t)((N + 1) * H)) : 0;
+    if (!wt) return -1;
+    float *buf = wt + N * H;
     for (int64_t g = 0; g < G; ++g) {
-        const float *wg = w + g * H;
-        float *gwg = gw ? gw + g * H : 0, *gbh = gw ? gb_hidden + g * H : 0;
-        if (gw) {
-            for (int64_t i = 0; i < H; ++i) gwg[i] = 0.0f, gbh[i] = 0.0f;
-            gb[g] = 0.0f;
-        }
+        const float *wg = w + g * H * N;
+        for (int64_t n = 0; n < N; ++n)
+            for (int64_t i = 0; i < H; ++i) wt[n * H + i] = wg[i * N + n];
         for (int64_t r = 0; r < R; ++r) {
-            float d = gq[g * R + r];
-            int64_t hb = g * h_gs + r * H, zb = (g * R + r) * H;
-            if (is_bf16) {
-                const uint16_t *hr = (const uint16_t *)h + hb;
-                uint16_t *zr = (uint16_t *)g_z + zb;
-                for (int64_t i = 0; i < H; ++i) {
-                    float hv = bf(hr[i]), v = d * wg[i];
-                    zr[i] = to_bf(hv <= 0.0f ? v * (hv + 1.0f) : v);
-                }
-                if (gw) for (int64_t i = 0; i < H; ++i) gwg[i] += bf(hr[i]) * d, gbh[i] += bf(zr[i]);
-            } else {
-                const float *hr = (const float *)h + hb;
-                float *zr = (float *)g_z + zb;
-                for (int64_t i = 0; i < H; ++i) {
-                    float hv = hr[i], v = d * wg[i];
-                    zr[i] = hv <= 0.0f ? v * (hv + 1.0f) : v;
-                }
-                if (gw) for (int64_t i = 0; i < H; ++i) gwg[i] += hr[i] * d, gbh[i] += zr[i];
-            }
-            if (gw) gb[g] += d;
+            const float *x = row_f32(h, h_bf16, g * h_gs + r * H, H, buf);
+            for (int64_t n = 0; n < N; ++n) out[(g * R + r) * N + n] = dot16(x, wt + n * H, H) + b[g * N + n];
         }
     }
+    free(wt);
+    return 0;
+}
+
+/* Backward of that layer and the ELU before it, from dL/d out = go (G, R, N) fp32:
+ * g_z (G, R, H) = (go w^T) * elu'(h) in h's dtype (elu' = 1 where h > 0, h + 1 elsewhere), and
+ * where gw is not NULL: gw (G, H, N) = h^T go, gb (G, N) = sum_r go, gb_hidden (G, H) = sum_r g_z
+ * (of the values as stored). Returns 0, or -1 where N > DENSE_MAX_N or no scratch memory. */
+int dense_elu_backward(const void *h, int is_bf16, int64_t h_gs, const float *w, const float *go, int64_t G,
+                       int64_t R, int64_t H, int64_t N, void *g_z, float *gw, float *gb, float *gb_hidden) {
+    float *wt = N <= DENSE_MAX_N ? malloc(sizeof(float) * (size_t)((2 * N + 2) * H)) : 0;
+    if (!wt) return -1;
+    float *gwt = wt + N * H, *buf = gwt + N * H, *v = buf + H;
+    for (int64_t g = 0; g < G; ++g) {
+        const float *wg = w + g * H * N;
+        for (int64_t n = 0; n < N; ++n)
+            for (int64_t i = 0; i < H; ++i) wt[n * H + i] = wg[i * N + n], gwt[n * H + i] = 0.0f;
+        float *gbh = gw ? gb_hidden + g * H : 0;
+        if (gw) {
+            for (int64_t i = 0; i < H; ++i) gbh[i] = 0.0f;
+            for (int64_t n = 0; n < N; ++n) gb[g * N + n] = 0.0f;
+        }
+        for (int64_t r = 0; r < R; ++r) {
+            const float *hr = row_f32(h, is_bf16, g * h_gs + r * H, H, buf);
+            const float *d = go + (g * R + r) * N;
+            for (int64_t i = 0; i < H; ++i) v[i] = 0.0f;
+            for (int64_t n = 0; n < N; ++n)
+                for (int64_t i = 0; i < H; ++i) v[i] += d[n] * wt[n * H + i];
+            for (int64_t i = 0; i < H; ++i) v[i] = hr[i] <= 0.0f ? v[i] * (hr[i] + 1.0f) : v[i];
+            int64_t zb = (g * R + r) * H;
+            if (is_bf16) {
+                uint16_t *zr = (uint16_t *)g_z + zb;
+                for (int64_t i = 0; i < H; ++i) zr[i] = to_bf(v[i]);
+                if (gw) for (int64_t i = 0; i < H; ++i) gbh[i] += bf(zr[i]);
+            } else {
+                float *zr = (float *)g_z + zb;
+                for (int64_t i = 0; i < H; ++i) zr[i] = v[i];
+                if (gw) for (int64_t i = 0; i < H; ++i) gbh[i] += v[i];
+            }
+            if (gw) {
+                for (int64_t n = 0; n < N; ++n) {
+                    for (int64_t i = 0; i < H; ++i) gwt[n * H + i] += hr[i] * d[n];
+                    gb[g * N + n] += d[n];
+                }
+            }
+        }
+        if (gw)
+            for (int64_t n = 0; n < N; ++n)
+                for (int64_t i = 0; i < H; ++i) gw[g * H * N + i * N + n] = gwt[n * H + i];
+    }
+    free(wt);
+    return 0;
 }
 
 /* Polyak update of the target parameters and, where dst_bf16 is not NULL, their bf16 copy in
