@@ -20,6 +20,9 @@ Run: ``python benchmarks/fast_sac.py --mode learning [--total 8000 --learning-st
 
 ``--mode profile`` prints where one bf16 run's step time goes (cProfile shares by function):
 ``python benchmarks/fast_sac.py --mode profile --steps 200``.
+
+``--mode kernels`` times the C output-layer kernels against the bmm path they replace, per
+shape (which of the two the engine uses where): ``python benchmarks/fast_sac.py --mode kernels``.
 """
 
 from __future__ import annotations
@@ -226,15 +229,70 @@ def _case_summary(case: str, controller: str, path: Path) -> dict:
     return next(iter(ev.summary.values()))
 
 
-PROFILE_GROUPS = (  # (label, substrings of cProfile function names)
+PROFILE_GROUPS = (  # (label, substrings of cProfile function names); the first match counts
     ("bmm / baddbmm (matmuls)", ("torch.bmm", "torch.baddbmm")),
     ("C kernel: bias + ELU", ("bias_elu_",)),
+    ("C kernels: width-1 output layer", ("dense_forward", "dense_elu_backward")),
     ("C kernel: casts", ("copy_cast_",)),
     ("C kernel: ELU backward", ("elu_backward",)),
-    ("Adam", ("_fused_adam_", "fused_adam")),
-    ("Polyak update, Adam step counts (foreach)", ("_foreach_mul_", "_foreach_add_")),
+    ("C kernels: inputs, head, target, losses", ("squashed_gaussian", "critic_input", "actor_input",
+                                                "sac_target", "loss_grad")),
+    ("C kernel: Polyak + bf16 copy", ("polyak_",)),
+    ("Adam", ("_fused_adam_", "fused_adam", "_foreach_add_")),
     ("env step (numpy line, numpy calls)", ("line_task.py", "reward.py", "observation.py", "numpy")),
 )
+
+
+def _output_layer_cases(torch, kernels, lib, G: int, R: int, N: int) -> dict:
+    """Closures timing one output layer (256 -> N) forward and backward, C kernel and bmm path."""
+    gen = torch.Generator().manual_seed(0)
+    h = torch.nn.functional.elu(torch.randn(G, R, 256, generator=gen)).bfloat16()
+    w, b = torch.randn(G, 256, N, generator=gen), torch.randn(G, 1, N, generator=gen)
+    wb, bb, go = w.bfloat16(), b.bfloat16(), torch.randn(G, R, N, generator=gen)
+    grads = (torch.empty(G, 256, N), torch.empty(G, 1, N), torch.empty(G, 1, 256))
+
+    def bmm_backward():
+        g = go.bfloat16()
+        torch.bmm(h.transpose(1, 2), g).float()
+        g.sum(1, keepdim=True, dtype=torch.float32)
+        kernels.elu_backward_(lib, torch.bmm(g, wb.transpose(1, 2)), h)
+
+    return {"fwd C": lambda: kernels.dense_forward(lib, h, w, b),
+            "fwd bmm": lambda: torch.baddbmm(bb, h, wb).float(),
+            "bwd C": lambda: kernels.dense_elu_backward(lib, h, w, go, grads),
+            "bwd bmm": bmm_backward}
+
+
+def kernels_bench(args) -> None:
+    """The C output-layer kernels against the bmm path they replace, per shape, interleaved."""
+    import torch
+
+    torch.set_num_threads(args.threads)
+    from r2r_toolkit.training.fast_sac import kernels
+
+    lib = kernels.load(required=True)
+
+    def per_call(f, n: int = 50) -> float:
+        f()
+        t = time.perf_counter()
+        for _ in range(n):
+            f()
+        return (time.perf_counter() - t) / n * 1e6
+
+    print("output layer (G groups, R rows, 256 -> N), bf16 hidden: microseconds per call, median of rounds")
+    print(f"{'G':>3} {'R':>4} {'N':>2}  {'fwd C':>7} {'fwd bmm':>8} {'bmm/C':>6}  {'bwd C':>7} {'bwd bmm':>8} {'bmm/C':>6}")
+    rows = []
+    for G, R, N in ((2, 256, 1), (18, 256, 1), (1, 512, 6), (9, 512, 6), (1, 256, 6), (9, 256, 6)):
+        cases = _output_layer_cases(torch, kernels, lib, G, R, N)
+        times: dict = {k: [] for k in cases}
+        for _ in range(args.rounds):
+            for k, f in cases.items():
+                times[k].append(per_call(f))
+        med = {k: statistics.median(v) for k, v in times.items()}
+        print(f"{G:>3} {R:>4} {N:>2}  {med['fwd C']:7.1f} {med['fwd bmm']:8.1f} {med['fwd bmm'] / med['fwd C']:6.2f}"
+              f"  {med['bwd C']:7.1f} {med['bwd bmm']:8.1f} {med['bwd bmm'] / med['bwd C']:6.2f}")
+        rows.append({"G": G, "R": R, "N": N, **{k.replace(" ", "_"): v for k, v in med.items()}})
+    print(json.dumps({"threads": args.threads, "rows": rows}))
 
 
 def profile(args) -> None:
@@ -279,7 +337,7 @@ def profile(args) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mode", choices=("speed", "learning", "profile"), default="speed")
+    ap.add_argument("--mode", choices=("speed", "learning", "profile", "kernels"), default="speed")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--steps", type=int, default=100, help="speed: env steps per round, one-run configs")
@@ -294,7 +352,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--bf16", action="store_true", help="learning: also train ours with bf16 autocast")
     args = ap.parse_args()
-    {"speed": speed, "learning": learning, "profile": profile}[args.mode](args)
+    {"speed": speed, "learning": learning, "profile": profile, "kernels": kernels_bench}[args.mode](args)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,6 @@ critic_out_gain: 1.0
 bf16: false               # bfloat16 autocast of the network arithmetic (weights and Adam stay fp32)
 optimizer_impl: fused     # fused | foreach | default (torch.optim.Adam implementation)
 engine: manual            # manual (hand-written MLP backward, bf16 weight copies) | autograd (same numbers)
-elu_kernel: auto          # manual engine: auto (fused C kernel where a C compiler is found, else eager) | c | eager
+elu_kernel: auto          # manual engine, all C kernels (fused ELU, small steps): auto (where a C compiler is found, else eager) | c | eager
 seeds: null               # list of seeds run in lockstep; null: [seed]
 curricula: null           # list of conf/curriculum names crossed with seeds; null: [curriculum]

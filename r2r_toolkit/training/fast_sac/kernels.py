@@ -1,17 +1,20 @@
-"""The fused ELU kernel (``elu_kernel.c``), built on first use with the system C compiler.
+"""The fast SAC's C kernels (``elu_kernel.c``, ``sac_kernels.c``), built on first use with the system C compiler.
 
 Eager PyTorch evaluates the manual engine's ELU as five passes over memory (cast, clamp, exp,
-subtract, maximum, and a cast back in bf16); ``elu_kernel.c`` does it in one, in place. The
-shared library is compiled once per machine (``$CC`` or ``cc``, ``-O3 -march=native``) into
-``$R2R_KERNEL_CACHE`` (default ``~/.cache/r2r_toolkit/kernels``), named by a hash of the source,
-the flags and the machine, written atomically, and loaded with :mod:`ctypes`. Where there is no
-compiler the engine falls back to the eager ops (``algo.elu_kernel=auto``) or stops with an
-error (``algo.elu_kernel=c``).
+subtract, maximum, and a cast back in bf16); ``elu_kernel.c`` does it in one, in place, and the
+ELU backward with the bias gradient in one more. ``sac_kernels.c`` replaces the chains of small
+tensor ops between the MLP passes (inputs, squashed-Gaussian head, target, losses, the critics'
+width-1 output layer, Polyak) with one call each. The shared library is compiled once per
+machine (``$CC`` or ``cc``, ``-O3 -march=native``) into ``$R2R_KERNEL_CACHE`` (default
+``~/.cache/r2r_toolkit/kernels``), named by a hash of the sources, the flags and the machine,
+written atomically, and loaded with :mod:`ctypes`. Where there is no compiler the engine falls
+back to the eager ops (``algo.elu_kernel=auto``) or stops with an error (``algo.elu_kernel=c``).
 
 The kernel's exp is Cephes' ``expf``; its fp32 results differ from the eager kernel's by at most
 one ulp, and in bf16 the rounded results are the same (``tests/test_fast_sac.py``). The bias is
 added in the same pass, in fp32 (the masters, not their bf16 copies), so the matmul before it
-is a plain ``bmm``: ``baddbmm`` first copies the broadcast bias into its whole output.
+is a plain ``bmm``: ``baddbmm`` first copies the broadcast bias into its whole output. The
+wrappers below check every layout they pass on, so a wrong one is an error, not wrong numbers.
 """
 
 from __future__ import annotations

@@ -209,7 +209,8 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
                 g = _act_backward(weights.activation, g, h)
         x = _rows(tape.inputs[i], rows)
         if weight_grads:
-            x = x.contiguous()  # bmm copies a transposed strided operand more slowly than this
+            if weights.dtype == torch.bfloat16:  # bf16 bmm copies a transposed strided operand more slowly
+                x = x.contiguous()
             if weights.dtype == torch.float32:
                 torch.bmm(x.transpose(1, 2), g, out=weights.gw32[i])
             else:

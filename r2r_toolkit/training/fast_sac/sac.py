@@ -70,8 +70,9 @@ class SACHyper:
         cast once per step; ``autograd``: the same update through torch autograd and autocast.
         Both give the same numbers in fp32 (tested).
     elu_kernel : {"auto", "c", "eager"}
-        Manual engine, ELU: the fused C kernel (:mod:`.kernels`; ``auto`` falls back to the
-        eager ops where no C compiler is found) or the eager ops. Equal to an ulp (tested).
+        Manual engine: the C kernels of :mod:`.kernels` (fused ELU, the small update steps;
+        ``auto`` falls back to the eager ops where no C compiler is found) or the eager ops.
+        Equal to float tolerance (tested).
     """
 
     obs_dim: int
