@@ -41,6 +41,12 @@ LAST3 = (f"for c in three_phase domain_randomization vanilla; do for s in 42 43 
          f"r2r eval case=$k controller=numpy_policy "
          f"checkpoint={ABLATE3_DIR}/fast_sac_lockstep/${{c}}_s${{s}}/last_actor.npz figures=false "
          f"hydra.run.dir={RES}/last3_${{c}}_s${{s}}_${{k}}; done; done; done")
+ABLATE100_DIR = "runs/ablate_fast_100k_bf16"
+ABLATE100 = (f"OMP_NUM_THREADS=1 r2r ablate algo=fast_sac 'algo.seeds=[42]' algo.total_timesteps=100000 algo.bf16=true "
+             f"ablate_dir={ABLATE100_DIR}")
+LAST100 = (f"for c in three_phase domain_randomization vanilla; do for k in nominal step; do r2r eval case=$k "
+           f"controller=numpy_policy checkpoint={ABLATE100_DIR}/fast_sac_lockstep/${{c}}_s42/last_actor.npz "
+           f"figures=false hydra.run.dir={RES}/last100_${{c}}_${{k}}; done; done")
 NOSTEP = ("'curriculum.phases=[{end:1.0,tension_range:[27.0,33.0],velocity_range:[0.0095,0.0105],"
           "step_probability:0.0}]'")
 STEPS2 = ("'curriculum.phases=[{end:0.5,tension_range:[27.0,33.0],velocity_range:[0.0095,0.0105],"
@@ -204,6 +210,19 @@ def ppo_section(r) -> str:
     return body
 
 
+def last_models_table(r, prefix: str) -> str:
+    """Nominal and step metrics of the last models of the three seed-42 ablation runs."""
+    rows = ["| curriculum | nominal reward | nominal tension MAE (N) | nominal tension RMSE (N) | step section-2 MAE (N) "
+            "| step rise time (s) | step settling time (s) |", "|---|---|---|---|---|---|---|"]
+    for cur in ("three_phase", "domain_randomization", "vanilla"):
+        n = json.loads((r(f"{RES}/{prefix}_{cur}_nominal") / "metrics.json").read_text())["numpy_policy"]
+        st = json.loads((r(f"{RES}/{prefix}_{cur}_step") / "metrics.json").read_text())["numpy_policy"]
+        cells = [f"{fmt(n[k]['mean'])} ± {fmt(n[k]['std'])}" for k in ("episode_reward", "tension_mae", "tension_rmse")]
+        cells += [f"{fmt(st[k]['mean'])} ± {fmt(st[k]['std'])}" for k in ("step_mae", "rise_time", "settling_time")]
+        rows.append(f"| {cur} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rerun", action="store_true")
@@ -215,8 +234,8 @@ def main() -> None:
             run(cmd)
         if not args.skip_training:
             run(TRAIN)
-            run(ABLATE)
-            run(LAST)
+            for cmd in (ABLATE, LAST, ABLATE3, LAST3, ABLATE100, LAST100):
+                run(cmd)
         run(REPORT)
         run(BENCH)
     r = lambda p: ROOT / p  # noqa: E731
@@ -272,22 +291,23 @@ def main() -> None:
     else:
         parts += kept(previous, "Table 4: the ablation at 50k steps per run (fast SAC, seed 42, lockstep)")
     if (r(f"{RES}/last_vanilla_step") / "metrics.json").is_file():
-        rows = ["| curriculum | nominal reward | nominal tension MAE (N) | nominal tension RMSE (N) | step section-2 MAE (N) "
-                "| step rise time (s) | step settling time (s) |", "|---|---|---|---|---|---|---|"]
-        for cur in ("three_phase", "domain_randomization", "vanilla"):
-            n = json.loads((r(f"{RES}/last_{cur}_nominal") / "metrics.json").read_text())["numpy_policy"]
-            st = json.loads((r(f"{RES}/last_{cur}_step") / "metrics.json").read_text())["numpy_policy"]
-            cells = [f"{fmt(n[k]['mean'])} ± {fmt(n[k]['std'])}" for k in ("episode_reward", "tension_mae", "tension_rmse")]
-            cells += [f"{fmt(st[k]['mean'])} ± {fmt(st[k]['std'])}" for k in ("step_mae", "rise_time", "settling_time")]
-            rows.append(f"| {cur} | " + " | ".join(cells) + " |")
         parts.append(section("The same runs' last models (50k steps), 10 episodes per case", [LAST],
                              "The best-by-evaluation models above are the initial, near-zero-residual actors of "
                              "each run (their evaluation reward never beat the one at 10k steps, before learning "
                              "started), hence the identical columns; the last models show what 50k steps learnt. "
                              "Feed-forward only, for scale: nominal reward 1.487, tension MAE 0.0631 N.\n\n"
-                             + "\n".join(rows)))
+                             + last_models_table(r, "last")))
     else:
         parts += kept(previous, "The same runs' last models (50k steps), 10 episodes per case")
+    t100 = "Table 4: the ablation at 100k steps per run (fast SAC bf16, seed 42, lockstep)"
+    if (r(ABLATE100_DIR) / "table4_ablation.md").is_file():
+        body = (r(ABLATE100_DIR) / "table4_ablation.md").read_text()
+        if (r(f"{RES}/last100_vanilla_step") / "metrics.json").is_file():
+            body += ("\n\nThe last (100k-step) models of the same runs, 10 episodes per case (feed-forward only, "
+                     "for scale: nominal reward 1.487, tension MAE 0.0631 N):\n\n" + last_models_table(r, "last100"))
+        parts.append(section(t100, [ABLATE100, LAST100], body))
+    else:
+        parts += kept(previous, t100)
     t4 = "Table 4: the ablation at 50k steps per run (fast SAC bf16, seeds 42-44, lockstep)"
     if (r(ABLATE3_DIR) / "table4_ablation.md").is_file():
         body = (r(ABLATE3_DIR) / "table4_ablation.md").read_text()
