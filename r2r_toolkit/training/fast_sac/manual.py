@@ -99,8 +99,8 @@ class MLPWeights:
         self.w, self.b = copies[0::2], copies[1::2]
         self.w32, self.b32 = self._masters[0::2], self._masters[1::2]
         self.gw32, self.gb32 = self.grads[0::2], self.grads[1::2]
-        # a width-1 output layer after an ELU layer (the critics): one C pass forward, one backward (for the
-        # actor's 2A outputs bmm is as fast: benchmarks/fast_sac.py --mode kernels)
+        # a width-1 output layer after an ELU layer (the critics): one C pass forward, one backward (the actor's
+        # 2A outputs stay on bmm, faster there forward and for E > 1: benchmarks/fast_sac.py --mode kernels)
         self.narrow_out = self._lib is not None and net.sizes[-1] == 1 and len(net.sizes) > 2
         self.refresh()
 
