@@ -49,8 +49,8 @@ SIGNATURES = {
     "critic_input": [_P, _I64, _P, _I64, _I64, _I64, _I64, _I64, _P, _I],
     "actor_input": [_P, _P, _I64, _I64, _I64, _P, _I],
     "sac_target": [_P, _P, _P, _P, _P, _F, _I64, _I64, _P],
-    "critic_loss_grad": [_P, _P, _I64, _I64, _P, _P, _I],
-    "actor_loss_grad": [_P, _P, _P, _I64, _I64, _P, _P, _I],
+    "critic_loss_grad": [_P, _P, _I64, _I64, _P, _P],
+    "actor_loss_grad": [_P, _P, _P, _I64, _I64, _P, _P],
     "dense_forward": [_P, _I, _I64, _P, _P, _I64, _I64, _I64, _I64, _P],
     "dense_elu_backward": [_P, _I, _I64, _P, _P, _I64, _I64, _I64, _I64, _P, _P, _P, _P],
     "polyak_cast": [_P, _P, _F, _P, _I64],
@@ -196,10 +196,14 @@ def _check(t: torch.Tensor, dtype: Optional[torch.dtype], numel: int, what: str)
                          f"got {t.dtype} {tuple(t.shape)}")
 
 
-def _rows_contiguous(t: torch.Tensor, width: int, what: str) -> int:
-    """The group stride of a (G, R, width) tensor whose rows are contiguous."""
-    if t.dim() != 3 or t.shape[2] != width or t.stride(2) != 1 or t.stride(1) != width or t.dtype != torch.float32:
-        raise ValueError(f"{what}: needs fp32 (G, R, {width}) with contiguous rows, got {tuple(t.shape)}")
+def _group_stride(t: torch.Tensor, what: str, width: Optional[int] = None, fp32: bool = True) -> int:
+    """The group stride of a CPU (G, R, C) tensor whose rows are contiguous (e.g. the first rows
+    of a tape), checking C == ``width`` where given and the dtype fp32 where ``fp32``."""
+    C = t.shape[-1] if t.dim() == 3 else -1
+    if (t.dim() != 3 or (width is not None and C != width) or t.stride(2) != 1 or t.stride(1) != C
+            or t.device.type != "cpu" or (fp32 and t.dtype != torch.float32)):
+        raise ValueError(f"{what}: needs a CPU {'fp32 ' if fp32 else ''}(G, R, {width or 'C'}) tensor with "
+                         f"contiguous rows, got {t.dtype} {tuple(t.shape)}")
     return t.stride(0)
 
 
@@ -219,8 +223,8 @@ def squashed_gaussian(lib: ctypes.CDLL, out: torch.Tensor, eps: torch.Tensor, n_
     Returns ``(action, log_prob, std, in_range, lp_mean)``; the last three are ``None`` unless ``tape``.
     """
     G, R = out.shape[0], out.shape[1]
-    out_gs, eps_gs = _rows_contiguous(out, 2 * n_act, "squashed_gaussian: out"), \
-        _rows_contiguous(eps, n_act, "squashed_gaussian: eps")
+    out_gs, eps_gs = _group_stride(out, "squashed_gaussian: out", 2 * n_act), \
+        _group_stride(eps, "squashed_gaussian: eps", n_act)
     if eps.shape[:2] != (G, R):
         raise ValueError(f"squashed_gaussian: eps {tuple(eps.shape)} for out {tuple(out.shape)}")
     action, log_prob = torch.empty(G, R, n_act), torch.empty(G, R)
@@ -239,7 +243,7 @@ def squashed_gaussian_backward(lib: ctypes.CDLL, action: torch.Tensor, std: torc
     G, R, A = action.shape
     for t, name in ((action, "action"), (std, "std"), (in_range, "in_range")):
         _check(t, torch.float32, G * R * A, f"squashed_gaussian_backward: {name}")
-    eps_gs = _rows_contiguous(eps, A, "squashed_gaussian_backward: eps")
+    eps_gs = _group_stride(eps, "squashed_gaussian_backward: eps", A)
     D = g_x.shape[-1]
     _check(g_x, None, 2 * G * R * D, "squashed_gaussian_backward: g_x")
     _check(g_log_prob, torch.float32, G, "squashed_gaussian_backward: g_log_prob")
@@ -254,7 +258,7 @@ def critic_input(lib: ctypes.CDLL, obs: torch.Tensor, act: torch.Tensor, dtype: 
     """``concat(obs, act)`` for both critics of each run: (2G, R, D + A) in ``dtype``."""
     G, R, D = obs.shape
     A = act.shape[2]
-    obs_gs, act_gs = _rows_contiguous(obs, D, "critic_input: obs"), _rows_contiguous(act, A, "critic_input: act")
+    obs_gs, act_gs = _group_stride(obs, "critic_input: obs", D), _group_stride(act, "critic_input: act", A)
     dst = torch.empty(2 * G, R, D + A, dtype=dtype)
     lib.critic_input(obs.data_ptr(), obs_gs, act.data_ptr(), act_gs, G, R, D, A, dst.data_ptr(),
                      _is_bf16(dst, "critic_input"))
@@ -291,7 +295,7 @@ def critic_loss_grad(lib: ctypes.CDLL, q: torch.Tensor, target: torch.Tensor) ->
     _check(q, torch.float32, 2 * G * R, "critic_loss_grad: q")
     _check(target, torch.float32, G * R, "critic_loss_grad: target")
     loss, gq = torch.empty(G), torch.empty(2 * G, R, 1)
-    lib.critic_loss_grad(q.data_ptr(), target.data_ptr(), G, R, loss.data_ptr(), gq.data_ptr(), 0)
+    lib.critic_loss_grad(q.data_ptr(), target.data_ptr(), G, R, loss.data_ptr(), gq.data_ptr())
     return loss, gq
 
 
@@ -303,19 +307,11 @@ def actor_loss_grad(lib: ctypes.CDLL, q: torch.Tensor, log_prob: torch.Tensor, a
     _check(log_prob, torch.float32, G * R, "actor_loss_grad: log_prob")
     _check(alpha, torch.float32, G, "actor_loss_grad: alpha")
     loss, gq = torch.empty(G), torch.empty(2 * G, R, 1)
-    lib.actor_loss_grad(q.data_ptr(), log_prob.data_ptr(), alpha.data_ptr(), G, R, loss.data_ptr(),
-                        gq.data_ptr(), 0)
+    lib.actor_loss_grad(q.data_ptr(), log_prob.data_ptr(), alpha.data_ptr(), G, R, loss.data_ptr(), gq.data_ptr())
     return loss, gq
 
 
 DENSE_MAX_OUT = 16  # widest output layer the C dense kernels take (DENSE_MAX_N in sac_kernels.c)
-
-
-def _rows_of(h: torch.Tensor, what: str) -> int:
-    """The group stride of a (G, R, H) tensor whose rows are contiguous (e.g. the first rows of a tape)."""
-    if h.dim() != 3 or h.stride(2) != 1 or h.stride(1) != h.shape[2] or h.device.type != "cpu":
-        raise ValueError(f"{what}: needs a CPU (G, R, H) tensor with contiguous rows, got {tuple(h.shape)}")
-    return h.stride(0)
 
 
 def dense_forward(lib: ctypes.CDLL, h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -323,7 +319,7 @@ def dense_forward(lib: ctypes.CDLL, h: torch.Tensor, w: torch.Tensor, b: torch.T
     with N <= :data:`DENSE_MAX_OUT` -> (G, R, N) fp32."""
     G, R, H = h.shape
     N = w.shape[-1]
-    h_gs = _rows_of(h, "dense_forward: h")
+    h_gs = _group_stride(h, "dense_forward: h", fp32=False)
     _check(w, torch.float32, G * H * N, "dense_forward: w")
     _check(b, torch.float32, G * N, "dense_forward: b")
     out = torch.empty(G, R, N)
@@ -356,7 +352,7 @@ def dense_elu_backward(lib: ctypes.CDLL, h: torch.Tensor, w: torch.Tensor, grad_
     """
     G, R, H = h.shape
     N = w.shape[-1]
-    h_gs = _rows_of(h, "dense_elu_backward: h")
+    h_gs = _group_stride(h, "dense_elu_backward: h", fp32=False)
     _check(w, torch.float32, G * H * N, "dense_elu_backward: w")
     _check(grad_out, torch.float32, G * R * N, "dense_elu_backward: grad_out")
     g_z = torch.empty(G, R, H, dtype=h.dtype)

@@ -135,9 +135,8 @@ void sac_target(const float *nq, const float *nlp, const float *alpha, const flo
 }
 
 /* Critic loss 0.5 sum_c mean_r (q - y)^2 per run (loss (G)) and its gradient (q - y) / R per
- * critic and row, gq (2G, R) (bf16 or fp32); q (2G, R), target (G, R). */
-void critic_loss_grad(const float *q, const float *target, int64_t G, int64_t R, float *loss, void *gq,
-                      int gq_bf16) {
+ * critic and row, gq (2G, R); q (2G, R), target (G, R). */
+void critic_loss_grad(const float *q, const float *target, int64_t G, int64_t R, float *loss, float *gq) {
     for (int64_t g = 0; g < G; ++g) {
         double total = 0.0;
         for (int64_t c = 0; c < 2; ++c) {
@@ -145,7 +144,7 @@ void critic_loss_grad(const float *q, const float *target, int64_t G, int64_t R,
             for (int64_t r = 0; r < R; ++r) {
                 float d = q[(2 * g + c) * R + r] - target[g * R + r];
                 s += (double)d * d;
-                store(gq, gq_bf16, (2 * g + c) * R + r, d / (float)R);
+                gq[(2 * g + c) * R + r] = d / (float)R;
             }
             total += s / (double)R;
         }
@@ -155,9 +154,9 @@ void critic_loss_grad(const float *q, const float *target, int64_t G, int64_t R,
 
 /* Actor loss mean_r(alpha log_prob - min_c Q_c) per run (loss (G)) and its gradient with respect
  * to each critic's output, -1 / R shared equally among the critics at the minimum (amin's rule),
- * gq (2G, R) (bf16 or fp32); q (2G, R), log_prob (G, R), alpha (G). */
+ * gq (2G, R); q (2G, R), log_prob (G, R), alpha (G). */
 void actor_loss_grad(const float *q, const float *log_prob, const float *alpha, int64_t G, int64_t R,
-                     float *loss, void *gq, int gq_bf16) {
+                     float *loss, float *gq) {
     for (int64_t g = 0; g < G; ++g) {
         double s = 0.0;
         for (int64_t r = 0; r < R; ++r) {
@@ -166,8 +165,8 @@ void actor_loss_grad(const float *q, const float *log_prob, const float *alpha, 
             s += (double)(alpha[g] * log_prob[g * R + r] - m);
             float t0 = q0 == m ? 1.0f : 0.0f, t1 = q1 == m ? 1.0f : 0.0f;
             float share = -1.0f / ((t0 + t1) * (float)R);
-            store(gq, gq_bf16, (2 * g) * R + r, t0 * share);
-            store(gq, gq_bf16, (2 * g + 1) * R + r, t1 * share);
+            gq[(2 * g) * R + r] = t0 * share;
+            gq[(2 * g + 1) * R + r] = t1 * share;
         }
         loss[g] = (float)(s / (double)R);
     }
