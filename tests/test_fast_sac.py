@@ -73,6 +73,80 @@ def test_one_update_equals_sb3(optimizer_impl, engine, elu_kernel):
     torch.testing.assert_close(fast.log_alpha.detach(), ref.log_alpha.detach(), rtol=1e-6, atol=1e-7)
 
 
+
+@pytest.mark.parametrize("engine", ["manual", "autograd"])
+def test_training_loop_equals_sb3_learn(engine):
+    """1,200 env steps of ``FastSACTrainer.train`` and of SB3's ``model.learn`` from the same
+    weights, fed the same random streams, store the same transitions and end with the same
+    weights: the warm-up, the time of the first update, acting, terminations, time-outs (done = 0
+    and the real final observation) and 1,000 updates.
+
+    The streams: the env's and the warm-up's numpy generators seeded as SB3 seeds its env and
+    action space, torch's default generator for the policy noise (the same draws in the same
+    order), and the replay indices SB3 drew. Tight hard limits and 150-step episodes make the
+    random warm-up terminate a few times. The residue is float rounding (SB3 rescales its
+    actions from and to [-1, 1])."""
+    from gymnasium.utils.seeding import np_random
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import configure
+
+    from r2r_toolkit.envs.centralised import CentralisedR2REnv
+    from r2r_toolkit.plant import PlantParams
+    from r2r_toolkit.task import ReferenceDistribution, TaskSpec
+    from r2r_toolkit.training.curriculum import Curriculum, Phase
+    from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
+    from r2r_toolkit.training.networks import orthogonal_init, policy_kwargs
+
+    torch.set_num_threads(1)
+    seed, L, K, B, net = 0, 200, 1200, 64, (64, 64)
+    ref, task_kw = ReferenceDistribution(), {"max_steps": 150, "tension_hard_limits": (27.0, 33.0)}
+    model = SAC("MlpPolicy", CentralisedR2REnv(reference=ref, **task_kw), learning_rate=3e-4, gamma=0.99,
+                tau=0.005, batch_size=B, learning_starts=L, ent_coef="auto", seed=seed, device="cpu",
+                policy_kwargs=policy_kwargs(list(net), "elu"))
+    orthogonal_init(model.policy)
+    model.set_logger(configure(None, []))
+    tr = FastSACTrainer([RunSpec(seed, Curriculum("vanilla", (Phase(1.0, ref),)))], PlantParams(),
+                        TaskSpec(**task_kw), verbose=0, net_arch=net, engine=engine,
+                        schedule=Schedule(total_timesteps=K, learning_starts=L, batch_size=B, eval_freq=0,
+                                          checkpoint_freq=0))
+    copy_from_sb3(model, tr.sac)
+
+    drawn = []
+    get_samples = model.replay_buffer._get_samples
+    model.replay_buffer._get_samples = lambda inds, env=None: (drawn.append(inds.copy()), get_samples(inds, env))[1]
+    torch.manual_seed(99)
+    model.learn(K)
+
+    tr.env_rng[0], tr.act_rng[0] = np_random(seed)[0], np_random(seed)[0]  # SB3: env.reset(seed), action_space.seed
+    tr.obs = tr.lines[0].reset(tr.env_rng[0]).astype(tr.obs.dtype)
+    tr.gen[0] = torch.default_generator
+    buf, indices = tr.buffer, iter(drawn)
+
+    def sb3_indices(_generators):
+        idx = torch.as_tensor(next(indices))
+        for name in buf.FIELDS:
+            torch.index_select(getattr(buf, name)[0], 0, idx, out=buf.out[name][0])
+        return buf.out
+
+    buf.sample = sb3_indices
+    torch.manual_seed(99)
+    tr.train()
+
+    rb = model.replay_buffer
+    done = rb.dones[:K, 0] * (1 - rb.timeouts[:K, 0])
+    assert len(drawn) == K - L and next(indices, None) is None
+    assert done.sum() >= 3 and rb.timeouts[:K, 0].sum() >= 2  # both kinds of episode end were exercised
+    np.testing.assert_array_equal(buf.done[0].numpy(), done)
+    for ours, theirs in ((buf.obs, rb.observations), (buf.action, rb.actions), (buf.next_obs, rb.next_observations)):
+        np.testing.assert_allclose(ours[0].numpy(), theirs[:K, 0], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(buf.reward[0].numpy(), rb.rewards[:K, 0], rtol=0, atol=1e-5)
+    ref_sac = BatchedSAC(1, tr.sac.hp)
+    copy_from_sb3(model, ref_sac)
+    for name in ("actor", "critic", "critic_target"):
+        for a, b in zip(getattr(tr.sac, name).parameters(), getattr(ref_sac, name).parameters(), strict=True):
+            torch.testing.assert_close(a.detach(), b.detach(), rtol=1e-4, atol=1e-5, msg=name)
+    torch.testing.assert_close(tr.sac.log_alpha.detach(), ref_sac.log_alpha.detach(), rtol=1e-5, atol=1e-6)
+
 def _trainer(seeds, total=600, out=None, **kw):
     from r2r_toolkit.plant import PlantParams
     from r2r_toolkit.task import ReferenceDistribution, TaskSpec
