@@ -99,9 +99,13 @@ class MLPWeights:
         self.w, self.b = copies[0::2], copies[1::2]
         self.w32, self.b32 = self._masters[0::2], self._masters[1::2]
         self.gw32, self.gb32 = self.grads[0::2], self.grads[1::2]
-        # a width-1 output layer after an ELU layer (the critics): one C pass forward, one backward (the actor's
-        # 2A outputs stay on bmm, faster there forward and for E > 1: benchmarks/fast_sac.py --mode kernels)
-        self.narrow_out = self._lib is not None and net.sizes[-1] == 1 and len(net.sizes) > 2
+        # A narrow output layer after an ELU layer in C (benchmarks/fast_sac.py --mode kernels): forward for width 1
+        # (the critics; bmm is faster for the actor's 2A outputs), backward (fused with the ELU backward before it)
+        # for width 1 and, for one group (one run), up to kernels.DENSE_MAX_OUT (bmm is faster for G > 1 there).
+        hidden = self._lib is not None and len(net.sizes) > 2
+        self.narrow_out = hidden and net.sizes[-1] == 1
+        self.narrow_out_backward = self.narrow_out or (hidden and net.groups == 1
+                                                       and net.sizes[-1] <= kernels.DENSE_MAX_OUT)
         self.refresh()
 
     @property
@@ -191,7 +195,7 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
     gx = None
     top = n - 1
     done = False  # g already holds dL/dz of layer i, its bias gradient written
-    if weights.narrow_out:
+    if weights.narrow_out_backward:
         g = kernels.dense_elu_backward(weights.lib, _rows(tape.hidden[n - 2], rows), weights.w32[n - 1],
                                        grad_out.float().contiguous(),
                                        (weights.gw32[n - 1], weights.gb32[n - 1], weights.gb32[n - 2])
