@@ -424,3 +424,35 @@ def test_step_kernels_equal_eager_ops():
     assert torch.equal(copy, t.to(torch.bfloat16))
     with pytest.raises(ValueError, match="critic_loss_grad: q"):
         kernels.critic_loss_grad(lib, q[:, :5], y)
+
+
+def test_c_adam_equals_torch_fused_adam():
+    """``kernels.AdamStep`` against ``torch.optim.Adam(fused=True)``: 30 steps on gradients
+    spanning 10 decades (some below eps), fp32 and bf16 gradients, and the bf16 copy it writes."""
+    from r2r_toolkit.training.fast_sac import kernels
+
+    lib = kernels.load()
+    if lib is None:
+        pytest.skip("no C compiler")
+    g = torch.Generator().manual_seed(0)
+    sizes = (5000, 37)
+    ref = [torch.randn(n, generator=g).requires_grad_(True) for n in sizes]
+    ours = [p.detach().clone() for p in ref]
+    opt = torch.optim.Adam(ref, lr=3e-4, fused=True)
+    m, v = [torch.zeros(n) for n in sizes], [torch.zeros(n) for n in sizes]
+    copies = [torch.empty(sizes[0], dtype=torch.bfloat16), None]
+    step = kernels.AdamStep(lib, ours, m, v, copies)
+    for t in range(1, 31):
+        grads = [(torch.randn(n, generator=g) * torch.logspace(-10, 0, n)) for n in sizes]
+        grads[0] = grads[0].to(torch.bfloat16)  # read as bf16 by the kernel
+        for p, gr in zip(ref, grads, strict=True):
+            p.grad = gr.float()
+        opt.step()
+        step.step(grads, 3e-4, 0.9, 0.999, 1e-8, t)
+    for k, p in enumerate(ref):
+        torch.testing.assert_close(ours[k], p.detach(), rtol=1e-6, atol=1e-9)
+        torch.testing.assert_close(m[k], opt.state[p]["exp_avg"], rtol=1e-6, atol=1e-12)
+        torch.testing.assert_close(v[k], opt.state[p]["exp_avg_sq"], rtol=1e-6, atol=1e-20)
+    assert torch.equal(copies[0], ours[0].to(torch.bfloat16))
+    with pytest.raises(ValueError, match="AdamStep: grad 1"):
+        step.step([grads[0], torch.zeros(3)], 3e-4, 0.9, 0.999, 1e-8, 31)

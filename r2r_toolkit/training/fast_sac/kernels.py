@@ -54,6 +54,7 @@ SIGNATURES = {
     "dense_forward": [_P, _I, _I64, _P, _P, _I64, _I64, _I64, _I64, _P],
     "dense_elu_backward": [_P, _I, _I64, _P, _P, _I64, _I64, _I64, _I64, _P, _P, _P, _P],
     "polyak_cast": [_P, _P, _F, _P, _I64],
+    "adam_step": [_I64, _P, _P, _P, _P, _P, _P, _P, _F, _F, _F, _F, _F, _F],
 }
 CHOICES = ("auto", "c", "eager")
 
@@ -376,3 +377,52 @@ def polyak_(lib: ctypes.CDLL, target: torch.Tensor, source: torch.Tensor, tau: f
     if copy is not None:
         _check(copy, torch.bfloat16, n, "polyak_: copy")
     lib.polyak_cast(target.data_ptr(), source.data_ptr(), float(tau), None if copy is None else copy.data_ptr(), n)
+
+
+class AdamStep:
+    """One C call per Adam step of a fixed list of fp32 parameter tensors (``adam_step``).
+
+    The arithmetic is ``torch.optim.Adam``'s (no weight decay, no amsgrad); the state tensors
+    (``exp_avg``, ``exp_avg_sq``) are the optimiser's own, so its ``state_dict`` stays valid.
+    Where ``copies[k]`` is a bf16 tensor, parameter k's new values are also written into it in
+    the same pass (the bf16 weight copies of the manual engine). Gradients are read from the
+    tensors passed to :meth:`step`, fp32 or bf16.
+
+    Parameters
+    ----------
+    lib : ctypes.CDLL
+    params, exp_avgs, exp_avg_sqs : list of torch.Tensor
+        Contiguous fp32, one of each per parameter.
+    copies : list of (torch.Tensor or None)
+        A contiguous bf16 tensor of each parameter's size, or None.
+    """
+
+    def __init__(self, lib: ctypes.CDLL, params: list, exp_avgs: list, exp_avg_sqs: list, copies: list) -> None:
+        n = len(params)
+        if not (len(exp_avgs) == len(exp_avg_sqs) == len(copies) == n):
+            raise ValueError("AdamStep: params, exp_avgs, exp_avg_sqs and copies need one entry per parameter")
+        for k, p in enumerate(params):
+            for t, name in ((p, "param"), (exp_avgs[k], "exp_avg"), (exp_avg_sqs[k], "exp_avg_sq")):
+                _check(t, torch.float32, p.numel(), f"AdamStep: {name} {k}")
+            if copies[k] is not None:
+                _check(copies[k], torch.bfloat16, p.numel(), f"AdamStep: copy {k}")
+        self.lib, self.n, self._numels = lib, n, [p.numel() for p in params]
+        self._keep = (params, exp_avgs, exp_avg_sqs, copies)  # the pointers below stay valid while these live
+        ptrs = lambda ts: (ctypes.c_void_p * n)(*[None if t is None else t.data_ptr() for t in ts])  # noqa: E731
+        self._p, self._m, self._v, self._c = ptrs(params), ptrs(exp_avgs), ptrs(exp_avg_sqs), ptrs(copies)
+        self._numel = (ctypes.c_int64 * n)(*self._numels)
+        self._grads: Optional[tuple] = None
+
+    def step(self, grads: list, lr: float, beta1: float, beta2: float, eps: float, step: int) -> None:
+        """Adam step number ``step`` (1, 2, ...) with gradients ``grads`` (fp32 or bf16, contiguous)."""
+        key = tuple((g.data_ptr(), g.dtype, g.numel()) for g in grads)
+        if self._grads is None or self._grads[0] != key:
+            for k, g in enumerate(grads):
+                _check(g, None, self._numels[k], f"AdamStep: grad {k}")
+            flags = (ctypes.c_int32 * self.n)(*[_is_bf16(g, "AdamStep: grad") for g in grads])
+            self._grads = (key, (ctypes.c_void_p * self.n)(*[g.data_ptr() for g in grads]), flags, list(grads))
+        _, g_ptrs, flags, _ = self._grads
+        step_size = lr / (1.0 - beta1 ** step)
+        bc2_sqrt = (1.0 - beta2 ** step) ** 0.5
+        self.lib.adam_step(self.n, self._p, g_ptrs, flags, self._m, self._v, self._c, self._numel,
+                           1.0 - beta1, beta2, 1.0 - beta2, step_size, bc2_sqrt, eps)

@@ -97,6 +97,8 @@ class MLPWeights:
         self._grad_flat = torch.zeros(net.flat.numel())
         self.grads = flat_views(self._grad_flat, shapes)
         self.w, self.b = copies[0::2], copies[1::2]
+        # the bf16 copies in parameters() order (None in fp32: the masters are read directly)
+        self.copies = [None] * len(copies) if self._flat_copy is None else list(copies)
         self.w32, self.b32 = self._masters[0::2], self._masters[1::2]
         self.gw32, self.gb32 = self.grads[0::2], self.grads[1::2]
         # A narrow output layer after an ELU layer in C (benchmarks/fast_sac.py --mode kernels): forward for width 1
@@ -106,7 +108,31 @@ class MLPWeights:
         self.narrow_out = hidden and net.sizes[-1] == 1
         self.narrow_out_backward = self.narrow_out or (hidden and net.groups == 1
                                                        and net.sizes[-1] <= kernels.DENSE_MAX_OUT)
+        self._grad16_flat: Optional[torch.Tensor] = None
+        self.gw16: list = []
+        self.bf16_weight_grads = False
         self.refresh()
+
+    def keep_bf16_weight_grads(self) -> None:
+        """From now on :func:`backward` leaves the weight gradients its bf16 ``bmm`` computes in
+        bf16 (``gw16``) instead of casting them into the fp32 ``grads``; :attr:`adam_grads`
+        names where each parameter's gradient is. For an optimiser that reads bf16 gradients."""
+        if self.dtype != torch.bfloat16 or self.bf16_weight_grads:
+            return
+        self._grad16_flat = torch.zeros(self._grad_flat.numel(), dtype=torch.bfloat16)
+        self.gw16 = flat_views(self._grad16_flat, [t.shape for t in self._masters])[0::2]
+        self.bf16_weight_grads = True
+
+    @property
+    def adam_grads(self) -> list:
+        """Each parameter's gradient after :func:`backward`, in ``parameters()`` order: the fp32
+        ``grads``, or for the weights of bf16 ``bmm`` layers after :meth:`keep_bf16_weight_grads`
+        their bf16 ``gw16`` (the C output layer's stay fp32)."""
+        if not self.bf16_weight_grads:
+            return self.grads
+        n = len(self.w)
+        return [t for i in range(n) for t in ((self.gw32[i] if i == n - 1 and self.narrow_out_backward
+                                                else self.gw16[i]), self.gb32[i])]
 
     @property
     def fused_elu(self) -> bool:
@@ -217,6 +243,8 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
                 x = x.contiguous()
             if weights.dtype == torch.float32:
                 torch.bmm(x.transpose(1, 2), g, out=weights.gw32[i])
+            elif weights.bf16_weight_grads:  # kept in bf16 for a reader of adam_grads (the C Adam)
+                torch.bmm(x.transpose(1, 2), g, out=weights.gw16[i])
             else:
                 weights.grad_into(weights.gw32[i], torch.bmm(x.transpose(1, 2), g))
             if not done:

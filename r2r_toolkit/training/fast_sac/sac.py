@@ -139,9 +139,49 @@ class _DirectFusedAdam:
                            grad_scale=None, found_inf=None)
 
 
-def _stepper(opt: torch.optim.Adam, hp: SACHyper):
-    """What the update calls to step ``opt``: the direct fused call for ``optimizer_impl=fused``."""
-    return _DirectFusedAdam(opt) if hp.optimizer_impl == "fused" else opt
+class _KernelAdam(_DirectFusedAdam):
+    """:class:`_DirectFusedAdam` as one C call (:class:`.kernels.AdamStep`) that also writes the
+    manual engine's bf16 weight copies; :meth:`step` returns True when it wrote them."""
+
+    def __init__(self, opt: torch.optim.Adam, weights: manual.MLPWeights, extra: int) -> None:
+        super().__init__(opt)
+        weights.keep_bf16_weight_grads()  # read directly: no cast of the bf16 weight gradients
+        self.weights, self.lib = weights, weights.lib
+        self.copies = [*weights.copies, *([None] * extra)]
+        self._kernel: Optional[kernels.AdamStep] = None
+
+    def invalidate(self) -> None:
+        super().invalidate()
+        self._kernel = None
+
+    def step(self) -> bool:
+        if self._state is None:  # opt.step() creates the state (the caller refreshes the copies)
+            for p, g in zip(self.opt.param_groups[0]["params"], self.weights.adam_grads, strict=False):  # + log alpha
+                if g.dtype != torch.float32:
+                    p.grad.copy_(g)  # opt.step() reads the fp32 .grad
+            super().step()
+            params, exp_avgs, exp_avg_sqs, steps = self._state
+            self._kernel = kernels.AdamStep(self.lib, params, exp_avgs, exp_avg_sqs, self.copies)
+            return False
+        params, _, _, steps = self._state
+        torch._foreach_add_(steps, 1)
+        group = self.opt.param_groups[0]
+        beta1, beta2 = group["betas"]
+        grads = self.weights.adam_grads
+        grads = [*grads, *(p.grad for p in params[len(grads):])]
+        self._kernel.step(grads, group["lr"], beta1, beta2, group["eps"], int(steps[0].item()))
+        return True
+
+
+def _stepper(opt: torch.optim.Adam, hp: SACHyper, weights: Optional[manual.MLPWeights] = None, extra: int = 0):
+    """What the update calls to step ``opt``: for ``optimizer_impl=fused`` the direct fused call,
+    or, where the manual engine's C kernels are built (``weights``), the C Adam that also
+    writes the bf16 copies (``extra`` parameters after the network's have none, e.g. log alpha)."""
+    if hp.optimizer_impl != "fused":
+        return opt
+    if weights is not None and weights.lib is not None:
+        return _KernelAdam(opt, weights, extra)
+    return _DirectFusedAdam(opt)
 
 
 class BatchedSAC:
@@ -172,7 +212,6 @@ class BatchedSAC:
         self.log_alpha = torch.full((E,), float(hp.init_log_alpha), requires_grad=True)
         self.critic_opt = _adam(self.critic.parameters(), hp)
         self.actor_opt = _adam([*self.actor.parameters(), self.log_alpha], hp)
-        self._critic_step, self._actor_step = _stepper(self.critic_opt, hp), _stepper(self.actor_opt, hp)
         self._actor_params = self.actor.parameters()
         self._critic_params = self.critic.parameters()
         self._target_params = self.critic_target.parameters()
@@ -186,6 +225,9 @@ class BatchedSAC:
         # fp32 one on CPU, and the behaviour policy is then the actor itself
         self._w_act = (self._w["actor"] if dtype == torch.float32
                        else manual.MLPWeights(self.actor, torch.float32, hp.elu_kernel))
+        manual_w = hp.engine == "manual"
+        self._critic_step = _stepper(self.critic_opt, hp, self._w["critic"] if manual_w else None)
+        self._actor_step = _stepper(self.actor_opt, hp, self._w["actor"] if manual_w else None, extra=1)
 
     # ------------------------------------------------------------------ pieces
     def _autocast(self):
@@ -322,8 +364,8 @@ class BatchedSAC:
             g_q = (diff / B).view(2 * E, B, 1)
         grads, _ = manual.backward(w_critic, critic_tape, g_q)
         self._set_grads(self._critic_params, grads)
-        self._critic_step.step()
-        w_critic.refresh()
+        if not self._critic_step.step():  # the C Adam writes the bf16 copies itself
+            w_critic.refresh()
 
         # Actor loss mean_b(alpha log_prob - min_c Q_c(s, a_pi)) through the updated critics.
         q_pi, pi_tape = manual.forward(w_critic, self._critic_input_as(lib, obs, act_pi, dtype), keep=True)
@@ -345,8 +387,8 @@ class BatchedSAC:
         grads, _ = manual.backward(w_actor, actor_tape, g_out, rows=B)
         self._set_grads(self._actor_params, grads)
         self.log_alpha.grad = g_log_alpha
-        self._actor_step.step()
-        w_actor.refresh()
+        if not self._actor_step.step():
+            w_actor.refresh()
 
         if lib:
             kernels.polyak_(lib, self.critic_target.flat, self.critic.flat, hp.tau, w_target.flat_copy)

@@ -277,3 +277,40 @@ void polyak_cast(float *t, const float *src, float tau, uint16_t *dst_bf16, int6
         if (dst_bf16) dst_bf16[i] = to_bf(v);
     }
 }
+
+/* One Adam step (torch.optim.Adam's arithmetic: no weight decay, no amsgrad) of n_tensors
+ * parameter tensors, and, where copy[k] is not NULL, tensor k's bf16 copy in the same pass:
+ *   m <- m + (1 - beta1) (g - m);  v <- beta2 v + (1 - beta2) g^2;
+ *   p <- p - step_size m / (sqrt(v) / bc2_sqrt + eps),
+ * step_size = lr / (1 - beta1^t), bc2_sqrt = sqrt(1 - beta2^t), c1 = 1 - beta1 and c2 = 1 - beta2
+ * computed by the caller in double and rounded once (as torch: 1.0f - (float)0.999 is 1.3e-5 off).
+ * grad[k] is bf16 where grad_bf16[k], else fp32. */
+__attribute__((optimize("fp-contract=off")))  /* torch's roundings, bit for bit: its fmas, no others */
+void adam_step(int64_t n_tensors, float *const *param, const void *const *grad, const int32_t *grad_bf16,
+               float *const *exp_avg, float *const *exp_avg_sq, uint16_t *const *copy, const int64_t *numel,
+               float c1, float beta2, float c2, float step_size, float bc2_sqrt, float eps) {
+    for (int64_t k = 0; k < n_tensors; ++k) {
+        float *p = param[k], *m = exp_avg[k], *v = exp_avg_sq[k];
+        uint16_t *cp = copy[k];
+        int64_t n = numel[k];
+        if (grad_bf16[k]) {
+            const uint16_t *g16 = (const uint16_t *)grad[k];
+            for (int64_t i = 0; i < n; ++i) {
+                float g = bf(g16[i]);
+                float mi = fmaf(c1, g - m[i], m[i]), vi = fmaf(c2 * g, g, v[i] * beta2);
+                float pi = p[i] - step_size * mi / (sqrtf(vi) / bc2_sqrt + eps);
+                m[i] = mi; v[i] = vi; p[i] = pi;
+                if (cp) cp[i] = to_bf(pi);
+            }
+        } else {
+            const float *g32 = (const float *)grad[k];
+            for (int64_t i = 0; i < n; ++i) {
+                float g = g32[i];
+                float mi = fmaf(c1, g - m[i], m[i]), vi = fmaf(c2 * g, g, v[i] * beta2);
+                float pi = p[i] - step_size * mi / (sqrtf(vi) / bc2_sqrt + eps);
+                m[i] = mi; v[i] = vi; p[i] = pi;
+                if (cp) cp[i] = to_bf(pi);
+            }
+        }
+    }
+}
