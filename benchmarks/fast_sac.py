@@ -5,8 +5,11 @@ batch 256, one gradient step per env step). Ours: :class:`FastSACTrainer` in fp3
 autocast, with one run and with E runs in lockstep. Each configuration first runs past its
 warm-up (``--warmup`` random steps, then a few updates); then the configurations take turns,
 ``--rounds`` times, so load from other jobs on the machine hits all of them alike. Reported:
-median env steps/s per run, the ratio to SB3, and the implied hours per 500k-step seed and for
-a 9-run ablation (SB3: 9 runs one after another; ours: the E-run batch, repeated 9/E times).
+median env steps/s per run; the ratio to SB3 as the median over rounds of each round's ratio
+against the mean of the SB3 rates measured just before that round and just before the next (one
+more SB3 measurement closes the last round), which follows the machine's drifting speed better
+than a ratio of medians; and the implied hours per 500k-step seed and for a 9-run ablation (SB3:
+9 runs one after another; ours: the E-run batch, repeated 9/E times).
 
 Run: ``python benchmarks/fast_sac.py [--rounds 3 --steps 100 --batched-steps 30 --runs 9 --threads 1]``.
 
@@ -97,20 +100,31 @@ def speed(args) -> None:
             tag = "_autograd" if engine == "autograd" else ("_eager_elu" if elu == "eager" else "")
             configs[f"fast_{'bf16' if bf16 else 'fp32'}_E{E}{tag}"] = (E, n, lambda k, tr=tr: [tr.step() for _ in range(k)])
     rates: dict[str, list[float]] = {k: [] for k in configs}
+
+    def measure(key: str) -> None:
+        _, n, fn = configs[key]
+        t0 = time.perf_counter()
+        fn(n)
+        rates[key].append(n / (time.perf_counter() - t0))  # batched env steps/s = per-run steps/s
+
     for _ in range(args.rounds):
-        for key, (_, n, fn) in configs.items():
-            t0 = time.perf_counter()
-            fn(n)
-            rates[key].append(n / (time.perf_counter() - t0))  # batched env steps/s = per-run steps/s
-    base = statistics.median(rates["sb3"])
+        for key in configs:
+            measure(key)
+    measure("sb3")  # closes the last round: each round's ratios use the SB3 rates on both sides of it
+    sb3 = rates["sb3"]
     rows = []
     for key, (E, _, _) in configs.items():
-        r = statistics.median(rates[key])
+        r = statistics.median(rates[key][:args.rounds])
+        # the machine's speed drifts: a config's ratio in a round is against the mean of the SB3 rates
+        # measured at the start of that round and of the next, and the median over rounds is reported
+        paired = [x / ((sb3[i] + sb3[i + 1]) / 2) for i, x in enumerate(rates[key][:args.rounds])]
+        ratio = statistics.median(paired)
         rows.append({"config": key, "runs": E, "steps_per_s_per_run": r, "steps_per_s_total": r * E,
-                     "ratio_vs_sb3_per_run": r / base, "ratio_vs_sb3_total": r * E / base,
+                     "ratio_vs_sb3_per_run": ratio, "ratio_vs_sb3_total": ratio * E,
                      "hours_per_500k_seed": 500_000 / r / 3600,
                      "hours_9_run_ablation": 500_000 / r / 3600 * (9 / E if E > 1 else 9),
-                     "rounds": [round(x, 2) for x in rates[key]]})
+                     "rounds": [round(x, 2) for x in rates[key]],
+                     "round_ratios": [round(x, 3) for x in paired]})
     print(f"{'config':24s} {'runs':>4s} {'steps/s/run':>11s} {'total':>8s} {'x SB3 run':>9s} "
           f"{'x SB3 tot':>9s} {'h/500k':>7s} {'h 9-run':>8s}")
     for r in rows:

@@ -128,7 +128,7 @@ def bias_elu_(lib: ctypes.CDLL, z: torch.Tensor, bias: torch.Tensor) -> torch.Te
     bias : torch.Tensor
         (G, 1, C) or (G, C) contiguous float32 (added in fp32 before the ELU).
     """
-    if z.dim() != 3 or not z.is_contiguous() or z.device.type != "cpu":
+    if z.dim() != 3 or not z.is_contiguous() or not z.is_cpu:
         raise ValueError(f"bias_elu_: z must be a contiguous (G, R, C) CPU tensor, got {tuple(z.shape)}")
     G, R, C = z.shape
     if bias.dtype != torch.float32 or not bias.is_contiguous() or bias.numel() != G * C:
@@ -146,7 +146,7 @@ def copy_cast_(lib: ctypes.CDLL, dst: torch.Tensor, src: torch.Tensor) -> torch.
     """``dst.copy_(src)`` between contiguous fp32 and bf16 CPU tensors of one size (bf16:
     round to nearest even, as torch); returns ``dst``."""
     if (src.numel() != dst.numel() or not src.is_contiguous() or not dst.is_contiguous()
-            or src.device.type != "cpu" or dst.device.type != "cpu"):
+            or not src.is_cpu or not dst.is_cpu):
         raise ValueError("copy_cast_: needs contiguous CPU tensors of one size")
     if src.dtype == torch.float32 and dst.dtype == torch.bfloat16:
         lib.cast_f32_to_bf16(src.data_ptr(), dst.data_ptr(), src.numel())
@@ -173,8 +173,9 @@ def elu_backward_(lib: ctypes.CDLL, g: torch.Tensor, h: torch.Tensor, bias_grad:
         Contiguous fp32 (G, 1, C) to write that sum into (implies ``bias_grad``).
     """
     G, R, C = g.shape
-    if (not g.is_contiguous() or h.shape != g.shape or h.dtype != g.dtype or h.stride(2) != 1
-            or h.stride(1) != C or g.device.type != "cpu" or h.device.type != "cpu"):
+    hs = h.stride()
+    if (not g.is_contiguous() or h.shape != g.shape or h.dtype != g.dtype or hs[2] != 1
+            or hs[1] != C or not g.is_cpu or not h.is_cpu):
         raise ValueError("elu_backward_: g contiguous, h of g's shape and dtype with contiguous rows")
     if out is not None:
         _check(out, torch.float32, G * C, "elu_backward_: out")
@@ -182,7 +183,7 @@ def elu_backward_(lib: ctypes.CDLL, g: torch.Tensor, h: torch.Tensor, bias_grad:
     fn = {torch.float32: lib.elu_backward_f32, torch.bfloat16: lib.elu_backward_bf16}.get(g.dtype)
     if fn is None:
         raise ValueError(f"elu_backward_: dtype {g.dtype} not float32/bfloat16")
-    fn(g.data_ptr(), h.data_ptr(), h.stride(0), None if gb is None else gb.data_ptr(), G, R, C)
+    fn(g.data_ptr(), h.data_ptr(), hs[0], None if gb is None else gb.data_ptr(), G, R, C)
     return g, gb
 
 
@@ -191,8 +192,7 @@ def elu_backward_(lib: ctypes.CDLL, g: torch.Tensor, h: torch.Tensor, bias_grad:
 # check them, so a wrong layout is an error, not wrong numbers.
 
 def _check(t: torch.Tensor, dtype: Optional[torch.dtype], numel: int, what: str) -> None:
-    if t.device.type != "cpu" or not t.is_contiguous() or (dtype is not None and t.dtype != dtype) \
-            or t.numel() != numel:
+    if not t.is_cpu or not t.is_contiguous() or (dtype is not None and t.dtype != dtype) or t.numel() != numel:
         raise ValueError(f"{what}: needs a contiguous CPU {dtype or 'fp32/bf16'} tensor of {numel} values, "
                          f"got {t.dtype} {tuple(t.shape)}")
 
@@ -200,12 +200,13 @@ def _check(t: torch.Tensor, dtype: Optional[torch.dtype], numel: int, what: str)
 def _group_stride(t: torch.Tensor, what: str, width: Optional[int] = None, fp32: bool = True) -> int:
     """The group stride of a CPU (G, R, C) tensor whose rows are contiguous (e.g. the first rows
     of a tape), checking C == ``width`` where given and the dtype fp32 where ``fp32``."""
-    C = t.shape[-1] if t.dim() == 3 else -1
-    if (t.dim() != 3 or (width is not None and C != width) or t.stride(2) != 1 or t.stride(1) != C
-            or t.device.type != "cpu" or (fp32 and t.dtype != torch.float32)):
+    st = t.stride()
+    C = t.shape[-1] if len(st) == 3 else -1
+    if (len(st) != 3 or (width is not None and C != width) or st[2] != 1 or st[1] != C
+            or not t.is_cpu or (fp32 and t.dtype != torch.float32)):
         raise ValueError(f"{what}: needs a CPU {'fp32 ' if fp32 else ''}(G, R, {width or 'C'}) tensor with "
                          f"contiguous rows, got {t.dtype} {tuple(t.shape)}")
-    return t.stride(0)
+    return st[0]
 
 
 def _ptr(t: Optional[torch.Tensor]) -> Optional[int]:
