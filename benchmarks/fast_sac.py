@@ -21,6 +21,12 @@ curve, and per method the mean, spread and range over seeds of the final and bes
 Run: ``python benchmarks/fast_sac.py --mode learning [--total 8000 --learning-starts 1000
 --net 64 64 --seeds 0 1 2 --bf16]``.
 
+``--mode paired`` trains SB3 and ours on the *same* random streams (same initial weights, env
+resets, warm-up actions, noise and replay indices) and prints, every ``--eval-freq`` steps, both
+evaluation returns on the same episodes and the largest actor-weight difference: how far float
+rounding alone carries two runs of one algorithm apart. Run: ``python benchmarks/fast_sac.py
+--mode paired --total 20000 --learning-starts 2000 --eval-freq 2000 --net 256 256 256 --seeds 0``.
+
 ``--mode profile`` prints where one bf16 run's step time goes (cProfile shares by function):
 ``python benchmarks/fast_sac.py --mode profile --steps 200``.
 
@@ -224,6 +230,64 @@ def learning(args) -> None:
     print(json.dumps(summary))
 
 
+def paired(args) -> None:
+    """SB3 and ours trained on the same random streams: how far apart rounding alone takes them.
+
+    Per seed: SB3 SAC and one run of ours start from the same weights and are fed the same
+    env resets, warm-up actions, policy noise and replay indices (:class:`SB3Streams`), in
+    chunks of ``--eval-freq`` steps; after each chunk both are scored on the same episodes and
+    the largest difference between their actor weights is printed. Without rounding the two
+    would be one run; what separates them is float summation order, amplified by training.
+    """
+    import torch
+
+    torch.set_num_threads(args.threads)
+    from stable_baselines3 import SAC
+
+    from r2r_toolkit.envs.centralised import CentralisedR2REnv
+    from r2r_toolkit.plant import PlantParams
+    from r2r_toolkit.task import LineTask, ReferenceDistribution, TaskSpec
+    from r2r_toolkit.training.curriculum import Curriculum, Phase
+    from r2r_toolkit.training.fast_sac.sac import BatchedSAC
+    from r2r_toolkit.training.fast_sac.sb3_bridge import SB3Streams, copy_from_sb3
+    from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
+    from r2r_toolkit.training.networks import orthogonal_init, policy_kwargs
+
+    ref, plant, spec = ReferenceDistribution(), PlantParams(), TaskSpec()
+    cur = Curriculum("vanilla", (Phase(1.0, ref),))
+    result = {}
+    for seed in args.seeds:
+        model = SAC("MlpPolicy", CentralisedR2REnv(reference=ref), learning_rate=3e-4, gamma=0.99, tau=0.005,
+                    batch_size=256, learning_starts=args.learning_starts, ent_coef="auto", seed=seed, device="cpu",
+                    verbose=0, policy_kwargs=policy_kwargs(args.net, "elu"))
+        orthogonal_init(model.policy)
+        sched = Schedule(total_timesteps=args.total, learning_starts=args.learning_starts, batch_size=256,
+                         eval_freq=0, checkpoint_freq=0)
+        tr = FastSACTrainer([RunSpec(seed, cur)], plant, spec, schedule=sched, verbose=0, net_arch=tuple(args.net),
+                            bf16=args.bf16)
+        copy_from_sb3(model, tr.sac)
+        SB3Streams(model, tr, seed)
+        line = LineTask(plant, spec, ref, n_envs=args.episodes)
+        rows = []
+        while tr.t < args.total:
+            model.learn(args.eval_freq, reset_num_timesteps=False)
+            while tr.t < model.num_timesteps:
+                tr.step()
+            ref_sac = BatchedSAC(1, tr.sac.hp)
+            copy_from_sb3(model, ref_sac)
+            gap = max((a - b).abs().max().item() for a, b in zip(tr.sac.actor.parameters(),
+                                                                 ref_sac.actor.parameters(), strict=True))
+            sb3_ret = _evaluate(lambda o, m=model: m.predict(o, deterministic=True)[0], line,
+                                np.random.default_rng(seed + 100_000 + tr.t), spec.max_steps)
+            ours_ret = _evaluate(lambda o, s=tr.sac: s.act(torch.from_numpy(o.astype(np.float32))[None])[0].numpy(),
+                                 line, np.random.default_rng(seed + 100_000 + tr.t), spec.max_steps)
+            rows.append({"timesteps": tr.t, "sb3": sb3_ret, "ours": ours_ret, "actor_max_abs_diff": gap})
+            print(f"seed {seed} step {tr.t:6d}: eval SB3 {sb3_ret:10.3f}  ours {ours_ret:10.3f}  "
+                  f"max |actor weight difference| {gap:.2e}", flush=True)
+        result[str(seed)] = rows
+    print(json.dumps({"net": args.net, "bf16": args.bf16, "learning_starts": args.learning_starts, "runs": result}))
+
+
 def _mean_std(values: list) -> str:
     v = np.asarray(values, float)
     v = v[np.isfinite(v)]
@@ -351,7 +415,7 @@ def profile(args) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mode", choices=("speed", "learning", "profile", "kernels"), default="speed")
+    ap.add_argument("--mode", choices=("speed", "learning", "paired", "profile", "kernels"), default="speed")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--steps", type=int, default=100, help="speed: env steps per round, one-run configs")
@@ -364,9 +428,11 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=5)
     ap.add_argument("--net", type=int, nargs="+", default=[64, 64], help="learning: hidden widths")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    ap.add_argument("--bf16", action="store_true", help="learning: also train ours with bf16 autocast")
+    ap.add_argument("--bf16", action="store_true",
+                    help="learning: also train ours with bf16 autocast; paired: train ours in bf16")
     args = ap.parse_args()
-    {"speed": speed, "learning": learning, "profile": profile, "kernels": kernels_bench}[args.mode](args)
+    {"speed": speed, "learning": learning, "paired": paired, "profile": profile,
+     "kernels": kernels_bench}[args.mode](args)
 
 
 if __name__ == "__main__":

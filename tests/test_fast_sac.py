@@ -9,7 +9,7 @@ torch = pytest.importorskip("torch")
 sb3 = pytest.importorskip("stable_baselines3")
 
 from r2r_toolkit.training.fast_sac.sac import BatchedSAC, SACHyper  # noqa: E402
-from r2r_toolkit.training.fast_sac.sb3_bridge import copy_from_sb3  # noqa: E402
+from r2r_toolkit.training.fast_sac.sb3_bridge import SB3Streams, copy_from_sb3  # noqa: E402
 
 
 def _sb3_model(n_sections: int = 3):
@@ -81,12 +81,11 @@ def test_training_loop_equals_sb3_learn(engine):
     weights: the warm-up, the time of the first update, acting, terminations, time-outs (done = 0
     and the real final observation) and 1,000 updates.
 
-    The streams: the env's and the warm-up's numpy generators seeded as SB3 seeds its env and
-    action space, torch's default generator for the policy noise (the same draws in the same
-    order), and the replay indices SB3 drew. Tight hard limits and 150-step episodes make the
+    The streams (``SB3Streams``): the env's and the warm-up's numpy generators seeded as SB3
+    seeds its env and action space, a copy of torch's default generator for the policy noise
+    (the same draws in the same order), and the replay indices SB3 drew. Tight hard limits and 150-step episodes make the
     random warm-up terminate a few times. The residue is float rounding (SB3 rescales its
     actions from and to [-1, 1])."""
-    from gymnasium.utils.seeding import np_random
     from stable_baselines3 import SAC
     from stable_baselines3.common.logger import configure
 
@@ -111,30 +110,15 @@ def test_training_loop_equals_sb3_learn(engine):
                                           checkpoint_freq=0))
     copy_from_sb3(model, tr.sac)
 
-    drawn = []
-    get_samples = model.replay_buffer._get_samples
-    model.replay_buffer._get_samples = lambda inds, env=None: (drawn.append(inds.copy()), get_samples(inds, env))[1]
     torch.manual_seed(99)
+    streams = SB3Streams(model, tr, seed)
     model.learn(K)
-
-    tr.env_rng[0], tr.act_rng[0] = np_random(seed)[0], np_random(seed)[0]  # SB3: env.reset(seed), action_space.seed
-    tr.obs = tr.lines[0].reset(tr.env_rng[0]).astype(tr.obs.dtype)
-    tr.gen[0] = torch.default_generator
-    buf, indices = tr.buffer, iter(drawn)
-
-    def sb3_indices(_generators):
-        idx = torch.as_tensor(next(indices))
-        for name in buf.FIELDS:
-            torch.index_select(getattr(buf, name)[0], 0, idx, out=buf.out[name][0])
-        return buf.out
-
-    buf.sample = sb3_indices
-    torch.manual_seed(99)
+    drawn = list(streams.indices)
     tr.train()
 
-    rb = model.replay_buffer
+    rb, buf = model.replay_buffer, tr.buffer
     done = rb.dones[:K, 0] * (1 - rb.timeouts[:K, 0])
-    assert len(drawn) == K - L and next(indices, None) is None
+    assert len(drawn) == K - L and not streams.indices
     assert done.sum() >= 3 and rb.timeouts[:K, 0].sum() >= 2  # both kinds of episode end were exercised
     np.testing.assert_array_equal(buf.done[0].numpy(), done)
     for ours, theirs in ((buf.obs, rb.observations), (buf.action, rb.actions), (buf.next_obs, rb.next_observations)):
@@ -146,6 +130,7 @@ def test_training_loop_equals_sb3_learn(engine):
         for a, b in zip(getattr(tr.sac, name).parameters(), getattr(ref_sac, name).parameters(), strict=True):
             torch.testing.assert_close(a.detach(), b.detach(), rtol=1e-4, atol=1e-5, msg=name)
     torch.testing.assert_close(tr.sac.log_alpha.detach(), ref_sac.log_alpha.detach(), rtol=1e-5, atol=1e-6)
+
 
 def _trainer(seeds, total=600, out=None, **kw):
     from r2r_toolkit.plant import PlantParams

@@ -42,3 +42,59 @@ def copy_from_sb3(model: Any, fast: BatchedSAC, run: int = 0) -> None:
     fast.log_alpha[run] = model.log_ent_coef.detach().reshape(())
     fast.refresh_weights()
 
+
+
+class SB3Streams:
+    """Feed run 0 of a :class:`~.trainer.FastSACTrainer` the random streams of an SB3 SAC's ``learn``.
+
+    With the same initial weights (:func:`copy_from_sb3`), the trainer then takes the same
+    decisions as SB3 does, up to float rounding: the env resets and the warm-up actions come
+    from numpy generators seeded as SB3 seeds its env (``env.reset(seed=seed)``) and action
+    space; policy and update noise from a copy of torch's default generator as it stands now
+    (SB3 draws from the default generator; ours draws the same numbers in the same order); and
+    the replay indices are the ones SB3 draws, recorded as it samples. Construct it just before
+    the first ``model.learn`` call; then SB3 must run ahead of the trainer (``learn`` a chunk,
+    then step the trainer over the same chunk). Used by the loop-equality test and by
+    ``benchmarks/fast_sac.py --mode paired``.
+
+    Parameters
+    ----------
+    model : stable_baselines3.SAC
+        One env, flat observations, a replay buffer that has not wrapped around.
+    trainer : FastSACTrainer
+        One run (E = 1) on the same line and task as the model's env.
+    seed : int
+        The model's seed.
+    """
+
+    def __init__(self, model: Any, trainer: Any, seed: int) -> None:
+        import collections
+
+        from gymnasium.utils.seeding import np_random
+
+        if trainer.E != 1:
+            raise ValueError(f"SB3Streams: the trainer has {trainer.E} runs; it needs one")
+        self.indices: collections.deque = collections.deque()
+        get_samples = model.replay_buffer._get_samples
+
+        def record(batch_inds, env=None):
+            self.indices.append(batch_inds.copy())
+            return get_samples(batch_inds, env)
+
+        model.replay_buffer._get_samples = record
+        self.generator = torch.Generator()
+        self.generator.set_state(torch.get_rng_state())
+        trainer.gen[0] = self.generator
+        trainer.env_rng[0], trainer.act_rng[0] = np_random(seed)[0], np_random(seed)[0]
+        trainer.obs[0] = trainer.lines[0].reset(trainer.env_rng[0])[0]
+        buf = trainer.buffer
+
+        def sample(_generators):
+            if not self.indices:
+                raise RuntimeError("SB3Streams: the trainer ran ahead of SB3 (no recorded replay indices left)")
+            idx = torch.as_tensor(self.indices.popleft())
+            for name in buf.FIELDS:
+                torch.index_select(getattr(buf, name)[0], 0, idx, out=buf.out[name][0])
+            return buf.out
+
+        buf.sample = sample
