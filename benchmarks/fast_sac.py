@@ -310,13 +310,13 @@ def _case_summary(case: str, controller: str, path: Path) -> dict:
 PROFILE_GROUPS = (  # (label, substrings of cProfile function names); the first match counts
     ("bmm / baddbmm (matmuls)", ("torch.bmm", "torch.baddbmm")),
     ("C kernel: bias + ELU", ("bias_elu_",)),
-    ("C kernels: width-1 output layer", ("dense_forward", "dense_elu_backward")),
+    ("C kernels: narrow output layers", ("dense_forward", "dense_elu_backward")),
     ("C kernel: casts", ("copy_cast_",)),
     ("C kernel: ELU backward", ("elu_backward",)),
     ("C kernels: inputs, head, target, losses", ("squashed_gaussian", "critic_input", "actor_input",
                                                 "sac_target", "loss_grad")),
     ("C kernel: Polyak + bf16 copy", ("polyak_",)),
-    ("Adam", ("_fused_adam_", "fused_adam", "_foreach_add_")),
+    ("Adam (C kernel + bf16 copies)", ("kernels.py:step", "_fused_adam_", "fused_adam", "_foreach_add_")),
     ("env step (numpy line, numpy calls)", ("line_task.py", "reward.py", "observation.py", "numpy")),
 )
 

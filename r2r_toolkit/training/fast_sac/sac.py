@@ -386,7 +386,9 @@ class BatchedSAC:
             g_out = manual.squashed_gaussian_backward(head, g_act, (alpha / B)[:, None, None])
         grads, _ = manual.backward(w_actor, actor_tape, g_out, rows=B)
         self._set_grads(self._actor_params, grads)
-        self.log_alpha.grad = g_log_alpha
+        if self.log_alpha.grad is None:
+            self.log_alpha.grad = torch.zeros_like(self.log_alpha)
+        self.log_alpha.grad.copy_(g_log_alpha)  # one buffer: the C Adam's pointers to it stay valid
         if not self._actor_step.step():
             w_actor.refresh()
 
