@@ -213,7 +213,9 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
         Use only the first ``rows`` batch rows of the tape (a forward over a larger batch whose
         other rows carry no gradient); ``None``: all.
     weight_grads : bool
-        Write the parameter gradients into ``weights.grads`` (fp32) and return that list.
+        Write the parameter gradients into ``weights.grads`` (fp32) and return that list; after
+        :meth:`MLPWeights.keep_bf16_weight_grads` the bf16 ``bmm`` layers' weight gradients go to
+        ``weights.gw16`` instead (``weights.adam_grads`` lists where each one is).
     input_grad : bool
         Return ``dL/dx`` (in the compute dtype).
     """
