@@ -27,6 +27,11 @@ evaluation returns on the same episodes and the largest actor-weight difference:
 rounding alone carries two runs of one algorithm apart. Run: ``python benchmarks/fast_sac.py
 --mode paired --total 20000 --learning-starts 2000 --eval-freq 2000 --net 256 256 256 --seeds 0``.
 
+``--mode toggles`` times each switchable speed-up of the manual engine (the C Adam, the actor's C
+output-layer backward) against its absence in one bf16 run, alternating short blocks (paired
+ratios), and the fixed cost of a step with 3 x 8 networks: ``python benchmarks/fast_sac.py
+--mode toggles --rounds 40 --steps 10``.
+
 ``--mode profile`` prints where one bf16 run's step time goes (cProfile shares by function):
 ``python benchmarks/fast_sac.py --mode profile --steps 200``.
 
@@ -288,6 +293,88 @@ def paired(args) -> None:
     print(json.dumps({"net": args.net, "bf16": args.bf16, "learning_starts": args.learning_starts, "runs": result}))
 
 
+def toggles(args) -> None:
+    """Each switchable speed-up of the manual engine against its absence, in one bf16 run.
+
+    One trainer per run count; blocks of ``--steps`` env steps alternate between the two settings
+    of one switch (``--rounds`` pairs, the order flipped every pair), and the median of the
+    paired time ratios is printed with its quartiles, so the machine's drift cancels. Also the
+    fixed cost of a step: a 3 x 8 network with batch 8, where the arithmetic vanishes.
+    """
+    import torch
+
+    torch.set_num_threads(args.threads)
+    from r2r_toolkit.plant import PlantParams
+    from r2r_toolkit.task import ReferenceDistribution, TaskSpec
+    from r2r_toolkit.training.curriculum import Curriculum, Phase
+    from r2r_toolkit.training.fast_sac.sac import _DirectFusedAdam, _KernelAdam
+    from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
+
+    cur = Curriculum("vanilla", (Phase(1.0, ReferenceDistribution()),))
+
+    def trainer(net=(256, 256, 256), batch=256) -> FastSACTrainer:
+        sched = Schedule(total_timesteps=10 ** 9, learning_starts=args.warmup, batch_size=batch,
+                         buffer_size=100_000, eval_freq=0, checkpoint_freq=0)
+        tr = FastSACTrainer([RunSpec(0, cur)], PlantParams(), TaskSpec(), schedule=sched, verbose=0, bf16=True,
+                            net_arch=net)
+        for _ in range(args.warmup + 5):
+            tr.step()
+        return tr
+
+    def paired_blocks(tr, off, on) -> dict:
+        t_off, t_on, ratios = [], [], []
+        for i in range(args.rounds):
+            for setting, acc in ((off, t_off), (on, t_on)) if i % 2 == 0 else ((on, t_on), (off, t_off)):
+                setting()
+                tr.step()
+                t0 = time.perf_counter()
+                for _ in range(args.steps):
+                    tr.step()
+                acc.append((time.perf_counter() - t0) / args.steps * 1e3)
+            ratios.append(t_on[-1] / t_off[-1])
+        q = statistics.quantiles(ratios, n=4)
+        return {"ms_off": statistics.median(t_off), "ms_on": statistics.median(t_on),
+                "time_ratio_on_off": statistics.median(ratios), "quartiles": [q[0], q[2]]}
+
+    tr = trainer()
+    sac = tr.sac
+    if not isinstance(sac._critic_step, _KernelAdam):
+        raise SystemExit("toggles: the C kernels are not built (no C compiler?)")
+    w_actor, w_critic = sac._w["actor"], sac._w["critic"]
+    kernel_steps = (sac._critic_step, sac._actor_step)
+    direct_steps = (_DirectFusedAdam(sac.critic_opt), _DirectFusedAdam(sac.actor_opt))
+
+    def adam(kernel: bool):
+        def set_() -> None:
+            sac._critic_step, sac._actor_step = kernel_steps if kernel else direct_steps
+            w_critic.bf16_weight_grads = w_actor.bf16_weight_grads = kernel
+        return set_
+
+    def actor_out(c: bool):
+        def set_() -> None:
+            w_actor.narrow_out_backward = c
+        return set_
+
+    results = {
+        "C Adam (bf16 gradients read, copies written) vs torch fused Adam + casts": paired_blocks(tr, adam(False), adam(True)),
+        "actor output layer backward in C vs bmm": paired_blocks(tr, actor_out(False), actor_out(True)),
+    }
+    adam(True)()
+    actor_out(True)()
+    for name, r in results.items():
+        print(f"{name:72s} {r['ms_off']:6.2f} -> {r['ms_on']:6.2f} ms/step, time ratio {r['time_ratio_on_off']:.3f} "
+              f"(quartiles {r['quartiles'][0]:.3f}-{r['quartiles'][1]:.3f})")
+    tiny = trainer(net=(8, 8, 8), batch=8)
+    fixed = {}
+    for what, fn in (("update", tiny._update), ("env_step", tiny.env_step)):
+        t0 = time.perf_counter()
+        for _ in range(300):
+            fn()
+        fixed[what] = (time.perf_counter() - t0) / 300 * 1e3
+    print(f"fixed cost (3 x 8 nets, batch 8, bf16): update {fixed['update']:.3f} ms, env step {fixed['env_step']:.3f} ms")
+    print(json.dumps({"toggles": results, "fixed_ms": fixed}))
+
+
 def _mean_std(values: list) -> str:
     v = np.asarray(values, float)
     v = v[np.isfinite(v)]
@@ -415,7 +502,8 @@ def profile(args) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mode", choices=("speed", "learning", "paired", "profile", "kernels"), default="speed")
+    ap.add_argument("--mode", choices=("speed", "learning", "paired", "toggles", "profile", "kernels"),
+                    default="speed")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--steps", type=int, default=100, help="speed: env steps per round, one-run configs")
@@ -431,7 +519,7 @@ def main() -> None:
     ap.add_argument("--bf16", action="store_true",
                     help="learning: also train ours with bf16 autocast; paired: train ours in bf16")
     args = ap.parse_args()
-    {"speed": speed, "learning": learning, "paired": paired, "profile": profile,
+    {"speed": speed, "learning": learning, "paired": paired, "toggles": toggles, "profile": profile,
      "kernels": kernels_bench}[args.mode](args)
 
 
