@@ -21,7 +21,7 @@ BENCHMARKS = {
     "mpc_solve": ["--steps", "500"],
     "inference_latency": ["--reps", "2000"],
     "train_throughput": ["--steps", "1000", "--threads", "1"],
-    "fast_sac": ["--rounds", "3", "--threads", "1"],
+    "fast_sac": ["--rounds", "5", "--threads", "1"],
 }
 QUICK = {
     "env_step": ["--steps", "3000"],
