@@ -441,3 +441,35 @@ def test_c_adam_equals_torch_fused_adam():
     assert torch.equal(copies[0], ours[0].to(torch.bfloat16))
     with pytest.raises(ValueError, match="AdamStep: grad 1"):
         step.step([grads[0], torch.zeros(3)], 3e-4, 0.9, 0.999, 1e-8, 31)
+
+
+@pytest.mark.parametrize("activation", ["elu", "relu"])
+def test_bf16_c_adam_equals_torch_adam_over_updates(activation):
+    """bf16, manual engine: the C Adam reading the bf16 weight gradients and writing the bf16
+    copies gives the weights torch's Adam gives on the same gradients cast to fp32, over five
+    updates (the first goes through ``opt.step()`` in both)."""
+    from r2r_toolkit.training.fast_sac import kernels
+    from r2r_toolkit.training.fast_sac.sac import _KernelAdam
+
+    if kernels.load() is None:
+        pytest.skip("no C compiler")
+    torch.set_num_threads(1)
+    obs, act, nxt, done, rew = _batch(22, 3)
+    t = torch.as_tensor
+    runs = {}
+    for impl in ("fused", "default"):
+        sac = BatchedSAC(2, SACHyper(obs_dim=22, act_dim=3, bf16=True, activation=activation, optimizer_impl=impl))
+        assert isinstance(sac._critic_step, _KernelAdam) == (impl == "fused")
+        g = torch.Generator().manual_seed(1)
+        for _ in range(5):
+            eps = torch.randn(2, 2, 256, 3, generator=g)
+            two = [t(x)[None].repeat(2, *([1] * x.ndim)) for x in (obs, act, rew[:, 0], nxt, done[:, 0])]
+            sac.update(*two, eps)  # two runs on one batch
+        runs[impl] = sac
+    for name in ("actor", "critic", "critic_target"):
+        for a, b in zip(getattr(runs["fused"], name).parameters(), getattr(runs["default"], name).parameters(),
+                        strict=True):
+            torch.testing.assert_close(a.detach(), b.detach(), rtol=1e-5, atol=1e-6, msg=name)
+    torch.testing.assert_close(runs["fused"].log_alpha.detach(), runs["default"].log_alpha.detach())
+    w = runs["fused"]._w["critic"]
+    assert torch.equal(w.flat_copy, runs["fused"].critic.flat.to(torch.bfloat16))  # the copies the C Adam wrote
