@@ -166,11 +166,12 @@ def test_lockstep_runs_equal_single_runs():
             alone.curves[0][-1]["eval_mean_reward"], rel=1e-4, abs=1e-6)
 
 
-def test_same_seed_same_numbers_and_resume(tmp_path):
+@pytest.mark.parametrize("bf16", [False, True])
+def test_same_seed_same_numbers_and_resume(tmp_path, bf16):
     torch.set_num_threads(1)
-    a = _trainer([3], out=tmp_path / "a")
+    a = _trainer([3], out=tmp_path / "a", bf16=bf16)
     a.train()
-    b = _trainer([3])
+    b = _trainer([3], bf16=bf16)
     b.train()
     for x, y in zip(_params(a, 0), _params(b, 0), strict=True):
         assert torch.equal(x, y)
@@ -186,7 +187,7 @@ def test_same_seed_same_numbers_and_resume(tmp_path):
     obs = np.random.default_rng(1).normal(size=(4, a.obs_dim)).astype(np.float32)
     np.testing.assert_allclose(NumpyActor.load(tmp_path / "a" / "two_phase_s3" / "last_actor.npz")(obs),
                                a.sac.act(torch.from_numpy(obs)[None])[0].numpy(), rtol=1e-5, atol=1e-6)
-    c = _trainer([3], out=tmp_path / "a")
+    c = _trainer([3], out=tmp_path / "a", bf16=bf16)
     assert c.resume() and c.t == 300
     c.train()
     for x, y in zip(_params(a, 0), _params(c, 0), strict=True):
