@@ -17,7 +17,7 @@ hidden_gain: 1.4142135623730951  # orthogonal init gains, as algo=sac
 actor_out_gain: 0.01
 critic_out_gain: 1.0
 bf16: false               # bfloat16 autocast of the network arithmetic (weights and Adam stay fp32)
-optimizer_impl: fused     # fused | foreach | default (torch.optim.Adam implementation)
+optimizer_impl: fused     # fused | foreach | default (torch.optim.Adam; fused with the C kernels: one C call per network)
 engine: manual            # manual (hand-written MLP backward, bf16 weight copies) | autograd (same numbers)
 elu_kernel: auto          # manual engine, all C kernels (fused ELU, small steps): auto (where a C compiler is found, else eager) | c | eager
 seeds: null               # list of seeds run in lockstep; null: [seed]
