@@ -36,7 +36,8 @@ ratios), and the fixed cost of a step with 3 x 8 networks: ``python benchmarks/f
 ``python benchmarks/fast_sac.py --mode profile --steps 200``.
 
 ``--mode kernels`` times the C output-layer kernels against the bmm path they replace, per
-shape (which of the two the engine uses where): ``python benchmarks/fast_sac.py --mode kernels``.
+shape (which of the two the engine uses where), and compares the C Adam's weights with torch's
+fused Adam's over 48 steps: ``python benchmarks/fast_sac.py --mode kernels``.
 """
 
 from __future__ import annotations
@@ -457,7 +458,30 @@ def kernels_bench(args) -> None:
         print(f"{G:>3} {R:>4} {N:>2}  {med['fwd C']:7.1f} {med['fwd bmm']:8.1f} {med['fwd bmm'] / med['fwd C']:6.2f}"
               f"  {med['bwd C']:7.1f} {med['bwd bmm']:8.1f} {med['bwd bmm'] / med['bwd C']:6.2f}")
         rows.append({"G": G, "R": R, "N": N, **{k.replace(" ", "_"): v for k, v in med.items()}})
-    print(json.dumps({"threads": args.threads, "rows": rows}))
+    adam = _adam_against_torch(torch, kernels, lib)
+    print(f"C Adam against torch.optim.Adam(fused=True), {adam['steps']} steps on {adam['numel']} weights "
+          f"(gradients over 10 decades): largest |difference| {adam['max_abs_diff']:.3g}, "
+          f"identical values {100 * adam['identical_fraction']:.2f} %")
+    print(json.dumps({"threads": args.threads, "rows": rows, "adam": adam}))
+
+
+def _adam_against_torch(torch, kernels, lib, n: int = 100_000, steps: int = 48) -> dict:
+    """Run the C Adam and torch's fused Adam side by side on the same gradients; compare the weights."""
+    gen = torch.Generator().manual_seed(0)
+    ref = torch.randn(n, generator=gen).requires_grad_(True)
+    ours = ref.detach().clone()
+    opt = torch.optim.Adam([ref], lr=3e-4, fused=True)
+    m, v = torch.zeros(n), torch.zeros(n)
+    step = kernels.AdamStep(lib, [ours], [m], [v], [None])
+    scale = torch.logspace(-10, 0, n)
+    for t in range(1, steps + 1):
+        g = torch.randn(n, generator=gen) * scale
+        ref.grad = g
+        opt.step()
+        step.step([g], 3e-4, 0.9, 0.999, 1e-8, t)
+    diff = (ours - ref.detach()).abs()
+    return {"steps": steps, "numel": n, "max_abs_diff": diff.max().item(),
+            "identical_fraction": (diff == 0).float().mean().item()}
 
 
 def profile(args) -> None:
