@@ -503,6 +503,14 @@ def profile(args) -> None:
     tr = FastSACTrainer([RunSpec(0, cur)], PlantParams(), TaskSpec(), schedule=sched, verbose=0, bf16=True)
     for _ in range(args.warmup + 20):
         tr.step()
+    import resource
+
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    t0 = time.perf_counter()
+    for _ in range(args.steps):
+        tr.step()
+    plain_ms = (time.perf_counter() - t0) / args.steps * 1e3
+    faults = (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults) / args.steps
     prof = cProfile.Profile()
     prof.enable()
     for _ in range(args.steps):
@@ -518,10 +526,13 @@ def profile(args) -> None:
                 shares[label] += v[2]
                 break
     shares["Python and small tensor ops (the rest)"] = total - sum(shares.values())
-    print(f"bf16, one run, {args.steps} steps: {1e3 * total / args.steps:.2f} ms per step under cProfile")
+    print(f"bf16, one run, {args.steps} steps: {plain_ms:.2f} ms per step without the profiler "
+          f"({faults:.1f} minor page faults per step: the per-step tensors reuse freed memory), "
+          f"{1e3 * total / args.steps:.2f} ms under cProfile")
     for label, t in shares.items():
         print(f"  {label:44s} {100 * t / total:5.1f} %")
-    print(json.dumps({"ms_per_step": 1e3 * total / args.steps, "shares": {k: v / total for k, v in shares.items()}}))
+    print(json.dumps({"ms_per_step": 1e3 * total / args.steps, "ms_per_step_unprofiled": plain_ms,
+                      "minor_faults_per_step": faults, "shares": {k: v / total for k, v in shares.items()}}))
 
 
 def main() -> None:
