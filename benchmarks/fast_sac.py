@@ -52,6 +52,20 @@ from pathlib import Path
 import numpy as np
 
 
+def _sb3_sac(env, learning_starts: int, net, seed: int, **kwargs):
+    """SB3 SAC with the paper's settings (Adam 3e-4, gamma 0.99, tau 0.005, batch 256, automatic
+    temperature, ELU nets of widths ``net``), orthogonally initialised as ``algo=sac``."""
+    from stable_baselines3 import SAC
+
+    from r2r_toolkit.training.networks import orthogonal_init, policy_kwargs
+
+    model = SAC("MlpPolicy", env, learning_rate=3e-4, gamma=0.99, tau=0.005, batch_size=256,
+                learning_starts=learning_starts, ent_coef="auto", seed=seed, device="cpu", verbose=0,
+                policy_kwargs=policy_kwargs(list(net), "elu"), **kwargs)
+    orthogonal_init(model.policy)
+    return model
+
+
 def _evaluate(act, line, rng, max_steps: int) -> float:
     obs = line.reset(rng)
     ret, alive = np.zeros(line.n_envs), np.ones(line.n_envs, bool)
@@ -70,21 +84,16 @@ def speed(args) -> None:
     import torch
 
     torch.set_num_threads(args.threads)
-    from stable_baselines3 import SAC
 
     from r2r_toolkit.envs.centralised import CentralisedR2REnv
     from r2r_toolkit.plant import PlantParams
     from r2r_toolkit.task import ReferenceDistribution, TaskSpec
     from r2r_toolkit.training.curriculum import Curriculum, Phase
     from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
-    from r2r_toolkit.training.networks import orthogonal_init, policy_kwargs
 
     ref = ReferenceDistribution()
     env = CentralisedR2REnv(reference=ref)
-    model = SAC("MlpPolicy", env, learning_rate=3e-4, gamma=0.99, tau=0.005, batch_size=256,
-                learning_starts=args.warmup, buffer_size=100_000, ent_coef="auto",
-                policy_kwargs=policy_kwargs([256] * 3, "elu"), seed=0, device="cpu", verbose=0)
-    orthogonal_init(model.policy)
+    model = _sb3_sac(env, args.warmup, [256] * 3, 0, buffer_size=100_000)
     model.learn(args.warmup + 20)
 
     cur = Curriculum("vanilla", (Phase(1.0, ref),))
@@ -155,14 +164,12 @@ def learning(args) -> None:
     import torch
 
     torch.set_num_threads(args.threads)
-    from stable_baselines3 import SAC
 
     from r2r_toolkit.envs.centralised import CentralisedR2REnv
     from r2r_toolkit.plant import PlantParams
     from r2r_toolkit.task import LineTask, ReferenceDistribution, TaskSpec
     from r2r_toolkit.training.curriculum import Curriculum, Phase
     from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
-    from r2r_toolkit.training.networks import orthogonal_init, policy_kwargs
 
     ref, plant, spec = ReferenceDistribution(), PlantParams(), TaskSpec()
     curves: dict[str, dict[int, list[float]]] = {}
@@ -178,10 +185,7 @@ def learning(args) -> None:
     curves["sb3"] = {}
     for seed in args.seeds:
         env = CentralisedR2REnv(reference=ref)
-        model = SAC("MlpPolicy", env, learning_rate=3e-4, gamma=0.99, tau=0.005, batch_size=256,
-                    learning_starts=args.learning_starts, ent_coef="auto", seed=seed, device="cpu", verbose=0,
-                    policy_kwargs=policy_kwargs(args.net, "elu"))
-        orthogonal_init(model.policy)
+        model = _sb3_sac(env, args.learning_starts, args.net, seed)
         line = LineTask(plant, spec, ref, n_envs=args.episodes)
         rng = np.random.default_rng(seed + 100_000)
         curve = []
@@ -248,7 +252,6 @@ def paired(args) -> None:
     import torch
 
     torch.set_num_threads(args.threads)
-    from stable_baselines3 import SAC
 
     from r2r_toolkit.envs.centralised import CentralisedR2REnv
     from r2r_toolkit.plant import PlantParams
@@ -257,16 +260,12 @@ def paired(args) -> None:
     from r2r_toolkit.training.fast_sac.sac import BatchedSAC
     from r2r_toolkit.training.fast_sac.sb3_bridge import SB3Streams, copy_from_sb3
     from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
-    from r2r_toolkit.training.networks import orthogonal_init, policy_kwargs
 
     ref, plant, spec = ReferenceDistribution(), PlantParams(), TaskSpec()
     cur = Curriculum("vanilla", (Phase(1.0, ref),))
     result = {}
     for seed in args.seeds:
-        model = SAC("MlpPolicy", CentralisedR2REnv(reference=ref), learning_rate=3e-4, gamma=0.99, tau=0.005,
-                    batch_size=256, learning_starts=args.learning_starts, ent_coef="auto", seed=seed, device="cpu",
-                    verbose=0, policy_kwargs=policy_kwargs(args.net, "elu"))
-        orthogonal_init(model.policy)
+        model = _sb3_sac(CentralisedR2REnv(reference=ref), args.learning_starts, args.net, seed)
         sched = Schedule(total_timesteps=args.total, learning_starts=args.learning_starts, batch_size=256,
                          eval_freq=0, checkpoint_freq=0)
         tr = FastSACTrainer([RunSpec(seed, cur)], plant, spec, schedule=sched, verbose=0, net_arch=tuple(args.net),
