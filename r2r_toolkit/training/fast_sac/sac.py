@@ -146,7 +146,7 @@ class _KernelAdam(_DirectFusedAdam):
     def __init__(self, opt: torch.optim.Adam, weights: manual.MLPWeights, extra: int) -> None:
         super().__init__(opt)
         weights.keep_bf16_weight_grads()  # read directly: no cast of the bf16 weight gradients
-        self.weights, self.lib = weights, weights.lib
+        self.weights = weights
         self.copies = [*weights.copies, *([None] * extra)]
         self._kernel: Optional[kernels.AdamStep] = None
 
@@ -160,8 +160,8 @@ class _KernelAdam(_DirectFusedAdam):
                 if g.dtype != torch.float32:
                     p.grad.copy_(g)  # opt.step() reads the fp32 .grad
             super().step()
-            params, exp_avgs, exp_avg_sqs, steps = self._state
-            self._kernel = kernels.AdamStep(self.lib, params, exp_avgs, exp_avg_sqs, self.copies)
+            params, exp_avgs, exp_avg_sqs, _ = self._state
+            self._kernel = kernels.AdamStep(self.weights.lib, params, exp_avgs, exp_avg_sqs, self.copies)
             return False
         params, _, _, steps = self._state
         torch._foreach_add_(steps, 1)

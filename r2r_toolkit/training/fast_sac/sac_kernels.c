@@ -285,6 +285,14 @@ void polyak_cast(float *t, const float *src, float tau, uint16_t *dst_bf16, int6
  * step_size = lr / (1 - beta1^t), bc2_sqrt = sqrt(1 - beta2^t), c1 = 1 - beta1 and c2 = 1 - beta2
  * computed by the caller in double and rounded once (as torch: 1.0f - (float)0.999 is 1.3e-5 off).
  * grad[k] is bf16 where grad_bf16[k], else fp32. */
+#define ADAM_ELEMENT(G)                                                                        \
+    do {                                                                                       \
+        float g = (G), mi = fmaf(c1, g - m[i], m[i]), vi = fmaf(c2 * g, g, v[i] * beta2);     \
+        float pi = p[i] - step_size * mi / (sqrtf(vi) / bc2_sqrt + eps);                       \
+        m[i] = mi; v[i] = vi; p[i] = pi;                                                       \
+        if (cp) cp[i] = to_bf(pi);                                                             \
+    } while (0)
+
 __attribute__((optimize("fp-contract=off")))  /* torch's roundings, bit for bit: its fmas, no others */
 void adam_step(int64_t n_tensors, float *const *param, const void *const *grad, const int32_t *grad_bf16,
                float *const *exp_avg, float *const *exp_avg_sq, uint16_t *const *copy, const int64_t *numel,
@@ -293,24 +301,13 @@ void adam_step(int64_t n_tensors, float *const *param, const void *const *grad, 
         float *p = param[k], *m = exp_avg[k], *v = exp_avg_sq[k];
         uint16_t *cp = copy[k];
         int64_t n = numel[k];
-        if (grad_bf16[k]) {
+        if (grad_bf16[k]) {  /* one loop per gradient dtype, so each vectorises */
             const uint16_t *g16 = (const uint16_t *)grad[k];
-            for (int64_t i = 0; i < n; ++i) {
-                float g = bf(g16[i]);
-                float mi = fmaf(c1, g - m[i], m[i]), vi = fmaf(c2 * g, g, v[i] * beta2);
-                float pi = p[i] - step_size * mi / (sqrtf(vi) / bc2_sqrt + eps);
-                m[i] = mi; v[i] = vi; p[i] = pi;
-                if (cp) cp[i] = to_bf(pi);
-            }
+            for (int64_t i = 0; i < n; ++i) ADAM_ELEMENT(bf(g16[i]));
         } else {
             const float *g32 = (const float *)grad[k];
-            for (int64_t i = 0; i < n; ++i) {
-                float g = g32[i];
-                float mi = fmaf(c1, g - m[i], m[i]), vi = fmaf(c2 * g, g, v[i] * beta2);
-                float pi = p[i] - step_size * mi / (sqrtf(vi) / bc2_sqrt + eps);
-                m[i] = mi; v[i] = vi; p[i] = pi;
-                if (cp) cp[i] = to_bf(pi);
-            }
+            for (int64_t i = 0; i < n; ++i) ADAM_ELEMENT(g32[i]);
         }
     }
 }
+#undef ADAM_ELEMENT

@@ -1,7 +1,8 @@
 """Copy weights between a Stable-Baselines3 SAC and one run of a :class:`BatchedSAC`.
 
-Used by the equivalence test and the benchmark: given the same weights, batch and noise, one
-update of each must agree to float tolerance.
+Used by the equivalence tests and the benchmark: given the same weights, batch and noise, one
+update of each must agree to float tolerance; :class:`SB3Streams` also gives a trainer run SB3's
+random streams, so that whole training runs can be compared.
 """
 
 from __future__ import annotations
@@ -41,7 +42,6 @@ def copy_from_sb3(model: Any, fast: BatchedSAC, run: int = 0) -> None:
                 net.biases[i][2 * run + c, 0].copy_(lin.bias)
     fast.log_alpha[run] = model.log_ent_coef.detach().reshape(())
     fast.refresh_weights()
-
 
 
 class SB3Streams:
