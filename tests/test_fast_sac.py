@@ -442,6 +442,8 @@ def test_c_adam_equals_torch_fused_adam():
     assert torch.equal(copies[0], ours[0].to(torch.bfloat16))
     with pytest.raises(ValueError, match="AdamStep: grad 1"):
         step.step([grads[0], torch.zeros(3)], 3e-4, 0.9, 0.999, 1e-8, 31)
+    with pytest.raises(ValueError, match="grads has 1 tensors, the parameters are 2"):
+        step.step([grads[0]], 3e-4, 0.9, 0.999, 1e-8, 31)
 
 
 @pytest.mark.parametrize("activation", ["elu", "relu"])

@@ -418,6 +418,8 @@ class AdamStep:
         """Adam step number ``step`` (1, 2, ...) with gradients ``grads`` (fp32 or bf16, contiguous)."""
         key = tuple((g.data_ptr(), g.dtype, g.numel()) for g in grads)
         if self._grads is None or self._grads[0] != key:
+            if len(grads) != self.n:
+                raise ValueError(f"AdamStep: grads has {len(grads)} tensors, the parameters are {self.n}")
             for k, g in enumerate(grads):
                 _check(g, None, self._numels[k], f"AdamStep: grad {k}")
             flags = (ctypes.c_int32 * self.n)(*[_is_bf16(g, "AdamStep: grad") for g in grads])
