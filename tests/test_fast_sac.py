@@ -476,3 +476,71 @@ def test_bf16_c_adam_equals_torch_adam_over_updates(activation):
     torch.testing.assert_close(runs["fused"].log_alpha.detach(), runs["default"].log_alpha.detach())
     w = runs["fused"]._w["critic"]
     assert torch.equal(w.flat_copy, runs["fused"].critic.flat.to(torch.bfloat16))  # the copies the C Adam wrote
+
+
+def _amx_or_skip():
+    from r2r_toolkit.training.fast_sac import kernels
+
+    if kernels.load() is None or kernels.load_amx() is None:
+        pytest.skip("no AMX here (or no C compiler): the engine uses torch.bmm")
+    return kernels, kernels.load(), kernels.load_amx()
+
+
+def test_amx_layers_equal_torch_bmm_and_c_kernels():
+    """Each AMX call gives the bits of the torch.bmm + C kernel pair it replaces (bf16)."""
+    kernels, lib, amx = _amx_or_skip()
+    bf = torch.bfloat16
+    g = torch.Generator().manual_seed(11)
+
+    def rnd(*shape, scale=1.0):
+        return (torch.randn(*shape, generator=g) * scale).to(bf)
+
+    for G, R, K, N in ((1, 64, 64, 96), (2, 32, 96, 64)):
+        x, w, b = rnd(G, 2 * R, K), rnd(G, K, N, scale=K ** -0.5), torch.randn(G, 1, N, generator=g)
+        x[0, 0, :3] = torch.tensor([float("nan"), 1e4, -1e4])  # specials pass through as in the C kernel
+        wv, wtv = torch.empty(G * K * N, dtype=bf), torch.empty(G * K * N, dtype=bf)
+        kernels.amx_pack(amx, w, wv, wtv)
+        first = x[:, :R]  # the first rows of a longer tape (a strided batch axis)
+        h = kernels.amx_linear_elu(amx, first, wv, b)
+        ref = kernels.bias_elu_(lib, torch.bmm(first, w), b)
+        assert torch.equal(h.isnan(), ref.isnan()) and torch.equal(h.nan_to_num(), ref.nan_to_num())
+        h = h.nan_to_num()
+        gz, h_below = rnd(G, R, N, scale=0.1), rnd(G, 2 * R, K)[:, :R]  # h below: the first rows of a tape
+        h_below[0, 0, :2] = torch.tensor([0.0, -1.0])
+        gb, ref_gb = torch.empty(G, 1, K), torch.empty(G, 1, K)
+        ours = kernels.amx_linear_t_elu_bwd(amx, gz, wtv, h_below, gb)
+        ref = kernels.elu_backward_(lib, torch.bmm(gz, w.transpose(1, 2)), h_below, out=ref_gb)[0]
+        assert torch.equal(ours, ref) and torch.equal(gb, ref_gb)
+        for k_in in (K, 25):  # a hidden layer and a narrow input layer (zero-padded to 32 inside)
+            xi = rnd(G, 2 * R, k_in)[:, :R]
+            out = torch.empty(G, k_in, N, dtype=bf)
+            scratch = torch.empty(kernels.amx_scratch_size(R, k_in, N), dtype=bf)
+            kernels.amx_weight_grad(amx, xi, gz, out, scratch)
+            assert torch.equal(out, torch.bmm(xi.contiguous().transpose(1, 2), gz))
+    with pytest.raises(ValueError, match="multiples of 32"):
+        kernels.amx_linear_elu(amx, rnd(1, 48, 64), torch.empty(64 * 64, dtype=bf), torch.zeros(1, 1, 64))
+    with pytest.raises(ValueError, match="scratch"):
+        kernels.amx_weight_grad(amx, rnd(1, 32, 64), rnd(1, 32, 64), torch.empty(1, 64, 64, dtype=bf),
+                                torch.empty(10, dtype=bf))
+
+
+def test_amx_training_is_bit_identical_to_torch_bmm():
+    """Two lockstep runs in bf16 with the AMX layers and with torch.bmm: the same weights after 60 updates."""
+    _amx_or_skip()
+    states = []
+    for amx in ("on", "off"):
+        tr = _trainer([0, 1], total=140, learning_starts=80, bf16=True, amx=amx, net_arch=(64, 64, 64), batch_size=64)
+        assert bool(tr.sac._w["critic"].amx_layers) == (amx == "on")
+        tr.train()
+        states.append(tr.sac.state_dict())
+    for key in ("actor", "critic", "critic_target"):
+        for a, b in zip(states[0][key], states[1][key], strict=True):
+            assert torch.equal(a, b)
+    assert torch.equal(states[0]["log_alpha"], states[1]["log_alpha"])
+
+
+def test_amx_choice_is_checked():
+    with pytest.raises(ValueError, match="amx='fast'"):
+        BatchedSAC(1, SACHyper(obs_dim=22, act_dim=3, net_arch=(64,), bf16=True, amx="fast"))
+    with pytest.raises(ValueError, match="amx=on needs bf16"):
+        BatchedSAC(1, SACHyper(obs_dim=22, act_dim=3, net_arch=(64,), bf16=False, amx="on"))

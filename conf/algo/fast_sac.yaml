@@ -20,5 +20,6 @@ bf16: false               # bfloat16 autocast of the network arithmetic (weights
 optimizer_impl: fused     # fused | foreach | default (torch.optim.Adam; fused with the C kernels: one C call per network)
 engine: manual            # manual (hand-written MLP backward, bf16 weight copies) | autograd (same numbers)
 elu_kernel: auto          # manual engine, all C kernels (fused ELU, small steps): auto (where a C compiler is found, else eager) | c | eager
+amx: auto                 # manual engine, bf16: hidden layers on Intel AMX (same bits as torch.bmm): auto (where the CPU has it) | on | off
 seeds: null               # list of seeds run in lockstep; null: [seed]
 curricula: null           # list of conf/curriculum names crossed with seeds; null: [curriculum]

@@ -14,6 +14,8 @@
 #include <string.h>
 #include <math.h>
 
+#include "elu_avx512.h"  /* the same ELU on 16 lanes where AVX-512 is there (R2R_HAVE_ELU16) */
+
 static inline float exp_nonpositive(float x) {
     x = x < -87.0f ? -87.0f : x;                   /* exp(-87) ~ 1.6e-38, still normal */
     float k = floorf(x * 1.44269504088896341f + 0.5f);
@@ -59,13 +61,26 @@ void bias_elu_f32(float *z, const float *bias, int64_t groups, int64_t rows, int
         const float *b = bias + g * cols;
         for (int64_t r = 0; r < rows; ++r) {
             float *zr = z + (g * rows + r) * cols;
+#ifdef R2R_HAVE_ELU16
+            for (int64_t c = 0; c < cols; c += 16) bias_elu16_f32(zr + c, b + c, (int)(cols - c < 16 ? cols - c : 16));
+#else
             for (int64_t c = 0; c < cols; ++c) zr[c] = elu1(zr[c] + b[c]);
+#endif
         }
     }
 }
 
 /* the same for bf16 z (fp32 arithmetic, rounded once to bf16), in blocks of at most 1024 */
 void bias_elu_bf16(uint16_t *z, const float *bias, int64_t groups, int64_t rows, int64_t cols) {
+#ifdef R2R_HAVE_ELU16
+    for (int64_t g = 0; g < groups; ++g)
+        for (int64_t r = 0; r < rows; ++r) {
+            uint16_t *zr = z + (g * rows + r) * cols;
+            for (int64_t c = 0; c < cols; c += 16)
+                bias_elu16_bf16(zr + c, bias + g * cols + c, (int)(cols - c < 16 ? cols - c : 16));
+        }
+    return;
+#endif
     float buf[1024];
     for (int64_t g = 0; g < groups; ++g) {
         const float *b = bias + g * cols;
@@ -111,6 +126,26 @@ void elu_backward_f32(float *g, const float *h, int64_t h_group_stride, float *b
 
 void elu_backward_bf16(uint16_t *g, const uint16_t *h, int64_t h_group_stride, float *bias_grad,
                        int64_t groups, int64_t rows, int64_t cols) {
+#ifdef R2R_HAVE_ELU16
+    for (int64_t k = 0; k < groups; ++k) {
+        float *bg = bias_grad ? bias_grad + k * cols : 0;
+        if (bg) for (int64_t c = 0; c < cols; ++c) bg[c] = 0.0f;
+        for (int64_t r = 0; r < rows; ++r) {
+            uint16_t *gr = g + (k * rows + r) * cols;
+            const uint16_t *hr = h + k * h_group_stride + r * cols;
+            for (int64_t c = 0; c < cols; c += 16) {
+                __mmask16 m = (__mmask16)(cols - c >= 16 ? 0xFFFF : (1u << (cols - c)) - 1u);
+                __m512 gv = bf16x16_to_ps(_mm256_maskz_loadu_epi16(m, gr + c));
+                __m512 hv = bf16x16_to_ps(_mm256_maskz_loadu_epi16(m, hr + c));
+                __mmask16 neg = _mm512_cmp_ps_mask(hv, _mm512_setzero_ps(), _CMP_LE_OQ);
+                __m256i ob = ps_to_bf16x16(_mm512_mask_mul_ps(gv, neg, gv, _mm512_add_ps(hv, _mm512_set1_ps(1.0f))));
+                _mm256_mask_storeu_epi16(gr + c, m, ob);
+                if (bg) _mm512_mask_storeu_ps(bg + c, m, _mm512_add_ps(_mm512_maskz_loadu_ps(m, bg + c), bf16x16_to_ps(ob)));
+            }
+        }
+    }
+    return;
+#endif
     float buf[1024];
     for (int64_t k = 0; k < groups; ++k) {
         float *bg = bias_grad ? bias_grad + k * cols : 0;

@@ -33,6 +33,7 @@ from typing import Optional
 import torch
 
 SOURCES = (Path(__file__).with_name("elu_kernel.c"), Path(__file__).with_name("sac_kernels.c"))
+HEADERS = (Path(__file__).with_name("elu_avx512.h"),)  # included by the sources: part of the build's hash
 FLAGS = ("-O3", "-march=native", "-fno-math-errno", "-fno-trapping-math", "-mprefer-vector-width=512",
          "-shared", "-fPIC")
 _P, _I64, _I, _F = ctypes.c_void_p, ctypes.c_int64, ctypes.c_int, ctypes.c_float
@@ -58,9 +59,24 @@ SIGNATURES = {
 }
 CHOICES = ("auto", "c", "eager")
 
+AMX_SOURCES = (Path(__file__).with_name("amx_kernels.c"),)
+AMX_FLAGS = (*FLAGS, "-mamx-tile", "-mamx-bf16")
+AMX_SIGNATURES = {
+    "amx_available": [],
+    "amx_pack": [_P, _I64, _I64, _I64, _P, _P],
+    "amx_linear_elu": [_P, _I64, _P, _P, _I64, _I64, _I64, _I64, _P],
+    "amx_linear_t_elu_bwd": [_P, _P, _P, _I64, _P, _I64, _I64, _I64, _I64, _P],
+    "amx_weight_grad": [_P, _I64, _P, _I64, _I64, _I64, _I64, _P, _P],
+}
+AMX_CHOICES = ("auto", "on", "off")
+AMX_BLOCK = 32  # rows, K and N of an AMX layer must be multiples of this
+
 _lib: Optional[ctypes.CDLL] = None
 _tried = False
 _error = ""
+_amx: Optional[ctypes.CDLL] = None
+_amx_tried = False
+_amx_error = ""
 
 
 class KernelBuildError(RuntimeError):
@@ -71,26 +87,31 @@ def cache_dir() -> Path:
     return Path(os.environ.get("R2R_KERNEL_CACHE", Path.home() / ".cache" / "r2r_toolkit" / "kernels"))
 
 
-def _build() -> ctypes.CDLL:
+def _compile(sources: tuple, flags: tuple, prefix: str) -> Path:
+    """The shared library of ``sources`` built with ``flags`` (cached, written atomically)."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
     if not cc:
         raise KernelBuildError("no C compiler found (set CC, or use algo.elu_kernel=eager)")
-    src = b"".join(f.read_bytes() for f in SOURCES)
-    key = hashlib.sha256(src + " ".join((cc, *FLAGS, platform.machine(), platform.node())).encode()).hexdigest()[:16]
-    out = cache_dir() / f"sac_{key}.so"
+    src = b"".join(f.read_bytes() for f in (*sources, *HEADERS))
+    key = hashlib.sha256(src + " ".join((cc, *flags, platform.machine(), platform.node())).encode()).hexdigest()[:16]
+    out = cache_dir() / f"{prefix}_{key}.so"
     if not out.is_file():
         out.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
         os.close(fd)
         try:
-            res = subprocess.run([cc, *FLAGS, "-o", tmp, *map(str, SOURCES), "-lm"], capture_output=True, text=True)
+            res = subprocess.run([cc, *flags, "-o", tmp, *map(str, sources), "-lm"], capture_output=True, text=True)
             if res.returncode != 0:
                 raise KernelBuildError(f"{cc} failed: {res.stderr.strip().splitlines()[-1:] or res.returncode}")
             os.replace(tmp, out)  # atomic: a concurrent build sees the old state or the whole file
         finally:
             if os.path.exists(tmp):
                 os.unlink(tmp)
-    lib = ctypes.CDLL(str(out))
+    return out
+
+
+def _build() -> ctypes.CDLL:
+    lib = ctypes.CDLL(str(_compile(SOURCES, FLAGS, "sac")))
     for name, argtypes in SIGNATURES.items():
         getattr(lib, name).argtypes = argtypes
         getattr(lib, name).restype = ctypes.c_int if name.startswith("dense_") else None
@@ -116,6 +137,34 @@ def load(required: bool = False) -> Optional[ctypes.CDLL]:
     if _lib is None and required:
         raise KernelBuildError(f"algo.elu_kernel=c: the C kernel is unavailable: {_error}")
     return _lib
+
+
+def load_amx(required: bool = False) -> Optional[ctypes.CDLL]:
+    """The AMX library (``amx_kernels.c``), or ``None`` where the CPU lacks AMX-BF16, the OS does
+    not grant the tile state, or it cannot be built (``algo.amx=auto`` then keeps ``torch.bmm``).
+
+    Parameters
+    ----------
+    required : bool
+        Raise :class:`KernelBuildError` instead of returning ``None`` (``algo.amx=on``).
+    """
+    global _amx, _amx_tried, _amx_error
+    if not _amx_tried:
+        _amx_tried = True
+        try:
+            lib = ctypes.CDLL(str(_compile(AMX_SOURCES, AMX_FLAGS, "amx")))
+            for name, argtypes in AMX_SIGNATURES.items():
+                getattr(lib, name).argtypes = argtypes
+                getattr(lib, name).restype = ctypes.c_int if name == "amx_available" else None
+            if lib.amx_available() == 1:
+                _amx = lib
+            else:
+                _amx_error = "this CPU or OS offers no AMX-BF16 tiles"
+        except (KernelBuildError, OSError) as err:
+            _amx_error = str(err)
+    if _amx is None and required:
+        raise KernelBuildError(f"algo.amx=on: the AMX kernels are unavailable: {_amx_error}")
+    return _amx
 
 
 def bias_elu_(lib: ctypes.CDLL, z: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
@@ -429,3 +478,94 @@ class AdamStep:
         bc2_sqrt = (1.0 - beta2 ** step) ** 0.5
         self.lib.adam_step(self.n, self._p, g_ptrs, flags, self._m, self._v, self._c, self._numel,
                            1.0 - beta1, beta2, 1.0 - beta2, step_size, bc2_sqrt, eps)
+
+
+# ---------------------------------------------------------------------------------------------
+# AMX layers (amx_kernels.c): bit for bit torch.bmm + bias_elu_ / elu_backward_ in bf16.
+
+def _amx_shape_ok(*dims: int) -> bool:
+    return all(d % AMX_BLOCK == 0 and d > 0 for d in dims)
+
+
+def amx_pack(lib: ctypes.CDLL, w: torch.Tensor, wv: Optional[torch.Tensor], wtv: Optional[torch.Tensor]) -> None:
+    """Pack the bf16 weights ``w`` (G, K, N) for :func:`amx_linear_elu` (``wv``) and
+    :func:`amx_linear_t_elu_bwd` (``wtv``), each a bf16 buffer of w's size or ``None``."""
+    G, K, N = w.shape
+    _check(w, torch.bfloat16, G * K * N, "amx_pack: w")
+    for t in (wv, wtv):
+        if t is not None:
+            _check(t, torch.bfloat16, G * K * N, "amx_pack: packed")
+    if not _amx_shape_ok(K, N):
+        raise ValueError(f"amx_pack: K={K}, N={N} must be multiples of {AMX_BLOCK}")
+    lib.amx_pack(w.data_ptr(), G, K, N, _ptr(wv), _ptr(wtv))
+
+
+def amx_linear_elu(lib: ctypes.CDLL, x: torch.Tensor, wv: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+    """``elu(x W + b)`` in bf16 (rounded as ``bias_elu_(torch.bmm(x, W), b)``): x (G, R, K) bf16
+    with contiguous rows, ``wv`` W packed by :func:`amx_pack`, bias (G, 1, N) fp32 -> (G, R, N) bf16."""
+    G, R, K = x.shape
+    N = bias.shape[-1]
+    x_gs = _group_stride(x, "amx_linear_elu: x", K, fp32=False)
+    if x.dtype != torch.bfloat16 or not _amx_shape_ok(R, K, N):
+        raise ValueError(f"amx_linear_elu: x must be bf16 with R={R}, K={K}, N={N} multiples of {AMX_BLOCK}")
+    _check(wv, torch.bfloat16, G * K * N, "amx_linear_elu: wv")
+    _check(bias, torch.float32, G * N, "amx_linear_elu: bias")
+    out = torch.empty(G, R, N, dtype=torch.bfloat16)
+    lib.amx_linear_elu(x.data_ptr(), x_gs, wv.data_ptr(), bias.data_ptr(), G, R, K, N, out.data_ptr())
+    return out
+
+
+def amx_linear_t_elu_bwd(lib: ctypes.CDLL, g: torch.Tensor, wtv: torch.Tensor, h: torch.Tensor,
+                         bias_grad: Optional[torch.Tensor] = None) -> torch.Tensor:
+    """``dL/dz`` of the layer below from ``g = dL/dz`` of this one: ``(g W^T) * elu'(h)`` in bf16
+    (rounded as ``elu_backward_(torch.bmm(g, W^T), h)``), and its row sums into ``bias_grad``.
+
+    Parameters
+    ----------
+    g : torch.Tensor
+        (G, R, N) contiguous bf16.
+    wtv : torch.Tensor
+        W (G, K, N) packed by :func:`amx_pack` for ``W^T``.
+    h : torch.Tensor
+        (G, R, K) bf16 ELU output of the layer below, rows contiguous.
+    bias_grad : torch.Tensor, optional
+        Contiguous fp32 (G, 1, K) the bias gradient of the layer below is written into.
+    """
+    G, R, N = g.shape
+    K = h.shape[-1]
+    _check(g, torch.bfloat16, G * R * N, "amx_linear_t_elu_bwd: g")
+    h_gs = _group_stride(h, "amx_linear_t_elu_bwd: h", K, fp32=False)
+    if h.dtype != torch.bfloat16 or h.shape[:2] != (G, R) or not _amx_shape_ok(R, K, N):
+        raise ValueError(f"amx_linear_t_elu_bwd: h must be bf16 (G, R, K) with R={R}, K={K}, N={N} "
+                         f"multiples of {AMX_BLOCK}")
+    _check(wtv, torch.bfloat16, G * K * N, "amx_linear_t_elu_bwd: wtv")
+    if bias_grad is not None:
+        _check(bias_grad, torch.float32, G * K, "amx_linear_t_elu_bwd: bias_grad")
+    out = torch.empty(G, R, K, dtype=torch.bfloat16)
+    lib.amx_linear_t_elu_bwd(g.data_ptr(), wtv.data_ptr(), h.data_ptr(), h_gs, _ptr(bias_grad), G, R, N, K,
+                             out.data_ptr())
+    return out
+
+
+def amx_scratch_size(rows: int, k: int, n: int) -> int:
+    """bf16 values of scratch :func:`amx_weight_grad` needs for ``rows`` x ``k`` inputs, width ``n``."""
+    kp = -(-k // AMX_BLOCK) * AMX_BLOCK
+    return 2 * kp * rows + rows * n
+
+
+def amx_weight_grad(lib: ctypes.CDLL, x: torch.Tensor, g: torch.Tensor, out: torch.Tensor,
+                    scratch: torch.Tensor) -> torch.Tensor:
+    """``out <- x^T g`` in bf16 (rounded as ``torch.bmm(x.transpose(1, 2), g)``): x (G, R, K) bf16
+    with contiguous rows (any K), g (G, R, N) contiguous bf16, out (G, K, N) contiguous bf16;
+    ``scratch`` a bf16 buffer of at least :func:`amx_scratch_size` values. Returns ``out``."""
+    G, R, K = x.shape
+    N = g.shape[-1]
+    x_gs = _group_stride(x, "amx_weight_grad: x", K, fp32=False)
+    if x.dtype != torch.bfloat16 or not _amx_shape_ok(R, N):
+        raise ValueError(f"amx_weight_grad: x must be bf16 with R={R}, N={N} multiples of {AMX_BLOCK}")
+    _check(g, torch.bfloat16, G * R * N, "amx_weight_grad: g")
+    _check(out, torch.bfloat16, G * K * N, "amx_weight_grad: out")
+    if scratch.dtype != torch.bfloat16 or not scratch.is_contiguous() or scratch.numel() < amx_scratch_size(R, K, N):
+        raise ValueError(f"amx_weight_grad: scratch needs {amx_scratch_size(R, K, N)} contiguous bf16 values")
+    lib.amx_weight_grad(x.data_ptr(), x_gs, g.data_ptr(), G, R, K, N, scratch.data_ptr(), out.data_ptr())
+    return out

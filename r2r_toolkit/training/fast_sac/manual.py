@@ -67,6 +67,15 @@ class MLPWeights:
         Whether the C kernels of :mod:`.kernels` are used (``c``; ``auto``: where they build,
         else the eager ops; ``eager``: never): the fused bias + ELU of the hidden layers (ELU
         nets), the width-1 output layer (critics) and the casts.
+    amx : {"auto", "on", "off"}
+        bf16 ELU nets with the C kernels: the hidden layers whose widths are multiples of
+        :data:`.kernels.AMX_BLOCK` run on Intel AMX (``amx_kernels.c``: the matmul with its bias +
+        ELU, and the input gradient with the ELU backward below it, each one call; the same bits
+        as ``torch.bmm`` and the C kernels). ``auto``: where the CPU offers AMX; ``on``: an error
+        where it does not; ``off``: ``torch.bmm``.
+    input_grads : bool
+        Whether :func:`backward` will ask for gradients through the layers (False for target
+        networks: their ``W^T`` is not packed).
 
     Attributes
     ----------
@@ -78,7 +87,7 @@ class MLPWeights:
     """
 
     def __init__(self, net: BatchedMLP, compute_dtype: torch.dtype = torch.float32,
-                 elu_kernel: str = "auto") -> None:
+                 elu_kernel: str = "auto", amx: str = "auto", input_grads: bool = True) -> None:
         self.net, self.dtype = net, compute_dtype
         self.activation = net.activation
         if elu_kernel not in kernels.CHOICES:
@@ -111,6 +120,24 @@ class MLPWeights:
         self._grad16_flat: Optional[torch.Tensor] = None
         self.gw16: list = []
         self.bf16_weight_grads = False
+        if amx not in kernels.AMX_CHOICES:
+            raise ValueError(f"amx={amx!r}: allowed {', '.join(kernels.AMX_CHOICES)}")
+        self.amx_lib = None
+        if amx != "off" and self._lib is not None and compute_dtype == torch.bfloat16:
+            self.amx_lib = kernels.load_amx(required=amx == "on")
+        elif amx == "on":
+            raise ValueError("amx=on needs bf16, the C kernels (elu_kernel auto or c) and an ELU net")
+        # the hidden layers i (input sizes[i], output sizes[i + 1], ELU after) that run on AMX, with W
+        # packed for x W (wv) and, where gradients flow through them, for g W^T (wtv)
+        self.amx_layers = [i for i in range(len(net.sizes) - 2)
+                           if self.amx_lib is not None and kernels._amx_shape_ok(net.sizes[i], net.sizes[i + 1])]
+        self.wv: dict = {}
+        self.wtv: dict = {}
+        self._amx_scratch = torch.empty(0, dtype=torch.bfloat16)
+        for i in self.amx_layers:
+            self.wv[i] = torch.empty(self.w[i].shape, dtype=torch.bfloat16)
+            if input_grads and i > 0:
+                self.wtv[i] = torch.empty(self.w[i].shape, dtype=torch.bfloat16)
         self.refresh()
 
     def keep_bf16_weight_grads(self) -> None:
@@ -145,7 +172,9 @@ class MLPWeights:
         return self._flat_copy
 
     def hidden_layer(self, i: int, x: torch.Tensor) -> torch.Tensor:
-        """``act(b_i + x W_i)`` for hidden layer ``i``: ``bmm`` + fused kernel, or ``baddbmm`` + eager."""
+        """``act(b_i + x W_i)`` for hidden layer ``i``: one AMX call, ``bmm`` + fused kernel, or ``baddbmm`` + eager."""
+        if i in self.wv and x.shape[1] % kernels.AMX_BLOCK == 0:
+            return kernels.amx_linear_elu(self.amx_lib, x, self.wv[i], self.b32[i])
         if self._lib is not None:
             return kernels.bias_elu_(self._lib, torch.bmm(x, self.w[i]), self.b32[i])
         return self._forward_act(torch.baddbmm(self.b[i], x, self.w[i]))
@@ -159,6 +188,28 @@ class MLPWeights:
             self._flat_copy.copy_(self._flat32)
         else:
             kernels.copy_cast_(self.lib, self._flat_copy, self._flat32)
+        self.pack()
+
+    def pack(self) -> None:
+        """Re-pack the AMX layers' weights from the bf16 copies (after every change of those copies)."""
+        for i in self.amx_layers:
+            kernels.amx_pack(self.amx_lib, self.w[i], self.wv[i], self.wtv.get(i))
+
+    def amx_weight_grad(self, i: int, x: torch.Tensor, g: torch.Tensor) -> bool:
+        """``gw16[i] <- x^T g`` on AMX where layer ``i``'s output width and the rows allow (then True)."""
+        rows, n = g.shape[1], g.shape[2]
+        if (self.amx_lib is None or not self.bf16_weight_grads or i >= len(self.w) - 1
+                or not kernels._amx_shape_ok(rows, n)):
+            return False
+        need = kernels.amx_scratch_size(rows, x.shape[2], n)
+        if self._amx_scratch.numel() < need:
+            self._amx_scratch = torch.empty(need, dtype=torch.bfloat16)
+        kernels.amx_weight_grad(self.amx_lib, x, g, self.gw16[i], self._amx_scratch)
+        return True
+
+    def amx_input_grad(self, i: int, rows: int) -> bool:
+        """Whether :func:`backward` takes layer ``i``'s input gradient (with the ELU backward below it) on AMX."""
+        return i in self.wtv and rows % kernels.AMX_BLOCK == 0
 
     def grad_into(self, out: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         """``out.copy_(t)`` for a bf16 ``t`` (the C cast where the kernels are built); returns ``out``."""
@@ -240,7 +291,10 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
             else:
                 g = _act_backward(weights.activation, g, h)
         x = _rows(tape.inputs[i], rows)
-        if weight_grads:
+        if weight_grads and weights.amx_weight_grad(i, x, g):
+            if not done:
+                torch.sum(g, 1, keepdim=True, dtype=torch.float32, out=weights.gb32[i])
+        elif weight_grads:
             if weights.dtype == torch.bfloat16:  # bf16 bmm copies a transposed strided operand more slowly
                 x = x.contiguous()
             if weights.dtype == torch.float32:
@@ -252,7 +306,11 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
             if not done:
                 torch.sum(g, 1, keepdim=True, dtype=torch.float32, out=weights.gb32[i])
         done = False
-        if i > 0 or input_grad:
+        if i > 0 and weights.amx_input_grad(i, g.shape[1]):  # with layer i - 1's ELU backward and bias gradient
+            g = kernels.amx_linear_t_elu_bwd(weights.amx_lib, g, weights.wtv[i], _rows(tape.hidden[i - 1], rows),
+                                             weights.gb32[i - 1] if weight_grads else None)
+            done = True
+        elif i > 0 or input_grad:
             g_in = torch.bmm(g, weights.w[i].transpose(1, 2))
             if i == 0:
                 gx = g_in

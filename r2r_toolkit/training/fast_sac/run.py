@@ -11,7 +11,7 @@ from r2r_toolkit.training.fast_sac.sac import ENGINES, SACHyper
 from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
 
 HYPER_KEYS = ("learning_rate", "gamma", "tau", "target_entropy", "activation", "hidden_gain", "actor_out_gain",
-              "critic_out_gain", "bf16", "optimizer_impl", "engine", "elu_kernel")
+              "critic_out_gain", "bf16", "optimizer_impl", "engine", "elu_kernel", "amx")
 
 
 def validate_fast_sac(cfg: Any) -> None:
@@ -28,6 +28,8 @@ def validate_fast_sac(cfg: Any) -> None:
         ("algo.engine", a.engine, a.engine in ENGINES, " or ".join(ENGINES)),
         ("algo.elu_kernel", a.get("elu_kernel", "auto"), a.get("elu_kernel", "auto") in kernels.CHOICES,
          " or ".join(kernels.CHOICES)),
+        ("algo.amx", a.get("amx", "auto"), a.get("amx", "auto") in kernels.AMX_CHOICES,
+         " or ".join(kernels.AMX_CHOICES)),
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(int(h) >= 1 for h in a.net_arch),
          "one or more positive widths"),
     ]

@@ -73,6 +73,10 @@ class SACHyper:
         Manual engine: the C kernels of :mod:`.kernels` (fused ELU, the small update steps;
         ``auto`` falls back to the eager ops where no C compiler is found) or the eager ops.
         Equal to float tolerance (tested).
+    amx : {"auto", "on", "off"}
+        Manual engine in bf16 with the C kernels: the 256-wide hidden layers on Intel AMX
+        (:mod:`.kernels`, ``amx_kernels.c``) where the CPU has it (``auto``), required (``on``)
+        or never (``off``: ``torch.bmm``). The same bits either way (tested).
     """
 
     obs_dim: int
@@ -91,6 +95,7 @@ class SACHyper:
     optimizer_impl: str = "fused"
     engine: str = "manual"
     elu_kernel: str = "auto"
+    amx: str = "auto"
     adam_eps: float = field(default=1e-8)
 
     @property
@@ -219,7 +224,9 @@ class BatchedSAC:
         if hp.engine not in ENGINES:
             raise ValueError(f"engine={hp.engine!r}: allowed {', '.join(ENGINES)}")
         dtype = torch.bfloat16 if hp.bf16 else torch.float32
-        self._w = {name: manual.MLPWeights(getattr(self, name), dtype, hp.elu_kernel)
+        self._w = {name: manual.MLPWeights(getattr(self, name), dtype, hp.elu_kernel,
+                                           hp.amx if hp.engine == "manual" else "off",
+                                           input_grads=name != "critic_target")
                    for name in ("actor", "critic", "critic_target")}
         # acting (one row per run) in fp32 on the masters: a bf16 matmul of one row is several times slower than an
         # fp32 one on CPU, and the behaviour policy is then the actor itself
@@ -364,7 +371,9 @@ class BatchedSAC:
             g_q = (diff / B).view(2 * E, B, 1)
         grads, _ = manual.backward(w_critic, critic_tape, g_q)
         self._set_grads(self._critic_params, grads)
-        if not self._critic_step.step():  # the C Adam writes the bf16 copies itself
+        if self._critic_step.step():  # the C Adam writes the bf16 copies itself
+            w_critic.pack()
+        else:
             w_critic.refresh()
 
         # Actor loss mean_b(alpha log_prob - min_c Q_c(s, a_pi)) through the updated critics.
@@ -389,11 +398,14 @@ class BatchedSAC:
         if self.log_alpha.grad is None:
             self.log_alpha.grad = torch.zeros_like(self.log_alpha)
         self.log_alpha.grad.copy_(g_log_alpha)  # one buffer: the C Adam's pointers to it stay valid
-        if not self._actor_step.step():
+        if self._actor_step.step():
+            w_actor.pack()
+        else:
             w_actor.refresh()
 
         if lib:
             kernels.polyak_(lib, self.critic_target.flat, self.critic.flat, hp.tau, w_target.flat_copy)
+            w_target.pack()
         else:
             torch._foreach_mul_(self._target_params, 1.0 - hp.tau)
             torch._foreach_add_(self._target_params, self._critic_params, alpha=hp.tau)

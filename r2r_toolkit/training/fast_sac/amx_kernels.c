@@ -1,0 +1,273 @@
+/* bf16 matmuls of the fast SAC's hidden layers on Intel AMX, with the layer's elementwise step fused in.
+ *
+ * torch's bf16 bmm reaches oneDNN's AMX kernel through ~20 us of per-call set-up on this kind of
+ * machine (descriptors, attributes, allocations), about a third of a 256 x 256 x 256 product; these
+ * kernels call the tile instructions directly and apply the step that follows the matmul while its
+ * 32 x 32 block of fp32 accumulators is in L1:
+ *
+ *   amx_linear_elu        h = bf16(elu(bf16(x W) + b))            (a hidden layer's forward)
+ *   amx_linear_t_elu_bwd  dz = bf16(bf16(g W^T) * elu'(h)),        (the input gradient of a layer
+ *                         db += dz summed over rows in row order    and the ELU backward below it)
+ *
+ * Each result is rounded to bf16 where torch's bmm rounds it, and the accumulation over K runs in
+ * 32-wide steps from k = 0 as oneDNN's does, so the outputs are bit for bit those of torch.bmm followed by
+ * elu_kernel.c's bias_elu_bf16 / elu_backward_bf16 (tests/test_fast_sac.py checks it).
+ *
+ * The weights are read pre-packed in AMX's pair-interleaved ("VNNI") layout: amx_pack writes W's
+ * (for x W) and W^T's (for g W^T) from the bf16 copy after every optimiser step. Shapes: rows a
+ * multiple of 32, K and N multiples of 32 (kernels.py checks; other layers keep torch.bmm).
+ * Compiled separately (-mamx-tile -mamx-bf16) and used only where amx_available() says so.
+ */
+#include <cpuid.h>
+#include <immintrin.h>
+#include <stdint.h>
+#include <string.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include "elu_avx512.h"
+#ifndef R2R_HAVE_ELU16
+#error "amx_kernels.c needs AVX-512 (every AMX CPU has it): built with -march=native on such a CPU"
+#endif
+
+#define ARCH_REQ_XCOMP_PERM 0x1023
+#define XFEATURE_XTILEDATA 18
+
+/* 1 where the CPU has AMX-TILE and AMX-BF16 and the kernel lets this process use the tile data */
+int amx_available(void) {
+    unsigned a, b, c, d;
+    if (!__get_cpuid_count(7, 0, &a, &b, &c, &d)) return 0;
+    if (!((d >> 22) & 1u) || !((d >> 24) & 1u)) return 0;  /* AMX-BF16, AMX-TILE */
+    return syscall(SYS_arch_prctl, ARCH_REQ_XCOMP_PERM, XFEATURE_XTILEDATA) == 0;
+}
+
+typedef struct {
+    uint8_t palette_id, start_row, reserved[14];
+    uint16_t colsb[16];
+    uint8_t rows[16];
+} tilecfg_t;
+
+/* tiles 0-3: a 2 x 2 block of 16 x 16 fp32 accumulators; 4-5: two 16 x 32 bf16 A tiles; 6-7: two
+ * 16-pair x 16 bf16 B tiles */
+static void tile_config(void) {
+    tilecfg_t c;
+    memset(&c, 0, sizeof c);
+    c.palette_id = 1;
+    for (int t = 0; t < 8; ++t) { c.colsb[t] = 64; c.rows[t] = 16; }
+    _tile_loadconfig(&c);
+}
+
+static inline float bf(uint16_t h) {
+    uint32_t u = (uint32_t)h << 16;
+    float f;
+    memcpy(&f, &u, sizeof f);
+    return f;
+}
+
+static inline uint16_t to_bf(float f) {  /* round to nearest even, NaN kept quiet (as torch) */
+    uint32_t u;
+    memcpy(&u, &f, sizeof u);
+    uint32_t rounded = (u + 0x7FFFu + ((u >> 16) & 1u)) >> 16;
+    uint32_t nan = ((u >> 16) | 0x40u);
+    return (uint16_t)(((u & 0x7FFFFFFFu) > 0x7F800000u) ? nan : rounded);
+}
+
+/* acc (32 x 32 fp32, row stride 32) <- A[m0:m0+32, :K] (row stride lda) times the VNNI-packed B's
+ * columns n0:n0+32 (B: K/2 pair rows of N columns) */
+static inline void block_product(const uint16_t *A, int64_t lda, const uint16_t *Bv, int64_t N, int64_t K,
+                                 int64_t n0, float *acc) {
+    _tile_zero(0);
+    _tile_zero(1);
+    _tile_zero(2);
+    _tile_zero(3);
+    for (int64_t k = 0; k < K; k += 32) {
+        _tile_loadd(4, A + k, lda * 2);
+        _tile_loadd(5, A + 16 * lda + k, lda * 2);
+        _tile_loadd(6, Bv + (k / 2) * N * 2 + n0 * 2, N * 4);
+        _tile_loadd(7, Bv + (k / 2) * N * 2 + (n0 + 16) * 2, N * 4);
+        _tile_dpbf16ps(0, 4, 6);
+        _tile_dpbf16ps(1, 4, 7);
+        _tile_dpbf16ps(2, 5, 6);
+        _tile_dpbf16ps(3, 5, 7);
+    }
+    _tile_stored(0, acc, 128);
+    _tile_stored(1, acc + 16, 128);
+    _tile_stored(2, acc + 16 * 32, 128);
+    _tile_stored(3, acc + 16 * 32 + 16, 128);
+}
+
+/* out (G, R, N) <- bf16(elu(bf16(x W) + bias)): x (G, R, K) bf16 with contiguous rows, groups x_gs
+ * apart; wv (G, K/2, N, 2) W packed by amx_pack; bias (G, N) fp32; R, K, N multiples of 32. */
+void amx_linear_elu(const uint16_t *x, int64_t x_gs, const uint16_t *wv, const float *bias, int64_t G,
+                    int64_t R, int64_t K, int64_t N, uint16_t *out) {
+    float acc[32 * 32] __attribute__((aligned(64)));
+    tile_config();
+    for (int64_t g = 0; g < G; ++g) {
+        const uint16_t *xg = x + g * x_gs, *wg = wv + g * K * N;
+        const float *bg = bias + g * N;
+        for (int64_t m = 0; m < R; m += 32) {
+            for (int64_t n = 0; n < N; n += 32) {
+                block_product(xg + m * K, K, wg, N, K, n, acc);
+                for (int r = 0; r < 32; ++r) {
+                    const float *a = acc + r * 32, *b = bg + n;
+                    uint16_t *o = out + (g * R + m + r) * N + n;
+                    for (int c = 0; c < 32; c += 16) {  /* x W rounded to bf16 as torch.bmm's output, then bias + ELU */
+                        __m512 v = bf16x16_to_ps(ps_to_bf16x16(_mm512_load_ps(a + c)));
+                        v = _mm512_add_ps(v, _mm512_loadu_ps(b + c));
+                        _mm256_storeu_si256((__m256i *)(o + c), ps_to_bf16x16(elu16_ps(v)));
+                    }
+                }
+            }
+        }
+    }
+    _tile_release();
+}
+
+/* out (G, R, K) <- bf16(bf16(g W^T) * (h > 0 ? 1 : h + 1)), and where bias_grad (G, K) is not NULL
+ * bias_grad = sum over rows (in row order, fp32) of the bf16 out. g (G, R, N) bf16 contiguous;
+ * wtv (G, N/2, K, 2) W^T packed by amx_pack; h (G, R, K) bf16, rows contiguous, groups h_gs apart. */
+void amx_linear_t_elu_bwd(const uint16_t *g, const uint16_t *wtv, const uint16_t *h, int64_t h_gs,
+                          float *bias_grad, int64_t G, int64_t R, int64_t N, int64_t K, uint16_t *out) {
+    float acc[32 * 32] __attribute__((aligned(64)));
+    tile_config();
+    for (int64_t q = 0; q < G; ++q) {
+        const uint16_t *gq = g + q * R * N, *wq = wtv + q * N * K, *hq = h + q * h_gs;
+        float *bq = bias_grad ? bias_grad + q * K : 0;
+        if (bq) memset(bq, 0, (size_t)K * sizeof(float));
+        for (int64_t m = 0; m < R; m += 32) {
+            for (int64_t n = 0; n < K; n += 32) {
+                block_product(gq + m * N, N, wq, K, N, n, acc);
+                for (int r = 0; r < 32; ++r) {
+                    const float *a = acc + r * 32;
+                    const uint16_t *hr = hq + (m + r) * K + n;
+                    uint16_t *o = out + (q * R + m + r) * K + n;
+                    for (int c = 0; c < 32; c += 16) {  /* g W^T rounded to bf16 as torch.bmm's, times elu'(h) */
+                        __m512 v = bf16x16_to_ps(ps_to_bf16x16(_mm512_load_ps(a + c)));
+                        __m512 hv = bf16x16_to_ps(_mm256_loadu_si256((const __m256i *)(hr + c)));
+                        __mmask16 neg = _mm512_cmp_ps_mask(hv, _mm512_setzero_ps(), _CMP_LE_OQ);
+                        v = _mm512_mask_mul_ps(v, neg, v, _mm512_add_ps(hv, _mm512_set1_ps(1.0f)));
+                        __m256i ob = ps_to_bf16x16(v);
+                        _mm256_storeu_si256((__m256i *)(o + c), ob);
+                        if (bq) _mm512_storeu_ps(bq + n + c, _mm512_add_ps(_mm512_loadu_ps(bq + n + c), bf16x16_to_ps(ob)));
+                    }
+                }
+            }
+        }
+    }
+    _tile_release();
+}
+
+/* 16 x 16 transpose of 32-bit values: dst[i * ld_dst + j] = src[j * ld_src + i] */
+static inline void transpose16x16_u32(const uint32_t *src, int64_t ld_src, uint32_t *dst, int64_t ld_dst) {
+    __m512i r[16], t[16];
+    for (int i = 0; i < 16; ++i) r[i] = _mm512_loadu_si512((const void *)(src + i * ld_src));
+    for (int i = 0; i < 16; i += 2) {
+        t[i] = _mm512_unpacklo_epi32(r[i], r[i + 1]);
+        t[i + 1] = _mm512_unpackhi_epi32(r[i], r[i + 1]);
+    }
+    for (int i = 0; i < 16; i += 4) {
+        r[i] = _mm512_unpacklo_epi64(t[i], t[i + 2]);
+        r[i + 1] = _mm512_unpackhi_epi64(t[i], t[i + 2]);
+        r[i + 2] = _mm512_unpacklo_epi64(t[i + 1], t[i + 3]);
+        r[i + 3] = _mm512_unpackhi_epi64(t[i + 1], t[i + 3]);
+    }
+    /* r[4b + q] now holds, in each 128-bit lane L, rows 4b..4b+3 of column 4L + q */
+    for (int i = 0; i < 16; i += 8)
+        for (int q = 0; q < 4; ++q) {
+            t[i + q] = _mm512_shuffle_i32x4(r[i + q], r[i + 4 + q], 0x88);      /* lanes 0, 2 | 0, 2 */
+            t[i + 4 + q] = _mm512_shuffle_i32x4(r[i + q], r[i + 4 + q], 0xDD);  /* lanes 1, 3 | 1, 3 */
+        }
+    for (int q = 0; q < 4; ++q) {
+        __m512i a0 = _mm512_shuffle_i32x4(t[q], t[8 + q], 0x88), a1 = _mm512_shuffle_i32x4(t[q], t[8 + q], 0xDD);
+        __m512i b0 = _mm512_shuffle_i32x4(t[4 + q], t[12 + q], 0x88), b1 = _mm512_shuffle_i32x4(t[4 + q], t[12 + q], 0xDD);
+        _mm512_storeu_si512((void *)(dst + (q + 0) * ld_dst), a0);
+        _mm512_storeu_si512((void *)(dst + (q + 8) * ld_dst), a1);
+        _mm512_storeu_si512((void *)(dst + (q + 4) * ld_dst), b0);
+        _mm512_storeu_si512((void *)(dst + (q + 12) * ld_dst), b1);
+    }
+}
+
+/* From w (G, K, N) bf16 (contiguous): wv (G, K/2, N, 2), wv[g][p][n][t] = w[g][2p + t][n] (W for x W),
+ * and wtv (G, N/2, K, 2), wtv[g][p][j][t] = w[g][j][2p + t] (W^T for g W^T); either may be NULL.
+ * K and N multiples of 32. */
+void amx_pack(const uint16_t *w, int64_t G, int64_t K, int64_t N, uint16_t *wv, uint16_t *wtv) {
+    const __m512i lo = _mm512_set_epi16(47, 15, 46, 14, 45, 13, 44, 12, 43, 11, 42, 10, 41, 9, 40, 8,
+                                        39, 7, 38, 6, 37, 5, 36, 4, 35, 3, 34, 2, 33, 1, 32, 0);
+    const __m512i hi = _mm512_set_epi16(63, 31, 62, 30, 61, 29, 60, 28, 59, 27, 58, 26, 57, 25, 56, 24,
+                                        55, 23, 54, 22, 53, 21, 52, 20, 51, 19, 50, 18, 49, 17, 48, 16);
+    for (int64_t g = 0; g < G; ++g) {
+        const uint16_t *wg = w + g * K * N;
+        if (wv) {
+            uint16_t *o = wv + g * K * N;
+            for (int64_t p = 0; p < K / 2; ++p) {
+                const uint16_t *r0 = wg + 2 * p * N, *r1 = r0 + N;
+                uint16_t *op = o + p * N * 2;
+                for (int64_t n = 0; n < N; n += 32) {
+                    __m512i a = _mm512_loadu_si512((const void *)(r0 + n)), b = _mm512_loadu_si512((const void *)(r1 + n));
+                    _mm512_storeu_si512((void *)(op + 2 * n), _mm512_permutex2var_epi16(a, lo, b));
+                    _mm512_storeu_si512((void *)(op + 2 * n + 32), _mm512_permutex2var_epi16(a, hi, b));
+                }
+            }
+        }
+        if (wtv) {  /* a transpose of 32-bit pairs: (K, N/2) -> (N/2, K) */
+            const uint32_t *src = (const uint32_t *)wg;
+            uint32_t *dst = (uint32_t *)(wtv + g * K * N);
+            int64_t P = N / 2;
+            for (int64_t j0 = 0; j0 < K; j0 += 16)
+                for (int64_t p0 = 0; p0 < P; p0 += 16) transpose16x16_u32(src + j0 * P + p0, P, dst + p0 * K + j0, K);
+        }
+    }
+}
+
+/* rows r, r + 1 of x (R, K) interleaved: out (R/2, K, 2); K a multiple of 32, R even */
+static void interleave_rows(const uint16_t *x, int64_t R, int64_t K, uint16_t *out) {
+    const __m512i lo = _mm512_set_epi16(47, 15, 46, 14, 45, 13, 44, 12, 43, 11, 42, 10, 41, 9, 40, 8,
+                                        39, 7, 38, 6, 37, 5, 36, 4, 35, 3, 34, 2, 33, 1, 32, 0);
+    const __m512i hi = _mm512_set_epi16(63, 31, 62, 30, 61, 29, 60, 28, 59, 27, 58, 26, 57, 25, 56, 24,
+                                        55, 23, 54, 22, 53, 21, 52, 20, 51, 19, 50, 18, 49, 17, 48, 16);
+    for (int64_t p = 0; p < R / 2; ++p) {
+        const uint16_t *r0 = x + 2 * p * K, *r1 = r0 + K;
+        uint16_t *op = out + p * K * 2;
+        for (int64_t n = 0; n < K; n += 32) {
+            __m512i a = _mm512_loadu_si512((const void *)(r0 + n)), b = _mm512_loadu_si512((const void *)(r1 + n));
+            _mm512_storeu_si512((void *)(op + 2 * n), _mm512_permutex2var_epi16(a, lo, b));
+            _mm512_storeu_si512((void *)(op + 2 * n + 32), _mm512_permutex2var_epi16(a, hi, b));
+        }
+    }
+}
+
+/* The weight gradient out (G, K, N) bf16 <- bf16(x^T g) (rounded as torch.bmm's bf16 output):
+ * x (G, R, K) bf16 with contiguous rows, groups x_gs apart (any K); g (G, R, N) bf16 contiguous;
+ * R and N multiples of 32. scratch: bf16, at least Kp R + R N + R Kp values (Kp: K rounded up to 32)
+ * for x^T, g packed by row pairs, and a staging copy. */
+void amx_weight_grad(const uint16_t *x, int64_t x_gs, const uint16_t *g, int64_t G, int64_t R, int64_t K,
+                     int64_t N, uint16_t *scratch, uint16_t *out) {
+    float acc[32 * 32] __attribute__((aligned(64)));
+    int64_t Kp = (K + 31) / 32 * 32;
+    uint16_t *xt = scratch, *gv = scratch + Kp * R, *tmp = gv + R * N;
+    for (int64_t q = 0; q < G; ++q) {
+        const uint16_t *xq = x + q * x_gs;
+        if (K % 32 == 0) {  /* x^T: rows interleaved in pairs, then the 32-bit pairs transposed */
+            interleave_rows(xq, R, K, tmp);
+            for (int64_t p0 = 0; p0 < R / 2; p0 += 16)
+                for (int64_t j0 = 0; j0 < K; j0 += 16)
+                    transpose16x16_u32((const uint32_t *)tmp + p0 * K + j0, K, (uint32_t *)xt + j0 * (R / 2) + p0, R / 2);
+        } else {  /* a narrow input layer: plainly, zero rows up to Kp */
+            for (int64_t k = 0; k < Kp; ++k)
+                for (int64_t r = 0; r < R; ++r) xt[k * R + r] = k < K ? xq[r * K + k] : 0;
+        }
+        interleave_rows(g + q * R * N, R, N, gv);
+        tile_config();
+        for (int64_t m = 0; m < Kp; m += 32) {
+            for (int64_t n = 0; n < N; n += 32) {
+                block_product(xt + m * R, R, gv, N, R, n, acc);
+                for (int r = 0; r < 32 && m + r < K; ++r) {
+                    uint16_t *o = out + (q * K + m + r) * N + n;
+                    _mm256_storeu_si256((__m256i *)o, ps_to_bf16x16(_mm512_load_ps(acc + r * 32)));
+                    _mm256_storeu_si256((__m256i *)(o + 16), ps_to_bf16x16(_mm512_load_ps(acc + r * 32 + 16)));
+                }
+            }
+        }
+        _tile_release();
+    }
+}
