@@ -100,9 +100,9 @@ def speed(args) -> None:
     sched = Schedule(total_timesteps=10 ** 9, learning_starts=args.warmup, batch_size=256, buffer_size=100_000,
                      eval_freq=0, checkpoint_freq=0)
 
-    def ours(E: int, bf16: bool, engine: str = "manual", elu_kernel: str = "auto") -> FastSACTrainer:
+    def ours(E: int, bf16: bool, engine: str = "manual", elu_kernel: str = "auto", amx: str = "auto") -> FastSACTrainer:
         tr = FastSACTrainer([RunSpec(s, cur) for s in range(E)], PlantParams(), TaskSpec(), schedule=sched,
-                            verbose=0, bf16=bf16, engine=engine, elu_kernel=elu_kernel)
+                            verbose=0, bf16=bf16, engine=engine, elu_kernel=elu_kernel, amx=amx)
         for _ in range(args.warmup + 5):
             tr.step()
         return tr
@@ -111,14 +111,17 @@ def speed(args) -> None:
         model.learn(n, reset_num_timesteps=False)
 
     configs = {"sb3": (1, args.steps, sb3_run)}
-    # the manual engine (default: fused C ELU where it builds) for one run and E runs; for one run
-    # also the autograd engine and the manual engine with the eager ELU
-    variants = ((1, args.steps, "autograd", "auto"), (1, args.steps, "manual", "eager"),
-                (1, args.steps, "manual", "auto"), (args.runs, args.batched_steps, "manual", "auto"))
-    for E, n, engine, elu in variants:
-        for bf16 in (False, True):
-            tr = ours(E, bf16, engine, elu)
-            tag = "_autograd" if engine == "autograd" else ("_eager_elu" if elu == "eager" else "")
+    # the manual engine (default: the C kernels where they build, AMX layers where the CPU has AMX) for
+    # one run and E runs; for one run also the autograd engine, the manual engine with the eager ELU
+    # and, in bf16, without the AMX layers (torch.bmm)
+    variants = ((1, args.steps, "autograd", "auto", "auto"), (1, args.steps, "manual", "eager", "auto"),
+                (1, args.steps, "manual", "auto", "off"),
+                (1, args.steps, "manual", "auto", "auto"), (args.runs, args.batched_steps, "manual", "auto", "auto"))
+    for E, n, engine, elu, amx in variants:
+        for bf16 in ((True,) if amx == "off" else (False, True)):
+            tr = ours(E, bf16, engine, elu, amx)
+            tag = ("_autograd" if engine == "autograd" else "_eager_elu" if elu == "eager"
+                   else "_no_amx" if amx == "off" else "")
             configs[f"fast_{'bf16' if bf16 else 'fp32'}_E{E}{tag}"] = (E, n, lambda k, tr=tr: [tr.step() for _ in range(k)])
     rates: dict[str, list[float]] = {k: [] for k in configs}
 
@@ -155,8 +158,10 @@ def speed(args) -> None:
     from r2r_toolkit.training.fast_sac import kernels
 
     built = kernels.load() is not None
-    print(f"fused C ELU kernel: {'built and used' if built else 'unavailable, eager ops used'}")
-    print(json.dumps({"threads": args.threads, "fused_elu_kernel": built, "rows": rows}))
+    amx = built and kernels.load_amx() is not None
+    print(f"fused C ELU kernel: {'built and used' if built else 'unavailable, eager ops used'}; "
+          f"AMX layers: {'used' if amx else 'unavailable, torch.bmm used'}")
+    print(json.dumps({"threads": args.threads, "fused_elu_kernel": built, "amx": amx, "rows": rows}))
 
 
 def learning(args) -> None:

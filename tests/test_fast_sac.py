@@ -513,6 +513,10 @@ def test_amx_layers_equal_torch_bmm_and_c_kernels():
         assert torch.equal(ours, ref) and torch.equal(gb, ref_gb)
         for k_in in (K, 25):  # a hidden layer and a narrow input layer (zero-padded to 32 inside)
             xi = rnd(G, 2 * R, k_in)[:, :R]
+            wi = rnd(G, k_in, N, scale=k_in ** -0.5)
+            wiv = torch.empty(G * kernels.amx_packed_size(k_in, N), dtype=bf)
+            kernels.amx_pack(amx, wi, wiv, None)
+            assert torch.equal(kernels.amx_linear_elu(amx, xi, wiv, b), kernels.bias_elu_(lib, torch.bmm(xi, wi), b))
             out = torch.empty(G, k_in, N, dtype=bf)
             scratch = torch.empty(kernels.amx_scratch_size(R, k_in, N), dtype=bf)
             kernels.amx_weight_grad(amx, xi, gz, out, scratch)

@@ -96,29 +96,116 @@ static inline void block_product(const uint16_t *A, int64_t lda, const uint16_t 
     _tile_stored(3, acc + 16 * 32 + 16, 128);
 }
 
+/* One output block's epilogue, row by row: the fused kernels below run rows of the previous block's
+ * epilogue between the tile products of the next block, so the vector units and the tile unit work
+ * at once (the AVX-512 work after a product is about twice the product's time). */
+typedef struct {
+    const float *acc;   /* 32 x 32 fp32 accumulators of the block */
+    uint16_t *out;      /* its first output element; rows ldo apart */
+    int64_t ldo;
+    const float *bias;  /* elu forward: the block's 32 bias values */
+    const uint16_t *h;  /* elu backward: the block's first h element; rows ldo apart */
+    float *bias_grad;   /* elu backward: the block's 32 bias gradient sums, or NULL */
+} block_t;
+
+static inline void elu_rows(const block_t *blk, int r0, int r1) {
+    for (int r = r0; r < r1; ++r) {
+        const float *a = blk->acc + r * 32;
+        uint16_t *o = blk->out + r * blk->ldo;
+        for (int c = 0; c < 32; c += 16) {  /* x W rounded to bf16 as torch.bmm's output, then bias + ELU */
+            __m512 v = _mm512_add_ps(bf16x16_to_ps(ps_to_bf16x16(_mm512_load_ps(a + c))), _mm512_loadu_ps(blk->bias + c));
+            _mm256_storeu_si256((__m256i *)(o + c), ps_to_bf16x16(elu16_ps(v)));
+        }
+    }
+}
+
+static inline void elu_backward_rows(const block_t *blk, int r0, int r1) {
+    for (int r = r0; r < r1; ++r) {
+        const float *a = blk->acc + r * 32;
+        const uint16_t *hr = blk->h + r * blk->ldo;
+        uint16_t *o = blk->out + r * blk->ldo;
+        for (int c = 0; c < 32; c += 16) {  /* g W^T rounded to bf16 as torch.bmm's, times elu'(h) */
+            __m512 v = bf16x16_to_ps(ps_to_bf16x16(_mm512_load_ps(a + c)));
+            __m512 hv = bf16x16_to_ps(_mm256_loadu_si256((const __m256i *)(hr + c)));
+            __mmask16 neg = _mm512_cmp_ps_mask(hv, _mm512_setzero_ps(), _CMP_LE_OQ);
+            __m256i ob = ps_to_bf16x16(_mm512_mask_mul_ps(v, neg, v, _mm512_add_ps(hv, _mm512_set1_ps(1.0f))));
+            _mm256_storeu_si256((__m256i *)(o + c), ob);
+            if (blk->bias_grad)
+                _mm512_storeu_ps(blk->bias_grad + c, _mm512_add_ps(_mm512_loadu_ps(blk->bias_grad + c), bf16x16_to_ps(ob)));
+        }
+    }
+}
+
+/* Products of all 32 x 32 output blocks of C (M x N) = A (M x K, rows lda apart) B (packed, K/2 x N x 2),
+ * block by block (m outer), each block's epilogue spread over the k steps of the next block's product
+ * (and finished, in row order, before the next one's starts). set(j, m, n, acc, &blk) describes the
+ * epilogue of block j. K a multiple of 32. */
+#define PIPELINED_BLOCKS(M, N, K, A, lda, Bv, SET_BLOCK, ROWS)                                          \
+    do {                                                                                                \
+        float acc_[2][32 * 32] __attribute__((aligned(64)));                                            \
+        block_t prev_ = {0}, cur_;                                                                      \
+        int have_prev_ = 0, which_ = 0;                                                                 \
+        int64_t steps_ = (K) / 32;                                                                      \
+        int per_ = (int)((32 + steps_ - 1) / steps_);                                                   \
+        for (int64_t m_ = 0; m_ < (M); m_ += 32) {                                                      \
+            for (int64_t n_ = 0; n_ < (N); n_ += 32) {                                                  \
+                _tile_zero(0); _tile_zero(1); _tile_zero(2); _tile_zero(3);                             \
+                int done_ = 0;                                                                          \
+                for (int64_t s_ = 0; s_ < steps_; ++s_) {                                               \
+                    int64_t k_ = s_ * 32;                                                               \
+                    _tile_loadd(4, (A) + m_ * (lda) + k_, (lda) * 2);                                   \
+                    _tile_loadd(5, (A) + (m_ + 16) * (lda) + k_, (lda) * 2);                            \
+                    _tile_loadd(6, (Bv) + (k_ / 2) * (N) * 2 + n_ * 2, (N) * 4);                        \
+                    _tile_loadd(7, (Bv) + (k_ / 2) * (N) * 2 + (n_ + 16) * 2, (N) * 4);                 \
+                    _tile_dpbf16ps(0, 4, 6); _tile_dpbf16ps(1, 4, 7);                                   \
+                    _tile_dpbf16ps(2, 5, 6); _tile_dpbf16ps(3, 5, 7);                                   \
+                    if (have_prev_ && done_ < 32) {                                                     \
+                        int e_ = done_ + per_ < 32 ? done_ + per_ : 32;                                 \
+                        ROWS(&prev_, done_, e_);                                                        \
+                        done_ = e_;                                                                     \
+                    }                                                                                   \
+                }                                                                                       \
+                if (have_prev_ && done_ < 32) ROWS(&prev_, done_, 32);                                  \
+                float *a_ = acc_[which_];                                                               \
+                _tile_stored(0, a_, 128); _tile_stored(1, a_ + 16, 128);                                \
+                _tile_stored(2, a_ + 16 * 32, 128); _tile_stored(3, a_ + 16 * 32 + 16, 128);            \
+                SET_BLOCK(m_, n_, a_, &cur_);                                                           \
+                prev_ = cur_;                                                                           \
+                have_prev_ = 1;                                                                         \
+                which_ ^= 1;                                                                            \
+            }                                                                                           \
+        }                                                                                               \
+        if (have_prev_) ROWS(&prev_, 0, 32);                                                            \
+    } while (0)
+
 /* out (G, R, N) <- bf16(elu(bf16(x W) + bias)): x (G, R, K) bf16 with contiguous rows, groups x_gs
- * apart; wv (G, K/2, N, 2) W packed by amx_pack; bias (G, N) fp32; R, K, N multiples of 32. */
+ * apart (any K: a K that is not a multiple of 32 is staged zero-padded, 32 rows at a time);
+ * wv (G, Kp/2, N, 2) W packed by amx_pack (Kp: K rounded up to 32); bias (G, N) fp32; R, N multiples of 32. */
 void amx_linear_elu(const uint16_t *x, int64_t x_gs, const uint16_t *wv, const float *bias, int64_t G,
                     int64_t R, int64_t K, int64_t N, uint16_t *out) {
-    float acc[32 * 32] __attribute__((aligned(64)));
+    int64_t Kp = (K + 31) / 32 * 32;
+    uint16_t stage[32 * 32] __attribute__((aligned(64)));
     tile_config();
     for (int64_t g = 0; g < G; ++g) {
-        const uint16_t *xg = x + g * x_gs, *wg = wv + g * K * N;
+        const uint16_t *xg = x + g * x_gs, *wg = wv + g * Kp * N;
         const float *bg = bias + g * N;
-        for (int64_t m = 0; m < R; m += 32) {
-            for (int64_t n = 0; n < N; n += 32) {
-                block_product(xg + m * K, K, wg, N, K, n, acc);
-                for (int r = 0; r < 32; ++r) {
-                    const float *a = acc + r * 32, *b = bg + n;
-                    uint16_t *o = out + (g * R + m + r) * N + n;
-                    for (int c = 0; c < 32; c += 16) {  /* x W rounded to bf16 as torch.bmm's output, then bias + ELU */
-                        __m512 v = bf16x16_to_ps(ps_to_bf16x16(_mm512_load_ps(a + c)));
-                        v = _mm512_add_ps(v, _mm512_loadu_ps(b + c));
-                        _mm256_storeu_si256((__m256i *)(o + c), ps_to_bf16x16(elu16_ps(v)));
-                    }
-                }
+        uint16_t *og = out + g * R * N;
+#define SET_FWD(m, n, a, blk) \
+        do { (blk)->acc = (a); (blk)->out = og + (m) * N + (n); (blk)->ldo = N; (blk)->bias = bg + (n); } while (0)
+        if (K == Kp) {
+            PIPELINED_BLOCKS(R, N, Kp, xg, K, wg, SET_FWD, elu_rows);
+        } else {  /* the narrow input layer: one 32-row block of x at a time, zero-padded to 32 columns */
+            memset(stage, 0, sizeof stage);
+            for (int64_t m = 0; m < R; m += 32) {
+                for (int r = 0; r < 32; ++r) memcpy(stage + r * 32, xg + (m + r) * K, (size_t)K * 2);
+                uint16_t *om = og + m * N;
+#define SET_FWD_M(mm, n, a, blk) \
+                do { (blk)->acc = (a); (blk)->out = om + (n); (blk)->ldo = N; (blk)->bias = bg + (n); } while (0)
+                PIPELINED_BLOCKS(32, N, Kp, stage, 32, wg, SET_FWD_M, elu_rows);
+#undef SET_FWD_M
             }
         }
+#undef SET_FWD
     }
     _tile_release();
 }
@@ -128,31 +215,17 @@ void amx_linear_elu(const uint16_t *x, int64_t x_gs, const uint16_t *wv, const f
  * wtv (G, N/2, K, 2) W^T packed by amx_pack; h (G, R, K) bf16, rows contiguous, groups h_gs apart. */
 void amx_linear_t_elu_bwd(const uint16_t *g, const uint16_t *wtv, const uint16_t *h, int64_t h_gs,
                           float *bias_grad, int64_t G, int64_t R, int64_t N, int64_t K, uint16_t *out) {
-    float acc[32 * 32] __attribute__((aligned(64)));
     tile_config();
     for (int64_t q = 0; q < G; ++q) {
         const uint16_t *gq = g + q * R * N, *wq = wtv + q * N * K, *hq = h + q * h_gs;
         float *bq = bias_grad ? bias_grad + q * K : 0;
+        uint16_t *oq = out + q * R * K;
         if (bq) memset(bq, 0, (size_t)K * sizeof(float));
-        for (int64_t m = 0; m < R; m += 32) {
-            for (int64_t n = 0; n < K; n += 32) {
-                block_product(gq + m * N, N, wq, K, N, n, acc);
-                for (int r = 0; r < 32; ++r) {
-                    const float *a = acc + r * 32;
-                    const uint16_t *hr = hq + (m + r) * K + n;
-                    uint16_t *o = out + (q * R + m + r) * K + n;
-                    for (int c = 0; c < 32; c += 16) {  /* g W^T rounded to bf16 as torch.bmm's, times elu'(h) */
-                        __m512 v = bf16x16_to_ps(ps_to_bf16x16(_mm512_load_ps(a + c)));
-                        __m512 hv = bf16x16_to_ps(_mm256_loadu_si256((const __m256i *)(hr + c)));
-                        __mmask16 neg = _mm512_cmp_ps_mask(hv, _mm512_setzero_ps(), _CMP_LE_OQ);
-                        v = _mm512_mask_mul_ps(v, neg, v, _mm512_add_ps(hv, _mm512_set1_ps(1.0f)));
-                        __m256i ob = ps_to_bf16x16(v);
-                        _mm256_storeu_si256((__m256i *)(o + c), ob);
-                        if (bq) _mm512_storeu_ps(bq + n + c, _mm512_add_ps(_mm512_loadu_ps(bq + n + c), bf16x16_to_ps(ob)));
-                    }
-                }
-            }
-        }
+#define SET_BWD(m, n, a, blk)                                                                           \
+        do { (blk)->acc = (a); (blk)->out = oq + (m) * K + (n); (blk)->ldo = K; (blk)->h = hq + (m) * K + (n); \
+             (blk)->bias_grad = bq ? bq + (n) : 0; } while (0)
+        PIPELINED_BLOCKS(R, K, N, gq, N, wq, SET_BWD, elu_backward_rows);
+#undef SET_BWD
     }
     _tile_release();
 }
@@ -187,23 +260,25 @@ static inline void transpose16x16_u32(const uint32_t *src, int64_t ld_src, uint3
     }
 }
 
-/* From w (G, K, N) bf16 (contiguous): wv (G, K/2, N, 2), wv[g][p][n][t] = w[g][2p + t][n] (W for x W),
- * and wtv (G, N/2, K, 2), wtv[g][p][j][t] = w[g][j][2p + t] (W^T for g W^T); either may be NULL.
- * K and N multiples of 32. */
+/* From w (G, K, N) bf16 (contiguous): wv (G, Kp/2, N, 2), wv[g][p][n][t] = w[g][2p + t][n] (W for x W;
+ * Kp: K rounded up to 32, the rows past K zero), and wtv (G, N/2, K, 2), wtv[g][p][j][t] = w[g][j][2p + t]
+ * (W^T for g W^T; K a multiple of 32); either may be NULL. N a multiple of 32. */
 void amx_pack(const uint16_t *w, int64_t G, int64_t K, int64_t N, uint16_t *wv, uint16_t *wtv) {
     const __m512i lo = _mm512_set_epi16(47, 15, 46, 14, 45, 13, 44, 12, 43, 11, 42, 10, 41, 9, 40, 8,
                                         39, 7, 38, 6, 37, 5, 36, 4, 35, 3, 34, 2, 33, 1, 32, 0);
     const __m512i hi = _mm512_set_epi16(63, 31, 62, 30, 61, 29, 60, 28, 59, 27, 58, 26, 57, 25, 56, 24,
                                         55, 23, 54, 22, 53, 21, 52, 20, 51, 19, 50, 18, 49, 17, 48, 16);
+    int64_t Kp = (K + 31) / 32 * 32;
     for (int64_t g = 0; g < G; ++g) {
         const uint16_t *wg = w + g * K * N;
         if (wv) {
-            uint16_t *o = wv + g * K * N;
-            for (int64_t p = 0; p < K / 2; ++p) {
-                const uint16_t *r0 = wg + 2 * p * N, *r1 = r0 + N;
+            uint16_t *o = wv + g * Kp * N;
+            for (int64_t p = 0; p < Kp / 2; ++p) {
                 uint16_t *op = o + p * N * 2;
                 for (int64_t n = 0; n < N; n += 32) {
-                    __m512i a = _mm512_loadu_si512((const void *)(r0 + n)), b = _mm512_loadu_si512((const void *)(r1 + n));
+                    __m512i a = 2 * p < K ? _mm512_loadu_si512((const void *)(wg + 2 * p * N + n)) : _mm512_setzero_si512();
+                    __m512i b = 2 * p + 1 < K ? _mm512_loadu_si512((const void *)(wg + (2 * p + 1) * N + n))
+                                              : _mm512_setzero_si512();
                     _mm512_storeu_si512((void *)(op + 2 * n), _mm512_permutex2var_epi16(a, lo, b));
                     _mm512_storeu_si512((void *)(op + 2 * n + 32), _mm512_permutex2var_epi16(a, hi, b));
                 }

@@ -487,28 +487,35 @@ def _amx_shape_ok(*dims: int) -> bool:
     return all(d % AMX_BLOCK == 0 and d > 0 for d in dims)
 
 
+def amx_packed_size(k: int, n: int) -> int:
+    """bf16 values per group of W (k, n) packed for :func:`amx_linear_elu` (k padded to a multiple of 32)."""
+    return -(-k // AMX_BLOCK) * AMX_BLOCK * n
+
+
 def amx_pack(lib: ctypes.CDLL, w: torch.Tensor, wv: Optional[torch.Tensor], wtv: Optional[torch.Tensor]) -> None:
-    """Pack the bf16 weights ``w`` (G, K, N) for :func:`amx_linear_elu` (``wv``) and
-    :func:`amx_linear_t_elu_bwd` (``wtv``), each a bf16 buffer of w's size or ``None``."""
+    """Pack the bf16 weights ``w`` (G, K, N) for :func:`amx_linear_elu` (``wv``: G x
+    :func:`amx_packed_size` values, any K) and :func:`amx_linear_t_elu_bwd` (``wtv``: w's size,
+    K a multiple of 32); either may be ``None``. N a multiple of 32."""
     G, K, N = w.shape
     _check(w, torch.bfloat16, G * K * N, "amx_pack: w")
-    for t in (wv, wtv):
-        if t is not None:
-            _check(t, torch.bfloat16, G * K * N, "amx_pack: packed")
-    if not _amx_shape_ok(K, N):
-        raise ValueError(f"amx_pack: K={K}, N={N} must be multiples of {AMX_BLOCK}")
+    if wv is not None:
+        _check(wv, torch.bfloat16, G * amx_packed_size(K, N), "amx_pack: wv")
+    if wtv is not None:
+        _check(wtv, torch.bfloat16, G * K * N, "amx_pack: wtv")
+    if not _amx_shape_ok(N) or (wtv is not None and not _amx_shape_ok(K)):
+        raise ValueError(f"amx_pack: K={K}, N={N} must be multiples of {AMX_BLOCK} (K only for wtv)")
     lib.amx_pack(w.data_ptr(), G, K, N, _ptr(wv), _ptr(wtv))
 
 
 def amx_linear_elu(lib: ctypes.CDLL, x: torch.Tensor, wv: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
     """``elu(x W + b)`` in bf16 (rounded as ``bias_elu_(torch.bmm(x, W), b)``): x (G, R, K) bf16
-    with contiguous rows, ``wv`` W packed by :func:`amx_pack`, bias (G, 1, N) fp32 -> (G, R, N) bf16."""
+    with contiguous rows (any K), ``wv`` W packed by :func:`amx_pack`, bias (G, 1, N) fp32 -> (G, R, N) bf16."""
     G, R, K = x.shape
     N = bias.shape[-1]
     x_gs = _group_stride(x, "amx_linear_elu: x", K, fp32=False)
-    if x.dtype != torch.bfloat16 or not _amx_shape_ok(R, K, N):
-        raise ValueError(f"amx_linear_elu: x must be bf16 with R={R}, K={K}, N={N} multiples of {AMX_BLOCK}")
-    _check(wv, torch.bfloat16, G * K * N, "amx_linear_elu: wv")
+    if x.dtype != torch.bfloat16 or not _amx_shape_ok(R, N):
+        raise ValueError(f"amx_linear_elu: x must be bf16 with R={R}, N={N} multiples of {AMX_BLOCK}")
+    _check(wv, torch.bfloat16, G * amx_packed_size(K, N), "amx_linear_elu: wv")
     _check(bias, torch.float32, G * N, "amx_linear_elu: bias")
     out = torch.empty(G, R, N, dtype=torch.bfloat16)
     lib.amx_linear_elu(x.data_ptr(), x_gs, wv.data_ptr(), bias.data_ptr(), G, R, K, N, out.data_ptr())

@@ -127,17 +127,19 @@ class MLPWeights:
             self.amx_lib = kernels.load_amx(required=amx == "on")
         elif amx == "on":
             raise ValueError("amx=on needs bf16, the C kernels (elu_kernel auto or c) and an ELU net")
-        # the hidden layers i (input sizes[i], output sizes[i + 1], ELU after) that run on AMX, with W
-        # packed for x W (wv) and, where gradients flow through them, for g W^T (wtv)
+        # the hidden layers i (input sizes[i], output sizes[i + 1], ELU after) that run on AMX: their
+        # output width a multiple of 32 (W packed for x W: wv); where gradients flow through them and
+        # their input width is one too, also their input gradient (W packed for g W^T: wtv)
         self.amx_layers = [i for i in range(len(net.sizes) - 2)
-                           if self.amx_lib is not None and kernels._amx_shape_ok(net.sizes[i], net.sizes[i + 1])]
+                           if self.amx_lib is not None and kernels._amx_shape_ok(net.sizes[i + 1])]
         self.wv: dict = {}
         self.wtv: dict = {}
-        self._amx_scratch = torch.empty(0, dtype=torch.bfloat16)
         for i in self.amx_layers:
-            self.wv[i] = torch.empty(self.w[i].shape, dtype=torch.bfloat16)
-            if input_grads and i > 0:
-                self.wtv[i] = torch.empty(self.w[i].shape, dtype=torch.bfloat16)
+            G, K, N = self.w[i].shape
+            self.wv[i] = torch.empty(G * kernels.amx_packed_size(K, N), dtype=torch.bfloat16)
+            if input_grads and i > 0 and kernels._amx_shape_ok(K):
+                self.wtv[i] = torch.empty(G * K * N, dtype=torch.bfloat16)
+        self._amx_scratch = torch.empty(0, dtype=torch.bfloat16)
         self.refresh()
 
     def keep_bf16_weight_grads(self) -> None:
