@@ -284,19 +284,20 @@ def test_fused_bias_elu_kernel_equals_eager_ops():
     if lib is None:
         pytest.skip("no C compiler here: the engine uses the eager ops")
     g = torch.Generator().manual_seed(0)
-    special = torch.tensor([0.0, -0.0, 1e-30, -1e-30, -1e-4, -50.0, -87.0, -88.0, -1e4, 3.0, float("inf"),
-                            float("-inf"), float("nan")])
+    special = torch.tensor([0.0, -0.0, 1e-40, -1e-40, 1e-30, -1e-30, -1e-4, -50.0, -87.0, -88.0, -1e4, 3.0,
+                            float("inf"), float("-inf"), float("nan")])  # 1e-40: denormal, kept (not flushed)
+    ns = len(special)
     G, R, C = 3, 37, 1100  # C > 1024: the bf16 kernel's blocks
     z = torch.randn(G, R, C, generator=g) * 3
-    z[0, 0, :13] = special
+    z[0, 0, :ns] = special
     bias = torch.randn(G, 1, C, generator=g)
-    bias[0, 0, :13] = 0.0
+    bias[0, 0, :ns] = 0.0
     for dtype in (torch.float32, torch.bfloat16):
         x = z.to(dtype)
         ours = kernels.bias_elu_(lib, x.clone(), bias)
         pre = x.float() + bias  # the kernel adds in fp32
         ref = torch.nn.functional.elu(pre.double())
-        s = ours[0, 0, :13]
+        s = ours[0, 0, :ns]
         assert torch.isnan(s[-1]) and s[-2].item() == -1.0 and s[-3].item() == float("inf")
         body = (slice(None), slice(1, None))
         if dtype == torch.float32:  # exp(z) - 1, as the eager kernel: within 2 ulp of max(|elu(z)|, 1)

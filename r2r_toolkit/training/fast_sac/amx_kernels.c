@@ -21,6 +21,7 @@
 #include <cpuid.h>
 #include <immintrin.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -179,35 +180,29 @@ static inline void elu_backward_rows(const block_t *blk, int r0, int r1) {
     } while (0)
 
 /* out (G, R, N) <- bf16(elu(bf16(x W) + bias)): x (G, R, K) bf16 with contiguous rows, groups x_gs
- * apart (any K: a K that is not a multiple of 32 is staged zero-padded, 32 rows at a time);
+ * apart (any K: a K that is not a multiple of 32 is staged zero-padded; nothing is written if that
+ * buffer cannot be allocated);
  * wv (G, Kp/2, N, 2) W packed by amx_pack (Kp: K rounded up to 32); bias (G, N) fp32; R, N multiples of 32. */
 void amx_linear_elu(const uint16_t *x, int64_t x_gs, const uint16_t *wv, const float *bias, int64_t G,
                     int64_t R, int64_t K, int64_t N, uint16_t *out) {
     int64_t Kp = (K + 31) / 32 * 32;
-    uint16_t stage[32 * 32] __attribute__((aligned(64)));
+    uint16_t *stage = 0;
+    if (K != Kp && !(stage = (uint16_t *)calloc((size_t)(R * Kp), sizeof(uint16_t)))) return;
     tile_config();
     for (int64_t g = 0; g < G; ++g) {
         const uint16_t *xg = x + g * x_gs, *wg = wv + g * Kp * N;
         const float *bg = bias + g * N;
         uint16_t *og = out + g * R * N;
-#define SET_FWD(m, n, a, blk) \
-        do { (blk)->acc = (a); (blk)->out = og + (m) * N + (n); (blk)->ldo = N; (blk)->bias = bg + (n); } while (0)
-        if (K == Kp) {
-            PIPELINED_BLOCKS(R, N, Kp, xg, K, wg, SET_FWD, elu_rows);
-        } else {  /* the narrow input layer: one 32-row block of x at a time, zero-padded to 32 columns */
-            memset(stage, 0, sizeof stage);
-            for (int64_t m = 0; m < R; m += 32) {
-                for (int r = 0; r < 32; ++r) memcpy(stage + r * 32, xg + (m + r) * K, (size_t)K * 2);
-                uint16_t *om = og + m * N;
-#define SET_FWD_M(mm, n, a, blk) \
-                do { (blk)->acc = (a); (blk)->out = om + (n); (blk)->ldo = N; (blk)->bias = bg + (n); } while (0)
-                PIPELINED_BLOCKS(32, N, Kp, stage, 32, wg, SET_FWD_M, elu_rows);
-#undef SET_FWD_M
-            }
-        }
+        if (stage)  /* the narrow input layer: x zero-padded to Kp columns (the pad stays zero) */
+            for (int64_t r = 0; r < R; ++r) memcpy(stage + r * Kp, xg + r * K, (size_t)K * sizeof(uint16_t));
+        const uint16_t *a = stage ? stage : xg;
+#define SET_FWD(m, n, ac, blk) \
+        do { (blk)->acc = (ac); (blk)->out = og + (m) * N + (n); (blk)->ldo = N; (blk)->bias = bg + (n); } while (0)
+        PIPELINED_BLOCKS(R, N, Kp, a, Kp, wg, SET_FWD, elu_rows);
 #undef SET_FWD
     }
     _tile_release();
+    free(stage);
 }
 
 /* out (G, R, K) <- bf16(bf16(g W^T) * (h > 0 ? 1 : h + 1)), and where bias_grad (G, K) is not NULL

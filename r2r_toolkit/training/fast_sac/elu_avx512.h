@@ -4,7 +4,8 @@
  * exp is Cephes' expf as in elu_kernel.c's scalar code (x clamped at -87, k = floor(x log2 e + 1/2),
  * r = x - k ln 2 in two parts, degree-5 polynomial, times 2^k), here with the power of two applied
  * by vscalefps and the selects as masks: about 20 vector ops per 16 values. bf16 rounding is
- * round-to-nearest-even on the bits with NaN kept quiet, as torch's (and elu_kernel.c's to_bf16).
+ * round-to-nearest-even with NaN kept quiet, as torch's (and elu_kernel.c's to_bf16): vcvtneps2bf16
+ * where the CPU has AVX512-BF16 (it differs only on denormal inputs, which take the bit path).
  */
 #ifndef R2R_ELU_AVX512_H
 #define R2R_ELU_AVX512_H
@@ -36,7 +37,8 @@ static inline __m512 bf16x16_to_ps(__m256i h) {
     return _mm512_castsi512_ps(_mm512_slli_epi32(_mm512_cvtepu16_epi32(h), 16));
 }
 
-static inline __m256i ps_to_bf16x16(__m512 v) {
+/* bf16 rounding on the bits (round to nearest even, NaN kept quiet): torch's, for every input */
+static inline __m256i ps_to_bf16x16_bits(__m512 v) {
     __m512i u = _mm512_castps_si512(v);
     __m512i hi = _mm512_srli_epi32(u, 16);
     __m512i r = _mm512_add_epi32(_mm512_add_epi32(u, _mm512_set1_epi32(0x7FFF)),
@@ -45,6 +47,17 @@ static inline __m256i ps_to_bf16x16(__m512 v) {
     r = _mm512_mask_or_epi32(r, _mm512_cmp_ps_mask(v, v, _CMP_UNORD_Q), hi, _mm512_set1_epi32(0x40));
     return _mm512_cvtepi32_epi16(r);
 }
+
+#if defined(__AVX512BF16__)
+/* vcvtneps2bf16 gives the same bits except that it flushes denormal inputs to zero: those (rare)
+ * vectors take the bit path */
+static inline __m256i ps_to_bf16x16(__m512 v) {
+    if (__builtin_expect(_mm512_fpclass_ps_mask(v, 0x20) != 0, 0)) return ps_to_bf16x16_bits(v);
+    return (__m256i)_mm512_cvtneps_pbh(v);
+}
+#else
+static inline __m256i ps_to_bf16x16(__m512 v) { return ps_to_bf16x16_bits(v); }
+#endif
 
 /* z[0:n] (bf16) <- bf16(elu(z + b)), n <= 16, masked at the tail */
 static inline void bias_elu16_bf16(uint16_t *z, const float *b, int n) {
