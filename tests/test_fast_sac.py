@@ -299,6 +299,7 @@ def test_fused_bias_elu_kernel_equals_eager_ops():
         ref = torch.nn.functional.elu(pre.double())
         s = ours[0, 0, :ns]
         assert torch.isnan(s[-1]) and s[-2].item() == -1.0 and s[-3].item() == float("inf")
+        assert s[2].item() == x[0, 0, 2].item() != 0.0 and s[3].item() == 0.0  # a denormal kept, not flushed
         body = (slice(None), slice(1, None))
         if dtype == torch.float32:  # exp(z) - 1, as the eager kernel: within 2 ulp of max(|elu(z)|, 1)
             tol = 2 * torch.finfo(torch.float32).eps * ref[body].abs().clamp(min=1.0)
