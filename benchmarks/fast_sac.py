@@ -13,6 +13,11 @@ than a ratio of medians; and the implied hours per 500k-step seed and for a 9-ru
 
 Run: ``python benchmarks/fast_sac.py [--rounds 3 --steps 100 --batched-steps 30 --runs 9 --threads 1]``.
 
+``--mode duel`` times SB3 against our main configurations (bf16 and fp32 one run, bf16 E runs) in
+short alternating blocks, one ratio per pair of blocks, so the machine's drift (20-30 % within
+minutes here) cancels within a pair: ``python benchmarks/fast_sac.py --mode duel --rounds 30
+--sb3-steps 10 --steps 50 --batched-steps 5``.
+
 ``--mode learning`` instead trains SB3 SAC and ours on the same budget and seeds (vanilla
 distribution; SB3 one seed after another, ours all seeds in lockstep, fp32 and with ``--bf16``
 also bf16) and scores every ``--eval-freq`` steps on ``--episodes`` deterministic episodes
@@ -79,8 +84,8 @@ def _evaluate(act, line, rng, max_steps: int) -> float:
     return float(ret.mean())
 
 
-def speed(args) -> None:
-    """Env steps/s of SB3 and ours, interleaved."""
+def _speed_setup(args):
+    """The SB3 model past its warm-up and a builder of our trainers past theirs (the paper's settings)."""
     import torch
 
     torch.set_num_threads(args.threads)
@@ -106,6 +111,13 @@ def speed(args) -> None:
         for _ in range(args.warmup + 5):
             tr.step()
         return tr
+
+    return model, ours
+
+
+def speed(args) -> None:
+    """Env steps/s of SB3 and ours, interleaved."""
+    model, ours = _speed_setup(args)
 
     def sb3_run(n: int) -> None:
         model.learn(n, reset_num_timesteps=False)
@@ -162,6 +174,55 @@ def speed(args) -> None:
     print(f"fused C ELU kernel: {'built and used' if built else 'unavailable, eager ops used'}; "
           f"AMX layers: {'used' if amx else 'unavailable, torch.bmm used'}")
     print(json.dumps({"threads": args.threads, "fused_elu_kernel": built, "amx": amx, "rows": rows}))
+
+
+def duel(args) -> None:
+    """SB3 against our main configurations in short alternating blocks (per-pair ratios).
+
+    Each pair is one block of ``--sb3-steps`` SB3 env steps and, right after it (or right before:
+    the order flips every pair), one block of about as much wall time of ours, so both see the same
+    machine speed; the median of the ``--rounds`` pair ratios and their quartiles are printed.
+    """
+    model, ours = _speed_setup(args)
+    configs = {"fast_bf16_E1": (ours(1, True), 1, args.steps), "fast_fp32_E1": (ours(1, False), 1, args.steps // 2),
+               f"fast_bf16_E{args.runs}": (ours(args.runs, True), args.runs, args.batched_steps)}
+
+    def block(fn, n: int) -> float:
+        t0 = time.perf_counter()
+        fn(n)
+        return n / (time.perf_counter() - t0)
+
+    sb3 = lambda n: model.learn(n, reset_num_timesteps=False)  # noqa: E731
+    ratios: dict = {k: [] for k in configs}
+    rates: dict = {k: [] for k in configs}
+    sb3_rates = []
+    for i in range(args.rounds):
+        for key, (tr, _, n) in configs.items():
+            step = lambda k, tr=tr: [tr.step() for _ in range(k)]  # noqa: E731
+            if i % 2 == 0:
+                r_sb3, r_ours = block(sb3, args.sb3_steps), block(step, n)
+            else:
+                r_ours, r_sb3 = block(step, n), block(sb3, args.sb3_steps)
+            sb3_rates.append(r_sb3)
+            rates[key].append(r_ours)
+            ratios[key].append(r_ours / r_sb3)  # per-run steps/s of ours over SB3's
+    rows = []
+    print(f"{'config':16s} {'runs':>4s} {'x SB3 run':>9s} {'quartiles':>13s} {'x SB3 tot':>9s} {'h/500k':>7s} {'h 9-run':>8s}")
+    sb3_med = statistics.median(sb3_rates)
+    for key, (_, E, _) in configs.items():
+        q = statistics.quantiles(ratios[key], n=4)
+        med = statistics.median(ratios[key])
+        r = statistics.median(rates[key])
+        row = {"config": key, "runs": E, "ratio_vs_sb3_per_run": med, "quartiles": [q[0], q[2]],
+               "ratio_vs_sb3_total": med * E, "steps_per_s_per_run": r, "hours_per_500k_seed": 500_000 / r / 3600,
+               "hours_9_run_ablation": 500_000 / r / 3600 * (9 / E if E > 1 else 9),
+               "pair_ratios": [round(x, 3) for x in ratios[key]]}
+        rows.append(row)
+        print(f"{key:16s} {E:4d} {med:9.2f} {q[0]:6.2f}-{q[2]:<6.2f} {med * E:9.2f} {row['hours_per_500k_seed']:7.2f} "
+              f"{row['hours_9_run_ablation']:8.2f}")
+    print(f"sb3: median {sb3_med:.1f} steps/s over {len(sb3_rates)} blocks of {args.sb3_steps} "
+          f"({500_000 / sb3_med / 3600:.2f} h per 500k seed, {9 * 500_000 / sb3_med / 3600:.1f} h for 9 runs)")
+    print(json.dumps({"threads": args.threads, "sb3_steps_per_s": sb3_med, "rows": rows}))
 
 
 def learning(args) -> None:
@@ -351,6 +412,8 @@ def toggles(args) -> None:
 
     def adam(kernel: bool):
         def set_() -> None:
+            for st in kernel_steps:  # the C Adam counts steps itself: hand over the count, or re-read it
+                st.sync() if not kernel else st.invalidate()
             sac._critic_step, sac._actor_step = kernel_steps if kernel else direct_steps
             w_critic.bf16_weight_grads = w_actor.bf16_weight_grads = kernel
         return set_
@@ -541,12 +604,13 @@ def profile(args) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mode", choices=("speed", "learning", "paired", "toggles", "profile", "kernels"),
+    ap.add_argument("--mode", choices=("speed", "duel", "learning", "paired", "toggles", "profile", "kernels"),
                     default="speed")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--steps", type=int, default=100, help="speed: env steps per round, one-run configs")
     ap.add_argument("--batched-steps", type=int, default=30, help="speed: env steps per round, E-run configs")
+    ap.add_argument("--sb3-steps", type=int, default=10, help="duel: SB3 env steps per block")
     ap.add_argument("--runs", type=int, default=9, help="speed: E for the lockstep configs")
     ap.add_argument("--warmup", type=int, default=1000, help="speed: random steps before updates start")
     ap.add_argument("--total", type=int, default=8000, help="learning: env steps per run")
@@ -558,7 +622,7 @@ def main() -> None:
     ap.add_argument("--bf16", action="store_true",
                     help="learning: also train ours with bf16 autocast; paired: train ours in bf16")
     args = ap.parse_args()
-    {"speed": speed, "learning": learning, "paired": paired, "toggles": toggles, "profile": profile,
+    {"speed": speed, "duel": duel, "learning": learning, "paired": paired, "toggles": toggles, "profile": profile,
      "kernels": kernels_bench}[args.mode](args)
 
 

@@ -550,3 +550,12 @@ def test_amx_choice_is_checked():
         BatchedSAC(1, SACHyper(obs_dim=22, act_dim=3, net_arch=(64,), bf16=True, amx="fast"))
     with pytest.raises(ValueError, match="amx=on needs bf16"):
         BatchedSAC(1, SACHyper(obs_dim=22, act_dim=3, net_arch=(64,), bf16=False, amx="on"))
+
+
+def test_c_adam_step_count_reaches_the_optimizer_state():
+    """The C Adam advances a Python count; state_dict() writes it into every step tensor."""
+    tr = _trainer([0], total=260, learning_starts=200, bf16=True, eval_freq=0, checkpoint_freq=0)
+    tr.train()
+    st = tr.sac.state_dict()
+    for key in ("critic_opt", "actor_opt"):
+        assert {float(s["step"]) for s in st[key]["state"].values()} == {60.0}

@@ -241,7 +241,7 @@ def elu_backward_(lib: ctypes.CDLL, g: torch.Tensor, h: torch.Tensor, bias_grad:
 # check them, so a wrong layout is an error, not wrong numbers.
 
 def _check(t: torch.Tensor, dtype: Optional[torch.dtype], numel: int, what: str) -> None:
-    if not t.is_cpu or not t.is_contiguous() or (dtype is not None and t.dtype != dtype) or t.numel() != numel:
+    if t.numel() != numel or (dtype is not None and t.dtype != dtype) or not t.is_contiguous() or not t.is_cpu:
         raise ValueError(f"{what}: needs a contiguous CPU {dtype or 'fp32/bf16'} tensor of {numel} values, "
                          f"got {t.dtype} {tuple(t.shape)}")
 
@@ -483,8 +483,9 @@ class AdamStep:
 # ---------------------------------------------------------------------------------------------
 # AMX layers (amx_kernels.c): bit for bit torch.bmm + bias_elu_ / elu_backward_ in bf16.
 
-def _amx_shape_ok(*dims: int) -> bool:
-    return all(d % AMX_BLOCK == 0 and d > 0 for d in dims)
+def _amx_shape_ok(a: int, b: int = AMX_BLOCK, c: int = AMX_BLOCK) -> bool:
+    """Whether each of up to three sizes is a positive multiple of :data:`AMX_BLOCK`."""
+    return a > 0 and b > 0 and c > 0 and not (a % AMX_BLOCK or b % AMX_BLOCK or c % AMX_BLOCK)
 
 
 def amx_packed_size(k: int, n: int) -> int:

@@ -165,17 +165,25 @@ class _KernelAdam(_DirectFusedAdam):
                 if g.dtype != torch.float32:
                     p.grad.copy_(g)  # opt.step() reads the fp32 .grad
             super().step()
-            params, exp_avgs, exp_avg_sqs, _ = self._state
+            params, exp_avgs, exp_avg_sqs, steps = self._state
             self._kernel = kernels.AdamStep(self.weights.lib, params, exp_avgs, exp_avg_sqs, self.copies)
+            self._t = int(steps[0].item())
             return False
-        params, _, _, steps = self._state
-        torch._foreach_add_(steps, 1)
+        params = self._state[0]
+        self._t += 1  # the optimiser's step tensors follow in sync()
         group = self.opt.param_groups[0]
         beta1, beta2 = group["betas"]
         grads = self.weights.adam_grads
         grads = [*grads, *(p.grad for p in params[len(grads):])]
-        self._kernel.step(grads, group["lr"], beta1, beta2, group["eps"], int(steps[0].item()))
+        self._kernel.step(grads, group["lr"], beta1, beta2, group["eps"], self._t)
         return True
+
+    def sync(self) -> None:
+        """Write the step count into the optimiser's step tensors (advanced lazily: one Python int
+        instead of a tensor op per parameter each step); call before reading ``opt.state``."""
+        if self._state is not None:
+            for t in self._state[3]:
+                t.fill_(self._t)
 
 
 def _stepper(opt: torch.optim.Adam, hp: SACHyper, weights: Optional[manual.MLPWeights] = None, extra: int = 0):
@@ -421,6 +429,7 @@ class BatchedSAC:
     # ------------------------------------------------------------------ state
     def state_dict(self) -> dict:
         """Everything the update depends on (weights, targets, temperature, Adam moments)."""
+        self.sync_optimizers()
         return {"actor": self.actor.state(), "critic": self.critic.state(),
                 "critic_target": self.critic_target.state(), "log_alpha": self.log_alpha.detach().clone(),
                 "critic_opt": self.critic_opt.state_dict(), "actor_opt": self.actor_opt.state_dict()}
@@ -437,6 +446,12 @@ class BatchedSAC:
             if isinstance(stepper, _DirectFusedAdam):
                 stepper.invalidate()
         self.refresh_weights()
+
+    def sync_optimizers(self) -> None:
+        """Bring the optimisers' step counts up to date (the C Adam advances its own count)."""
+        for stepper in (self._critic_step, self._actor_step):
+            if isinstance(stepper, _KernelAdam):
+                stepper.sync()
 
     def refresh_weights(self) -> None:
         """Re-read the parameters into the manual engine's weights (after changing them in place)."""
