@@ -523,6 +523,16 @@ def test_amx_layers_equal_torch_bmm_and_c_kernels():
             scratch = torch.empty(kernels.amx_scratch_size(R, k_in, N), dtype=bf)
             kernels.amx_weight_grad(amx, xi, gz, out, scratch)
             assert torch.equal(out, torch.bmm(xi.contiguous().transpose(1, 2), gz))
+        for n_out in (6, N):  # an output layer (baddbmm's single rounding), narrow or not
+            wo, bo = rnd(G, N, n_out, scale=N ** -0.5), rnd(G, 1, n_out)  # on h (G, R, N)
+            wov = torch.empty(G * kernels.amx_packed_size(N, n_out), dtype=bf)
+            kernels.amx_pack(amx, wo, wov, None)
+            assert torch.equal(kernels.amx_linear_out(amx, h, wov, bo), torch.baddbmm(bo, h, wo).float())
+        for k_in in (25, K):  # the input gradient of a first layer (bmm's rounding)
+            wi = rnd(G, k_in, N, scale=k_in ** -0.5)
+            wit = torch.empty(G * kernels.amx_packed_size(k_in, N), dtype=bf)
+            kernels.amx_pack(amx, wi, None, wit)
+            assert torch.equal(kernels.amx_linear_t(amx, gz, wit, k_in), torch.bmm(gz, wi.transpose(1, 2)))
     with pytest.raises(ValueError, match="multiples of 32"):
         kernels.amx_linear_elu(amx, rnd(1, 48, 64), torch.empty(64 * 64, dtype=bf), torch.zeros(1, 1, 64))
     with pytest.raises(ValueError, match="scratch"):

@@ -255,18 +255,19 @@ static inline void transpose16x16_u32(const uint32_t *src, int64_t ld_src, uint3
     }
 }
 
-/* From w (G, K, N) bf16 (contiguous): wv (G, Kp/2, N, 2), wv[g][p][n][t] = w[g][2p + t][n] (W for x W;
- * Kp: K rounded up to 32, the rows past K zero), and wtv (G, N/2, K, 2), wtv[g][p][j][t] = w[g][j][2p + t]
- * (W^T for g W^T; K a multiple of 32); either may be NULL. N a multiple of 32. */
+/* From w (G, K, N) bf16 (contiguous), with Kp and Np: K and N rounded up to 32 and the padding zero:
+ *   wv  (G, Kp/2, Np, 2), wv[g][p][n][t] = w[g][2p + t][n]   (W for x W), and
+ *   wtv (G, Np/2, Kp, 2), wtv[g][p][j][t] = w[g][j][2p + t]  (W^T for g W^T);
+ * either may be NULL. Vectorised where K and N are multiples of 32 (the hidden layers). */
 void amx_pack(const uint16_t *w, int64_t G, int64_t K, int64_t N, uint16_t *wv, uint16_t *wtv) {
     const __m512i lo = _mm512_set_epi16(47, 15, 46, 14, 45, 13, 44, 12, 43, 11, 42, 10, 41, 9, 40, 8,
                                         39, 7, 38, 6, 37, 5, 36, 4, 35, 3, 34, 2, 33, 1, 32, 0);
     const __m512i hi = _mm512_set_epi16(63, 31, 62, 30, 61, 29, 60, 28, 59, 27, 58, 26, 57, 25, 56, 24,
                                         55, 23, 54, 22, 53, 21, 52, 20, 51, 19, 50, 18, 49, 17, 48, 16);
-    int64_t Kp = (K + 31) / 32 * 32;
+    int64_t Kp = (K + 31) / 32 * 32, Np = (N + 31) / 32 * 32;
     for (int64_t g = 0; g < G; ++g) {
         const uint16_t *wg = w + g * K * N;
-        if (wv) {
+        if (wv && N == Np) {
             uint16_t *o = wv + g * Kp * N;
             for (int64_t p = 0; p < Kp / 2; ++p) {
                 uint16_t *op = o + p * N * 2;
@@ -278,15 +279,67 @@ void amx_pack(const uint16_t *w, int64_t G, int64_t K, int64_t N, uint16_t *wv, 
                     _mm512_storeu_si512((void *)(op + 2 * n + 32), _mm512_permutex2var_epi16(a, hi, b));
                 }
             }
+        } else if (wv) {  /* a narrow output layer: plainly */
+            uint16_t *o = wv + g * Kp * Np;
+            for (int64_t k = 0; k < Kp; ++k)
+                for (int64_t n = 0; n < Np; ++n) o[((k / 2) * Np + n) * 2 + (k & 1)] = k < K && n < N ? wg[k * N + n] : 0;
         }
-        if (wtv) {  /* a transpose of 32-bit pairs: (K, N/2) -> (N/2, K) */
+        if (wtv && K == Kp && N == Np) {  /* a transpose of 32-bit pairs: (K, N/2) -> (N/2, K) */
             const uint32_t *src = (const uint32_t *)wg;
             uint32_t *dst = (uint32_t *)(wtv + g * K * N);
             int64_t P = N / 2;
             for (int64_t j0 = 0; j0 < K; j0 += 16)
                 for (int64_t p0 = 0; p0 < P; p0 += 16) transpose16x16_u32(src + j0 * P + p0, P, dst + p0 * K + j0, K);
+        } else if (wtv) {  /* a narrow input layer: plainly */
+            uint16_t *o = wtv + g * Kp * Np;
+            for (int64_t n = 0; n < Np; ++n)
+                for (int64_t j = 0; j < Kp; ++j) o[((n / 2) * Kp + j) * 2 + (n & 1)] = j < K && n < N ? wg[j * N + n] : 0;
         }
     }
+}
+
+/* out (G, R, N) fp32 <- bf16(x W + b) (torch.baddbmm's bf16 result: one rounding of the sum) as fp32:
+ * an output layer. x (G, R, K) bf16, K a multiple of 32, rows contiguous, groups x_gs apart; wv packed
+ * by amx_pack (Np: N rounded up to 32); b (G, N) bf16; R a multiple of 32. */
+void amx_linear_out(const uint16_t *x, int64_t x_gs, const uint16_t *wv, const uint16_t *b, int64_t G, int64_t R,
+                    int64_t K, int64_t N, float *out) {
+    float acc[32 * 32] __attribute__((aligned(64)));
+    int64_t Np = (N + 31) / 32 * 32;
+    tile_config();
+    for (int64_t g = 0; g < G; ++g) {
+        const uint16_t *xg = x + g * x_gs, *wg = wv + g * K * Np, *bg = b + g * N;
+        for (int64_t m = 0; m < R; m += 32)
+            for (int64_t n = 0; n < Np; n += 32) {
+                block_product(xg + m * K, K, wg, Np, K, n, acc);
+                int64_t w = N - n < 32 ? N - n : 32;
+                for (int r = 0; r < 32; ++r) {
+                    float *o = out + (g * R + m + r) * N + n;
+                    for (int64_t c = 0; c < w; ++c) o[c] = bf(to_bf(acc[r * 32 + c] + bf(bg[n + c])));
+                }
+            }
+    }
+    _tile_release();
+}
+
+/* out (G, R, K) bf16 <- bf16(g W^T) (torch.bmm's): the input gradient of a first layer. g (G, R, N) bf16
+ * contiguous, N and R multiples of 32; wtv W^T packed by amx_pack (Kp: K rounded up to 32). */
+void amx_linear_t(const uint16_t *g, const uint16_t *wtv, int64_t G, int64_t R, int64_t N, int64_t K, uint16_t *out) {
+    float acc[32 * 32] __attribute__((aligned(64)));
+    int64_t Kp = (K + 31) / 32 * 32;
+    tile_config();
+    for (int64_t q = 0; q < G; ++q) {
+        const uint16_t *gq = g + q * R * N, *wq = wtv + q * N * Kp;
+        for (int64_t m = 0; m < R; m += 32)
+            for (int64_t n = 0; n < Kp; n += 32) {
+                block_product(gq + m * N, N, wq, Kp, N, n, acc);
+                int64_t w = K - n < 32 ? K - n : 32;
+                for (int r = 0; r < 32; ++r) {
+                    uint16_t *o = out + (q * R + m + r) * K + n;
+                    for (int64_t c = 0; c < w; ++c) o[c] = to_bf(acc[r * 32 + c]);
+                }
+            }
+    }
+    _tile_release();
 }
 
 /* rows r, r + 1 of x (R, K) interleaved: out (R/2, K, 2); K a multiple of 32, R even */

@@ -67,6 +67,8 @@ AMX_SIGNATURES = {
     "amx_linear_elu": [_P, _I64, _P, _P, _I64, _I64, _I64, _I64, _P],
     "amx_linear_t_elu_bwd": [_P, _P, _P, _I64, _P, _I64, _I64, _I64, _I64, _P],
     "amx_weight_grad": [_P, _I64, _P, _I64, _I64, _I64, _I64, _P, _P],
+    "amx_linear_out": [_P, _I64, _P, _P, _I64, _I64, _I64, _I64, _P],
+    "amx_linear_t": [_P, _P, _I64, _I64, _I64, _I64, _P],
 }
 AMX_CHOICES = ("auto", "on", "off")
 AMX_BLOCK = 32  # rows, K and N of an AMX layer must be multiples of this
@@ -489,22 +491,19 @@ def _amx_shape_ok(a: int, b: int = AMX_BLOCK, c: int = AMX_BLOCK) -> bool:
 
 
 def amx_packed_size(k: int, n: int) -> int:
-    """bf16 values per group of W (k, n) packed for :func:`amx_linear_elu` (k padded to a multiple of 32)."""
-    return -(-k // AMX_BLOCK) * AMX_BLOCK * n
+    """bf16 values per group of W (k, n) packed by :func:`amx_pack` (both sizes padded to multiples of 32)."""
+    return -(-k // AMX_BLOCK) * AMX_BLOCK * (-(-n // AMX_BLOCK) * AMX_BLOCK)
 
 
 def amx_pack(lib: ctypes.CDLL, w: torch.Tensor, wv: Optional[torch.Tensor], wtv: Optional[torch.Tensor]) -> None:
-    """Pack the bf16 weights ``w`` (G, K, N) for :func:`amx_linear_elu` (``wv``: G x
-    :func:`amx_packed_size` values, any K) and :func:`amx_linear_t_elu_bwd` (``wtv``: w's size,
-    K a multiple of 32); either may be ``None``. N a multiple of 32."""
+    """Pack the bf16 weights ``w`` (G, K, N) for ``x W`` (``wv``: :func:`amx_linear_elu`,
+    :func:`amx_linear_out`) and for ``g W^T`` (``wtv``: :func:`amx_linear_t_elu_bwd`,
+    :func:`amx_linear_t`), each G x :func:`amx_packed_size` bf16 values or ``None``."""
     G, K, N = w.shape
     _check(w, torch.bfloat16, G * K * N, "amx_pack: w")
-    if wv is not None:
-        _check(wv, torch.bfloat16, G * amx_packed_size(K, N), "amx_pack: wv")
-    if wtv is not None:
-        _check(wtv, torch.bfloat16, G * K * N, "amx_pack: wtv")
-    if not _amx_shape_ok(N) or (wtv is not None and not _amx_shape_ok(K)):
-        raise ValueError(f"amx_pack: K={K}, N={N} must be multiples of {AMX_BLOCK} (K only for wtv)")
+    for t in (wv, wtv):
+        if t is not None:
+            _check(t, torch.bfloat16, G * amx_packed_size(K, N), "amx_pack: packed")
     lib.amx_pack(w.data_ptr(), G, K, N, _ptr(wv), _ptr(wtv))
 
 
@@ -546,7 +545,7 @@ def amx_linear_t_elu_bwd(lib: ctypes.CDLL, g: torch.Tensor, wtv: torch.Tensor, h
     if h.dtype != torch.bfloat16 or h.shape[:2] != (G, R) or not _amx_shape_ok(R, K, N):
         raise ValueError(f"amx_linear_t_elu_bwd: h must be bf16 (G, R, K) with R={R}, K={K}, N={N} "
                          f"multiples of {AMX_BLOCK}")
-    _check(wtv, torch.bfloat16, G * K * N, "amx_linear_t_elu_bwd: wtv")
+    _check(wtv, torch.bfloat16, G * amx_packed_size(K, N), "amx_linear_t_elu_bwd: wtv")
     if bias_grad is not None:
         _check(bias_grad, torch.float32, G * K, "amx_linear_t_elu_bwd: bias_grad")
     out = torch.empty(G, R, K, dtype=torch.bfloat16)
@@ -576,4 +575,33 @@ def amx_weight_grad(lib: ctypes.CDLL, x: torch.Tensor, g: torch.Tensor, out: tor
     if scratch.dtype != torch.bfloat16 or not scratch.is_contiguous() or scratch.numel() < amx_scratch_size(R, K, N):
         raise ValueError(f"amx_weight_grad: scratch needs {amx_scratch_size(R, K, N)} contiguous bf16 values")
     lib.amx_weight_grad(x.data_ptr(), x_gs, g.data_ptr(), G, R, K, N, scratch.data_ptr(), out.data_ptr())
+    return out
+
+
+def amx_linear_out(lib: ctypes.CDLL, x: torch.Tensor, wv: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+    """An output layer ``x W + b`` rounded to bf16 once (``torch.baddbmm``'s bf16 result), as fp32:
+    x (G, R, K) bf16 with contiguous rows, K and R multiples of 32; ``wv`` W packed by
+    :func:`amx_pack`; bias (G, 1, N) bf16 -> (G, R, N) fp32."""
+    G, R, K = x.shape
+    N = bias.shape[-1]
+    x_gs = _group_stride(x, "amx_linear_out: x", K, fp32=False)
+    if x.dtype != torch.bfloat16 or not _amx_shape_ok(R, K):
+        raise ValueError(f"amx_linear_out: x must be bf16 with R={R}, K={K} multiples of {AMX_BLOCK}")
+    _check(wv, torch.bfloat16, G * amx_packed_size(K, N), "amx_linear_out: wv")
+    _check(bias, torch.bfloat16, G * N, "amx_linear_out: bias")
+    out = torch.empty(G, R, N)
+    lib.amx_linear_out(x.data_ptr(), x_gs, wv.data_ptr(), bias.data_ptr(), G, R, K, N, out.data_ptr())
+    return out
+
+
+def amx_linear_t(lib: ctypes.CDLL, g: torch.Tensor, wtv: torch.Tensor, k: int) -> torch.Tensor:
+    """``g W^T`` in bf16 (``torch.bmm``'s): g (G, R, N) contiguous bf16 with R and N multiples of 32,
+    ``wtv`` W (G, k, N) packed by :func:`amx_pack` -> (G, R, k) bf16."""
+    G, R, N = g.shape
+    _check(g, torch.bfloat16, G * R * N, "amx_linear_t: g")
+    if not _amx_shape_ok(R, N):
+        raise ValueError(f"amx_linear_t: R={R}, N={N} must be multiples of {AMX_BLOCK}")
+    _check(wtv, torch.bfloat16, G * amx_packed_size(k, N), "amx_linear_t: wtv")
+    out = torch.empty(G, R, k, dtype=torch.bfloat16)
+    lib.amx_linear_t(g.data_ptr(), wtv.data_ptr(), G, R, N, k, out.data_ptr())
     return out

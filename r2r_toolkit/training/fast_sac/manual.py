@@ -71,11 +71,9 @@ class MLPWeights:
         bf16 ELU nets with the C kernels: the hidden layers whose widths are multiples of
         :data:`.kernels.AMX_BLOCK` run on Intel AMX (``amx_kernels.c``: the matmul with its bias +
         ELU, and the input gradient with the ELU backward below it, each one call; the same bits
-        as ``torch.bmm`` and the C kernels). ``auto``: where the CPU offers AMX; ``on``: an error
-        where it does not; ``off``: ``torch.bmm``.
-    input_grads : bool
-        Whether :func:`backward` will ask for gradients through the layers (False for target
-        networks: their ``W^T`` is not packed).
+        as ``torch.bmm`` and the C kernels), and so do the actor's output layer and the critics'
+        input gradient. ``auto``: where the CPU offers AMX; ``on``: an error where it does not;
+        ``off``: ``torch.bmm``.
 
     Attributes
     ----------
@@ -87,7 +85,7 @@ class MLPWeights:
     """
 
     def __init__(self, net: BatchedMLP, compute_dtype: torch.dtype = torch.float32,
-                 elu_kernel: str = "auto", amx: str = "auto", input_grads: bool = True) -> None:
+                 elu_kernel: str = "auto", amx: str = "auto") -> None:
         self.net, self.dtype = net, compute_dtype
         self.activation = net.activation
         if elu_kernel not in kernels.CHOICES:
@@ -128,17 +126,16 @@ class MLPWeights:
         elif amx == "on":
             raise ValueError("amx=on needs bf16, the C kernels (elu_kernel auto or c) and an ELU net")
         # the hidden layers i (input sizes[i], output sizes[i + 1], ELU after) that run on AMX: their
-        # output width a multiple of 32 (W packed for x W: wv); where gradients flow through them and
-        # their input width is one too, also their input gradient (W packed for g W^T: wtv)
-        self.amx_layers = [i for i in range(len(net.sizes) - 2)
+        # output width a multiple of 32, W packed for x W (wv); an output layer other than the C one
+        # too where its input width is a multiple of 32. W packed for g W^T (wtv) on first use.
+        last = len(net.sizes) - 2
+        self.amx_layers = [i for i in range(last)
                            if self.amx_lib is not None and kernels._amx_shape_ok(net.sizes[i + 1])]
-        self.wv: dict = {}
+        if self.amx_lib is not None and not self.narrow_out and kernels._amx_shape_ok(net.sizes[last]):
+            self.amx_layers.append(last)
+        self.wv: dict = {i: torch.empty(self.w[i].shape[0] * kernels.amx_packed_size(*self.w[i].shape[1:]),
+                                        dtype=torch.bfloat16) for i in self.amx_layers}
         self.wtv: dict = {}
-        for i in self.amx_layers:
-            G, K, N = self.w[i].shape
-            self.wv[i] = torch.empty(G * kernels.amx_packed_size(K, N), dtype=torch.bfloat16)
-            if input_grads and i > 0 and kernels._amx_shape_ok(K):
-                self.wtv[i] = torch.empty(G * K * N, dtype=torch.bfloat16)
         self._amx_scratch = torch.empty(0, dtype=torch.bfloat16)
         self.refresh()
 
@@ -197,6 +194,14 @@ class MLPWeights:
         for i in self.amx_layers:
             kernels.amx_pack(self.amx_lib, self.w[i], self.wv[i], self.wtv.get(i))
 
+    def _packed_t(self, i: int) -> torch.Tensor:
+        """Layer ``i``'s W packed for ``g W^T`` (allocated and packed on first use, re-packed by :meth:`pack`)."""
+        t = self.wtv.get(i)
+        if t is None:
+            t = self.wtv[i] = torch.empty_like(self.wv[i])
+            kernels.amx_pack(self.amx_lib, self.w[i], None, t)
+        return t
+
     def amx_weight_grad(self, i: int, x: torch.Tensor, g: torch.Tensor) -> bool:
         """``gw16[i] <- x^T g`` on AMX where layer ``i``'s output width and the rows allow (then True)."""
         rows, n = g.shape[1], g.shape[2]
@@ -210,15 +215,15 @@ class MLPWeights:
         return True
 
     def amx_input_grad(self, i: int, rows: int) -> bool:
-        """Whether :func:`backward` takes layer ``i``'s input gradient (with the ELU backward below it) on AMX."""
-        return i in self.wtv and rows % kernels.AMX_BLOCK == 0
+        """Whether :func:`backward` takes layer ``i``'s input gradient (with the ELU backward below it)
+        on AMX: a layer on AMX whose input and output widths and ``rows`` are multiples of 32."""
+        return 0 < i in self.wv and kernels._amx_shape_ok(rows, self.w[i].shape[1], self.w[i].shape[2])
 
     def grad_into(self, out: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         """``out.copy_(t)`` for a bf16 ``t`` (the C cast where the kernels are built); returns ``out``."""
         if self.lib is None or not t.is_contiguous():
             return out.copy_(t)
         return kernels.copy_cast_(self.lib, out, t)
-
 
 @dataclass
 class Tape:
@@ -240,6 +245,8 @@ def forward(weights: MLPWeights, x: torch.Tensor, keep: bool = False) -> tuple[t
             hidden.append(x)
         elif weights.narrow_out:
             x = kernels.dense_forward(weights.lib, x, weights.w32[i], weights.b32[i])
+        elif i in weights.wv and x.shape[1] % kernels.AMX_BLOCK == 0:
+            x = kernels.amx_linear_out(weights.amx_lib, x, weights.wv[i], weights.b[i])
         else:
             x = torch.baddbmm(weights.b[i], x, weights.w[i])
     return x.float(), (Tape(inputs, hidden) if keep else None)
@@ -309,9 +316,11 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
                 torch.sum(g, 1, keepdim=True, dtype=torch.float32, out=weights.gb32[i])
         done = False
         if i > 0 and weights.amx_input_grad(i, g.shape[1]):  # with layer i - 1's ELU backward and bias gradient
-            g = kernels.amx_linear_t_elu_bwd(weights.amx_lib, g, weights.wtv[i], _rows(tape.hidden[i - 1], rows),
+            g = kernels.amx_linear_t_elu_bwd(weights.amx_lib, g, weights._packed_t(i), _rows(tape.hidden[i - 1], rows),
                                              weights.gb32[i - 1] if weight_grads else None)
             done = True
+        elif i == 0 and input_grad and 0 in weights.wv and kernels._amx_shape_ok(g.shape[1], g.shape[2]):
+            gx = kernels.amx_linear_t(weights.amx_lib, g, weights._packed_t(0), weights.w[0].shape[1])
         elif i > 0 or input_grad:
             g_in = torch.bmm(g, weights.w[i].transpose(1, 2))
             if i == 0:

@@ -233,8 +233,7 @@ class BatchedSAC:
             raise ValueError(f"engine={hp.engine!r}: allowed {', '.join(ENGINES)}")
         dtype = torch.bfloat16 if hp.bf16 else torch.float32
         self._w = {name: manual.MLPWeights(getattr(self, name), dtype, hp.elu_kernel,
-                                           hp.amx if hp.engine == "manual" else "off",
-                                           input_grads=name != "critic_target")
+                                           hp.amx if hp.engine == "manual" else "off")
                    for name in ("actor", "critic", "critic_target")}
         # acting (one row per run) in fp32 on the masters: a bf16 matmul of one row is several times slower than an
         # fp32 one on CPU, and the behaviour policy is then the actor itself
