@@ -415,22 +415,23 @@ def test_step_kernels_equal_eager_ops():
 
 
 def test_c_adam_equals_torch_fused_adam():
-    """``kernels.AdamStep`` against ``torch.optim.Adam(fused=True)``: 30 steps on gradients
-    spanning 10 decades (some below eps), fp32 and bf16 gradients, and the bf16 copy it writes."""
+    """``kernels.AdamStep`` against ``torch.optim.Adam(fused=True)``, bit for bit: 200 steps on gradients
+    spanning 10 decades (some below eps), fp32 and bf16 gradients, sizes with and without a tail past
+    the last multiple of 8 (where torch rounds exp_avg_sq differently), and the bf16 copy it writes."""
     from r2r_toolkit.training.fast_sac import kernels
 
     lib = kernels.load()
     if lib is None:
         pytest.skip("no C compiler")
     g = torch.Generator().manual_seed(0)
-    sizes = (5000, 37)
+    sizes = (5000, 37, 1, 6, 16)
     ref = [torch.randn(n, generator=g).requires_grad_(True) for n in sizes]
     ours = [p.detach().clone() for p in ref]
     opt = torch.optim.Adam(ref, lr=3e-4, fused=True)
     m, v = [torch.zeros(n) for n in sizes], [torch.zeros(n) for n in sizes]
-    copies = [torch.empty(sizes[0], dtype=torch.bfloat16), None]
+    copies = [torch.empty(sizes[0], dtype=torch.bfloat16), *([None] * (len(sizes) - 1))]
     step = kernels.AdamStep(lib, ours, m, v, copies)
-    for t in range(1, 31):
+    for t in range(1, 201):
         grads = [(torch.randn(n, generator=g) * torch.logspace(-10, 0, n)) for n in sizes]
         grads[0] = grads[0].to(torch.bfloat16)  # read as bf16 by the kernel
         for p, gr in zip(ref, grads, strict=True):
@@ -438,14 +439,13 @@ def test_c_adam_equals_torch_fused_adam():
         opt.step()
         step.step(grads, 3e-4, 0.9, 0.999, 1e-8, t)
     for k, p in enumerate(ref):
-        torch.testing.assert_close(ours[k], p.detach(), rtol=1e-6, atol=1e-9)
-        torch.testing.assert_close(m[k], opt.state[p]["exp_avg"], rtol=1e-6, atol=1e-12)
-        torch.testing.assert_close(v[k], opt.state[p]["exp_avg_sq"], rtol=1e-6, atol=1e-20)
+        assert torch.equal(ours[k], p.detach()) and torch.equal(m[k], opt.state[p]["exp_avg"])
+        assert torch.equal(v[k], opt.state[p]["exp_avg_sq"]), sizes[k]
     assert torch.equal(copies[0], ours[0].to(torch.bfloat16))
     with pytest.raises(ValueError, match="AdamStep: grad 1"):
-        step.step([grads[0], torch.zeros(3)], 3e-4, 0.9, 0.999, 1e-8, 31)
-    with pytest.raises(ValueError, match="grads has 1 tensors, the parameters are 2"):
-        step.step([grads[0]], 3e-4, 0.9, 0.999, 1e-8, 31)
+        step.step([grads[0], torch.zeros(3), *grads[2:]], 3e-4, 0.9, 0.999, 1e-8, 201)
+    with pytest.raises(ValueError, match="grads has 1 tensors, the parameters are 5"):
+        step.step([grads[0]], 3e-4, 0.9, 0.999, 1e-8, 201)
 
 
 @pytest.mark.parametrize("activation", ["elu", "relu"])
@@ -569,3 +569,40 @@ def test_c_adam_step_count_reaches_the_optimizer_state():
     st = tr.sac.state_dict()
     for key in ("critic_opt", "actor_opt"):
         assert {float(s["step"]) for s in st[key]["state"].values()} == {60.0}
+
+
+def test_polyak_rounds_as_torch_and_fused_adam_polyak_equals_separate():
+    """The C Polyak step gives torch's bits (mul_ then add_ with alpha), and doing it in the critics'
+    C Adam pass gives the numbers of doing it after the actor step."""
+    from r2r_toolkit.training.fast_sac import kernels
+
+    lib = kernels.load()
+    if lib is None:
+        pytest.skip("no C compiler")
+    g = torch.Generator().manual_seed(3)
+    t, s = torch.randn(100_003, generator=g), torch.randn(100_003, generator=g)
+    ref = t.clone().mul_(1 - 0.005).add_(s, alpha=0.005)
+    ours, copy = t.clone(), torch.empty(t.shape, dtype=torch.bfloat16)
+    kernels.polyak_(lib, ours, s, 0.005, copy)
+    assert torch.equal(ours, ref) and torch.equal(copy, ref.to(torch.bfloat16))
+    torch.set_num_threads(1)
+    runs = []
+    for fused in (True, False):
+        for bf16 in (False, True):
+            sac = BatchedSAC(2, SACHyper(obs_dim=22, act_dim=3, net_arch=(64, 64), bf16=bf16))
+            assert sac._critic_step.polyak is not None
+            if not fused:
+                sac._critic_step.polyak = None
+            gen = torch.Generator().manual_seed(0)
+            for _ in range(4):
+                batch = (torch.randn(2, 64, 22, generator=gen), torch.rand(2, 64, 3, generator=gen) * 2 - 1,
+                         torch.randn(2, 64, generator=gen) * 0.01, torch.randn(2, 64, 22, generator=gen),
+                         (torch.rand(2, 64, generator=gen) < 0.1).float())
+                sac.update(*batch, torch.randn(2, 2, 64, 3, generator=gen))
+            assert sac._critic_step.polyak_done == fused
+            runs.append(sac)
+    for a, b in zip(runs[:2], runs[2:], strict=True):
+        for x, y in zip(a.critic_target.parameters(), b.critic_target.parameters(), strict=True):
+            assert torch.equal(x, y)
+        if a.hp.bf16:
+            assert torch.equal(a._w["critic_target"].flat_copy, b._w["critic_target"].flat_copy)

@@ -55,7 +55,7 @@ SIGNATURES = {
     "dense_forward": [_P, _I, _I64, _P, _P, _I64, _I64, _I64, _I64, _P],
     "dense_elu_backward": [_P, _I, _I64, _P, _P, _I64, _I64, _I64, _I64, _P, _P, _P, _P],
     "polyak_cast": [_P, _P, _F, _P, _I64],
-    "adam_step": [_I64, _P, _P, _P, _P, _P, _P, _P, _F, _F, _F, _F, _F, _F],
+    "adam_step": [_I64, _P, _P, _P, _P, _P, _P, _P, _F, _F, _F, _F, _F, _F, _P, _P, _F, _I64],
 }
 CHOICES = ("auto", "c", "eager")
 
@@ -431,6 +431,11 @@ def polyak_(lib: ctypes.CDLL, target: torch.Tensor, source: torch.Tensor, tau: f
     lib.polyak_cast(target.data_ptr(), source.data_ptr(), float(tau), None if copy is None else copy.data_ptr(), n)
 
 
+# torch's fused CPU Adam (2.x) steps each tensor in vectors of 8 fp32 values and its last numel % 8
+# one by one, rounding exp_avg_sq differently there; adam_step does the same (tests compare the bits)
+_TORCH_VEC = 8
+
+
 class AdamStep:
     """One C call per Adam step of a fixed list of fp32 parameter tensors (``adam_step``).
 
@@ -447,26 +452,44 @@ class AdamStep:
         Contiguous fp32, one of each per parameter.
     copies : list of (torch.Tensor or None)
         A contiguous bf16 tensor of each parameter's size, or None.
+    targets : list of torch.Tensor, optional
+        Contiguous fp32 Polyak targets, one per parameter: :meth:`step` with ``tau`` then also does
+        ``target <- (1 - tau) target + tau param`` on the new parameters in the same pass, with the
+        arithmetic of :func:`polyak_`.
+    target_copies : list of (torch.Tensor or None), optional
+        bf16 copies of the targets written in the same pass.
     """
 
-    def __init__(self, lib: ctypes.CDLL, params: list, exp_avgs: list, exp_avg_sqs: list, copies: list) -> None:
+    def __init__(self, lib: ctypes.CDLL, params: list, exp_avgs: list, exp_avg_sqs: list, copies: list,
+                 targets: Optional[list] = None, target_copies: Optional[list] = None) -> None:
         n = len(params)
         if not (len(exp_avgs) == len(exp_avg_sqs) == len(copies) == n):
             raise ValueError("AdamStep: params, exp_avgs, exp_avg_sqs and copies need one entry per parameter")
+        targets = targets or []
+        target_copies = target_copies or [None] * len(targets)
+        if targets and not (len(targets) == len(target_copies) == n):
+            raise ValueError("AdamStep: targets and target_copies need one entry per parameter")
         for k, p in enumerate(params):
-            for t, name in ((p, "param"), (exp_avgs[k], "exp_avg"), (exp_avg_sqs[k], "exp_avg_sq")):
+            for t, name in ((p, "param"), (exp_avgs[k], "exp_avg"), (exp_avg_sqs[k], "exp_avg_sq"),
+                            *(((targets[k], "target"),) if targets else ())):
                 _check(t, torch.float32, p.numel(), f"AdamStep: {name} {k}")
-            if copies[k] is not None:
-                _check(copies[k], torch.bfloat16, p.numel(), f"AdamStep: copy {k}")
+            for c, name in ((copies[k], "copy"), (target_copies[k] if targets else None, "target copy")):
+                if c is not None:
+                    _check(c, torch.bfloat16, p.numel(), f"AdamStep: {name} {k}")
         self.lib, self.n, self._numels = lib, n, [p.numel() for p in params]
-        self._keep = (params, exp_avgs, exp_avg_sqs, copies)  # the pointers below stay valid while these live
+        self._keep = (params, exp_avgs, exp_avg_sqs, copies, targets, target_copies)  # the pointers stay valid
         ptrs = lambda ts: (ctypes.c_void_p * n)(*[None if t is None else t.data_ptr() for t in ts])  # noqa: E731
         self._p, self._m, self._v, self._c = ptrs(params), ptrs(exp_avgs), ptrs(exp_avg_sqs), ptrs(copies)
+        self._t = ptrs(targets) if targets else None
+        self._tc = ptrs(target_copies) if targets else None
+        self.has_targets = bool(targets)
         self._numel = (ctypes.c_int64 * n)(*self._numels)
         self._grads: Optional[tuple] = None
 
-    def step(self, grads: list, lr: float, beta1: float, beta2: float, eps: float, step: int) -> None:
-        """Adam step number ``step`` (1, 2, ...) with gradients ``grads`` (fp32 or bf16, contiguous)."""
+    def step(self, grads: list, lr: float, beta1: float, beta2: float, eps: float, step: int,
+             tau: float = 0.0) -> None:
+        """Adam step number ``step`` (1, 2, ...) with gradients ``grads`` (fp32 or bf16, contiguous);
+        with targets, their Polyak step with factor ``tau`` after it."""
         key = tuple((g.data_ptr(), g.dtype, g.numel()) for g in grads)
         if self._grads is None or self._grads[0] != key:
             if len(grads) != self.n:
@@ -479,7 +502,8 @@ class AdamStep:
         step_size = lr / (1.0 - beta1 ** step)
         bc2_sqrt = (1.0 - beta2 ** step) ** 0.5
         self.lib.adam_step(self.n, self._p, g_ptrs, flags, self._m, self._v, self._c, self._numel,
-                           1.0 - beta1, beta2, 1.0 - beta2, step_size, bc2_sqrt, eps)
+                           1.0 - beta1, beta2, 1.0 - beta2, step_size, bc2_sqrt, eps, self._t, self._tc, float(tau),
+                           _TORCH_VEC)
 
 
 # ---------------------------------------------------------------------------------------------

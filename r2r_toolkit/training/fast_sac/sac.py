@@ -116,7 +116,8 @@ class _DirectFusedAdam:
     The first step goes through ``opt.step()`` (it creates the state); later steps call
     ``torch._fused_adam_`` on the optimiser's own state tensors, as ``torch.optim.Adam``'s fused
     path does (steps + 1, then the kernel), so ``opt.state_dict()`` stays valid. Call
-    :meth:`invalidate` after ``opt.load_state_dict`` (it replaces the state tensors).
+    :meth:`invalidate` after ``opt.load_state_dict`` (it replaces the state tensors); the next step
+    then reads the loaded state and takes the same path as a run that was never interrupted.
     """
 
     def __init__(self, opt: torch.optim.Adam) -> None:
@@ -126,14 +127,20 @@ class _DirectFusedAdam:
     def invalidate(self) -> None:
         self._state = None
 
+    def _read_state(self) -> bool:
+        """Point at the optimiser's state tensors; False where it has none yet (before its first step)."""
+        params = list(self.opt.param_groups[0]["params"])
+        st = [self.opt.state.get(p, {}) for p in params]
+        if not all("exp_avg" in s for s in st):
+            return False
+        self._state = (params, [s["exp_avg"] for s in st], [s["exp_avg_sq"] for s in st], [s["step"] for s in st])
+        return True
+
     def step(self) -> None:
         group = self.opt.param_groups[0]
-        if self._state is None:
+        if self._state is None and not self._read_state():
             self.opt.step()
-            params = list(group["params"])
-            st = [self.opt.state[p] for p in params]
-            self._state = (params, [s["exp_avg"] for s in st], [s["exp_avg_sq"] for s in st],
-                           [s["step"] for s in st])
+            self._read_state()
             return
         params, exp_avgs, exp_avg_sqs, steps = self._state
         torch._foreach_add_(steps, 1)
@@ -148,26 +155,38 @@ class _KernelAdam(_DirectFusedAdam):
     """:class:`_DirectFusedAdam` as one C call (:class:`.kernels.AdamStep`) that also writes the
     manual engine's bf16 weight copies; :meth:`step` returns True when it wrote them."""
 
-    def __init__(self, opt: torch.optim.Adam, weights: manual.MLPWeights, extra: int) -> None:
+    def __init__(self, opt: torch.optim.Adam, weights: manual.MLPWeights, extra: int,
+                 polyak: Optional[tuple] = None) -> None:
         super().__init__(opt)
         weights.keep_bf16_weight_grads()  # read directly: no cast of the bf16 weight gradients
         self.weights = weights
         self.copies = [*weights.copies, *([None] * extra)]
         self._kernel: Optional[kernels.AdamStep] = None
+        # (target params, their bf16 copies, tau): the Polyak step in the same C pass, after the Adam step
+        self.polyak = polyak
+        self.polyak_done = False
 
     def invalidate(self) -> None:
         super().invalidate()
         self._kernel = None
 
+    def _make_kernel(self) -> None:
+        params, exp_avgs, exp_avg_sqs, steps = self._state
+        targets, target_copies = (self.polyak[0], self.polyak[1]) if self.polyak else (None, None)
+        self._kernel = kernels.AdamStep(self.weights.lib, params, exp_avgs, exp_avg_sqs, self.copies,
+                                        targets, target_copies)
+        self._t = int(steps[0].item())
+
     def step(self) -> bool:
+        if self._state is None and self._read_state():  # a loaded state (resume): on with the C path
+            self._make_kernel()
         if self._state is None:  # opt.step() creates the state (the caller refreshes the copies)
             for p, g in zip(self.opt.param_groups[0]["params"], self.weights.adam_grads, strict=False):  # + log alpha
                 if g.dtype != torch.float32:
                     p.grad.copy_(g)  # opt.step() reads the fp32 .grad
             super().step()
-            params, exp_avgs, exp_avg_sqs, steps = self._state
-            self._kernel = kernels.AdamStep(self.weights.lib, params, exp_avgs, exp_avg_sqs, self.copies)
-            self._t = int(steps[0].item())
+            self._make_kernel()
+            self.polyak_done = False
             return False
         params = self._state[0]
         self._t += 1  # the optimiser's step tensors follow in sync()
@@ -175,7 +194,9 @@ class _KernelAdam(_DirectFusedAdam):
         beta1, beta2 = group["betas"]
         grads = self.weights.adam_grads
         grads = [*grads, *(p.grad for p in params[len(grads):])]
-        self._kernel.step(grads, group["lr"], beta1, beta2, group["eps"], self._t)
+        self._kernel.step(grads, group["lr"], beta1, beta2, group["eps"], self._t,
+                          self.polyak[2] if self.polyak else 0.0)
+        self.polyak_done = self.polyak is not None
         return True
 
     def sync(self) -> None:
@@ -186,14 +207,16 @@ class _KernelAdam(_DirectFusedAdam):
                 t.fill_(self._t)
 
 
-def _stepper(opt: torch.optim.Adam, hp: SACHyper, weights: Optional[manual.MLPWeights] = None, extra: int = 0):
+def _stepper(opt: torch.optim.Adam, hp: SACHyper, weights: Optional[manual.MLPWeights] = None, extra: int = 0,
+             polyak: Optional[tuple] = None):
     """What the update calls to step ``opt``: for ``optimizer_impl=fused`` the direct fused call,
     or, where the manual engine's C kernels are built (``weights``), the C Adam that also
-    writes the bf16 copies (``extra`` parameters after the network's have none, e.g. log alpha)."""
+    writes the bf16 copies (``extra`` parameters after the network's have none, e.g. log alpha)
+    and, with ``polyak`` (target params, their bf16 copies, tau), the targets' Polyak step."""
     if hp.optimizer_impl != "fused":
         return opt
     if weights is not None and weights.lib is not None:
-        return _KernelAdam(opt, weights, extra)
+        return _KernelAdam(opt, weights, extra, polyak)
     return _DirectFusedAdam(opt)
 
 
@@ -240,7 +263,12 @@ class BatchedSAC:
         self._w_act = (self._w["actor"] if dtype == torch.float32
                        else manual.MLPWeights(self.actor, torch.float32, hp.elu_kernel))
         manual_w = hp.engine == "manual"
-        self._critic_step = _stepper(self.critic_opt, hp, self._w["critic"] if manual_w else None)
+        # the C Adam of the critics also does the targets' Polyak step (the critics do not change between
+        # their Adam step and the end of the update, and the targets are not read in between: the same numbers)
+        w_target = self._w["critic_target"]
+        self._critic_step = _stepper(self.critic_opt, hp, self._w["critic"] if manual_w else None,
+                                     polyak=(self._target_params, w_target.copies if w_target.flat_copy is not None
+                                             else [None] * len(self._target_params), hp.tau))
         self._actor_step = _stepper(self.actor_opt, hp, self._w["actor"] if manual_w else None, extra=1)
 
     # ------------------------------------------------------------------ pieces
@@ -410,7 +438,9 @@ class BatchedSAC:
         else:
             w_actor.refresh()
 
-        if lib:
+        if getattr(self._critic_step, "polyak_done", False):  # done in the critics' C Adam pass
+            w_target.pack()
+        elif lib:
             kernels.polyak_(lib, self.critic_target.flat, self.critic.flat, hp.tau, w_target.flat_copy)
             w_target.pack()
         else:

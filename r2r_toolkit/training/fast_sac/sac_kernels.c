@@ -267,12 +267,13 @@ int dense_elu_backward(const void *h, int is_bf16, int64_t h_gs, const float *w,
 }
 
 /* Polyak update of the target parameters and, where dst_bf16 is not NULL, their bf16 copy in
- * the same pass: t <- (1 - tau) t + tau src (as torch: t * (1 - tau), then + tau src). */
+ * the same pass: t <- (1 - tau) t + tau src, rounded as torch (t * (1 - tau), then one fma with tau src;
+ * the compiler's own contraction would round tau src instead, 1 ulp off in a quarter of the values). */
+__attribute__((optimize("fp-contract=off")))  /* torch's roundings: t * (1 - tau) rounded, then one fma */
 void polyak_cast(float *t, const float *src, float tau, uint16_t *dst_bf16, int64_t n) {
     float keep = 1.0f - tau;
     for (int64_t i = 0; i < n; ++i) {
-        float v = t[i] * keep;
-        v = v + tau * src[i];
+        float v = fmaf(tau, src[i], t[i] * keep);
         t[i] = v;
         if (dst_bf16) dst_bf16[i] = to_bf(v);
     }
@@ -284,23 +285,38 @@ void polyak_cast(float *t, const float *src, float tau, uint16_t *dst_bf16, int6
  *   p <- p - step_size m / (sqrt(v) / bc2_sqrt + eps),
  * step_size = lr / (1 - beta1^t), bc2_sqrt = sqrt(1 - beta2^t), c1 = 1 - beta1 and c2 = 1 - beta2
  * computed by the caller in double and rounded once (as torch: 1.0f - (float)0.999 is 1.3e-5 off).
- * grad[k] is bf16 where grad_bf16[k], else fp32. */
+ * grad[k] is bf16 where grad_bf16[k], else fp32. torch's fused CPU Adam runs each tensor in vectors of
+ * `vec` (8) values and the last numel % vec one by one, where its compiled code rounds v differently,
+ * v <- fma(beta2, v, (1 - beta2) g g); this does the same, so both give the same bits everywhere.
+ * Where target (and target[k]) is not NULL, the
+ * Polyak step of tensor k's target follows in the same pass, as polyak_cast computes it from the new
+ * p: t <- fma(tau, p, t (1 - tau)), and its bf16 copy where target_copy[k] is not NULL. */
 #define ADAM_ELEMENT(G)                                                                        \
     do {                                                                                       \
-        float g = (G), mi = fmaf(c1, g - m[i], m[i]), vi = fmaf(c2 * g, g, v[i] * beta2);     \
+        float g = (G), mi = fmaf(c1, g - m[i], m[i]);                                          \
+        float vi = i < body ? fmaf(c2 * g, g, v[i] * beta2) : fmaf(beta2, v[i], (c2 * g) * g); \
         float pi = p[i] - step_size * mi / (sqrtf(vi) / bc2_sqrt + eps);                       \
         m[i] = mi; v[i] = vi; p[i] = pi;                                                       \
         if (cp) cp[i] = to_bf(pi);                                                             \
+        if (tg) {                                                                              \
+            float ti = fmaf(tau, pi, tg[i] * keep);                                            \
+            tg[i] = ti;                                                                        \
+            if (tc) tc[i] = to_bf(ti);                                                         \
+        }                                                                                      \
     } while (0)
 
 __attribute__((optimize("fp-contract=off")))  /* torch's roundings, bit for bit: its fmas, no others */
 void adam_step(int64_t n_tensors, float *const *param, const void *const *grad, const int32_t *grad_bf16,
                float *const *exp_avg, float *const *exp_avg_sq, uint16_t *const *copy, const int64_t *numel,
-               float c1, float beta2, float c2, float step_size, float bc2_sqrt, float eps) {
+               float c1, float beta2, float c2, float step_size, float bc2_sqrt, float eps,
+               float *const *target, uint16_t *const *target_copy, float tau, int64_t vec) {
+    float keep = 1.0f - tau;
     for (int64_t k = 0; k < n_tensors; ++k) {
         float *p = param[k], *m = exp_avg[k], *v = exp_avg_sq[k];
         uint16_t *cp = copy[k];
-        int64_t n = numel[k];
+        float *tg = target ? target[k] : 0;
+        uint16_t *tc = target && target_copy ? target_copy[k] : 0;
+        int64_t n = numel[k], body = vec > 1 ? n - n % vec : n;
         if (grad_bf16[k]) {  /* one loop per gradient dtype, so each vectorises */
             const uint16_t *g16 = (const uint16_t *)grad[k];
             for (int64_t i = 0; i < n; ++i) ADAM_ELEMENT(bf(g16[i]));
