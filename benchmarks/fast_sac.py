@@ -246,10 +246,11 @@ def learning(args) -> None:
     from r2r_toolkit.training.fast_sac.trainer import save_numpy_actor
 
     tmp = Path(tempfile.mkdtemp(prefix="fast_sac_learning_"))
-    models: dict[str, dict[int, tuple[str, Path]]] = {"sb3": {}}
+    models: dict[str, dict[int, tuple[str, Path]]] = {} if args.no_sb3 else {"sb3": {}}
     t0 = time.perf_counter()
-    curves["sb3"] = {}
-    for seed in args.seeds:
+    if not args.no_sb3:
+        curves["sb3"] = {}
+    for seed in [] if args.no_sb3 else args.seeds:
         env = CentralisedR2REnv(reference=ref)
         model = _sb3_sac(env, args.learning_starts, args.net, seed)
         line = LineTask(plant, spec, ref, n_envs=args.episodes)
@@ -261,13 +262,14 @@ def learning(args) -> None:
         curves["sb3"][seed] = curve
         model.save(tmp / f"sb3_s{seed}.zip")
         models["sb3"][seed] = ("sac", tmp / f"sb3_s{seed}.zip")
-    times["sb3"] = time.perf_counter() - t0
+    if not args.no_sb3:
+        times["sb3"] = time.perf_counter() - t0
 
     cur = Curriculum("vanilla", (Phase(1.0, ref),))
     sched = Schedule(total_timesteps=args.total, learning_starts=args.learning_starts, batch_size=256,
                      eval_freq=args.eval_freq, n_eval_episodes=args.episodes, checkpoint_freq=0)
-    for bf16 in ([False, True] if args.bf16 else [False]):
-        key = "fast_bf16" if bf16 else "fast_fp32"
+    for bf16 in ([True] if args.bf16_only else [False, True] if args.bf16 else [False]):
+        key = ("fast_bf16" if bf16 else "fast_fp32") + (f"_{args.label}" if args.label else "")
         t0 = time.perf_counter()
         tr = FastSACTrainer([RunSpec(s, cur) for s in args.seeds], plant, spec, schedule=sched, verbose=0,
                             net_arch=tuple(args.net), bf16=bf16)
@@ -619,6 +621,10 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=5)
     ap.add_argument("--net", type=int, nargs="+", default=[64, 64], help="learning: hidden widths")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--no-sb3", action="store_true",
+                    help="learning: train ours only (pool with an earlier log's SB3 seeds by tools/learning_stats.py)")
+    ap.add_argument("--bf16-only", action="store_true", help="learning: train ours in bf16 only")
+    ap.add_argument("--label", default="", help="learning: suffix of our methods' names in the summary")
     ap.add_argument("--bf16", action="store_true",
                     help="learning: also train ours with bf16 autocast; paired: train ours in bf16")
     args = ap.parse_args()

@@ -291,19 +291,15 @@ void polyak_cast(float *t, const float *src, float tau, uint16_t *dst_bf16, int6
  * Where target (and target[k]) is not NULL, the
  * Polyak step of tensor k's target follows in the same pass, as polyak_cast computes it from the new
  * p: t <- fma(tau, p, t (1 - tau)), and its bf16 copy where target_copy[k] is not NULL. */
-#define ADAM_ELEMENT(G)                                                                        \
+#define ADAM_ELEMENT(G, V)                                                                     \
     do {                                                                                       \
-        float g = (G), mi = fmaf(c1, g - m[i], m[i]);                                          \
-        float vi = i < body ? fmaf(c2 * g, g, v[i] * beta2) : fmaf(beta2, v[i], (c2 * g) * g); \
+        float g = (G), mi = fmaf(c1, g - m[i], m[i]), vi = (V);                                \
         float pi = p[i] - step_size * mi / (sqrtf(vi) / bc2_sqrt + eps);                       \
         m[i] = mi; v[i] = vi; p[i] = pi;                                                       \
         if (cp) cp[i] = to_bf(pi);                                                             \
-        if (tg) {                                                                              \
-            float ti = fmaf(tau, pi, tg[i] * keep);                                            \
-            tg[i] = ti;                                                                        \
-            if (tc) tc[i] = to_bf(ti);                                                         \
-        }                                                                                      \
     } while (0)
+#define V_BODY fmaf(c2 * g, g, v[i] * beta2)
+#define V_TAIL fmaf(beta2, v[i], (c2 * g) * g)
 
 __attribute__((optimize("fp-contract=off")))  /* torch's roundings, bit for bit: its fmas, no others */
 void adam_step(int64_t n_tensors, float *const *param, const void *const *grad, const int32_t *grad_bf16,
@@ -314,16 +310,27 @@ void adam_step(int64_t n_tensors, float *const *param, const void *const *grad, 
     for (int64_t k = 0; k < n_tensors; ++k) {
         float *p = param[k], *m = exp_avg[k], *v = exp_avg_sq[k];
         uint16_t *cp = copy[k];
-        float *tg = target ? target[k] : 0;
-        uint16_t *tc = target && target_copy ? target_copy[k] : 0;
-        int64_t n = numel[k], body = vec > 1 ? n - n % vec : n;
-        if (grad_bf16[k]) {  /* one loop per gradient dtype, so each vectorises */
+        int64_t n = numel[k], body = vec > 1 ? n - n % vec : n, i;
+        if (grad_bf16[k]) {  /* one loop per gradient dtype and part, so each vectorises */
             const uint16_t *g16 = (const uint16_t *)grad[k];
-            for (int64_t i = 0; i < n; ++i) ADAM_ELEMENT(bf(g16[i]));
+            for (i = 0; i < body; ++i) ADAM_ELEMENT(bf(g16[i]), V_BODY);
+            for (; i < n; ++i) ADAM_ELEMENT(bf(g16[i]), V_TAIL);
         } else {
             const float *g32 = (const float *)grad[k];
-            for (int64_t i = 0; i < n; ++i) ADAM_ELEMENT(g32[i]);
+            for (i = 0; i < body; ++i) ADAM_ELEMENT(g32[i], V_BODY);
+            for (; i < n; ++i) ADAM_ELEMENT(g32[i], V_TAIL);
+        }
+        float *tg = target ? target[k] : 0;
+        if (tg) {  /* the Polyak step on the new p while it is in cache, rounded as polyak_cast */
+            uint16_t *tc = target_copy ? target_copy[k] : 0;
+            for (i = 0; i < n; ++i) {
+                float ti = fmaf(tau, p[i], tg[i] * keep);
+                tg[i] = ti;
+                if (tc) tc[i] = to_bf(ti);
+            }
         }
     }
 }
+#undef V_BODY
+#undef V_TAIL
 #undef ADAM_ELEMENT
