@@ -33,8 +33,8 @@ rounding alone carries two runs of one algorithm apart. Run: ``python benchmarks
 --mode paired --total 20000 --learning-starts 2000 --eval-freq 2000 --net 256 256 256 --seeds 0``.
 
 ``--mode toggles`` times each switchable speed-up of the manual engine (the C Adam, the actor's C
-output-layer backward) against its absence in one bf16 run, alternating short blocks (paired
-ratios), and the fixed cost of a step with 3 x 8 networks: ``python benchmarks/fast_sac.py
+output-layer backward, the AMX layers) against its absence in one bf16 run, alternating short blocks (paired
+ratios), and the fixed cost of a step with 3 x 32 networks (batch 32: the AMX paths, little arithmetic): ``python benchmarks/fast_sac.py
 --mode toggles --rounds 40 --steps 10``.
 
 ``--mode profile`` prints where one bf16 run's step time goes (cProfile shares by function):
@@ -367,7 +367,7 @@ def toggles(args) -> None:
     One trainer per run count; blocks of ``--steps`` env steps alternate between the two settings
     of one switch (``--rounds`` pairs, the order flipped every pair), and the median of the
     paired time ratios is printed with its quartiles, so the machine's drift cancels. Also the
-    fixed cost of a step: a 3 x 8 network with batch 8, where the arithmetic vanishes.
+    fixed cost of a step: a 3 x 32 network with batch 32 (the shapes the AMX layers take), where the arithmetic nearly vanishes.
     """
     import torch
 
@@ -425,23 +425,37 @@ def toggles(args) -> None:
             w_actor.narrow_out_backward = c
         return set_
 
+    amx_state = {name: (w.amx_lib, w.amx_layers, w.wv, w.wtv) for name, w in sac._w.items()}
+
+    def amx(on: bool):
+        def set_() -> None:
+            for name, w in sac._w.items():
+                lib, layers, wv, wtv = amx_state[name]
+                w.amx_lib, w.amx_layers, w.wv, w.wtv = (lib, layers, wv, wtv) if on else (None, [], {}, {})
+                if on:
+                    w.pack()  # the weights moved while the AMX layers were off
+        return set_
+
     results = {
         "C Adam (bf16 gradients read, copies written) vs torch fused Adam + casts": paired_blocks(tr, adam(False), adam(True)),
         "actor output layer backward in C vs bmm": paired_blocks(tr, actor_out(False), actor_out(True)),
     }
+    if any(lib is not None for lib, *_ in amx_state.values()):
+        results["AMX layers vs torch.bmm (+ C ELU passes)"] = paired_blocks(tr, amx(False), amx(True))
     adam(True)()
     actor_out(True)()
+    amx(True)()
     for name, r in results.items():
         print(f"{name:72s} {r['ms_off']:6.2f} -> {r['ms_on']:6.2f} ms/step, time ratio {r['time_ratio_on_off']:.3f} "
               f"(quartiles {r['quartiles'][0]:.3f}-{r['quartiles'][1]:.3f})")
-    tiny = trainer(net=(8, 8, 8), batch=8)
+    tiny = trainer(net=(32, 32, 32), batch=32)
     fixed = {}
     for what, fn in (("update", tiny._update), ("env_step", tiny.env_step)):
         t0 = time.perf_counter()
         for _ in range(300):
             fn()
         fixed[what] = (time.perf_counter() - t0) / 300 * 1e3
-    print(f"fixed cost (3 x 8 nets, batch 8, bf16): update {fixed['update']:.3f} ms, env step {fixed['env_step']:.3f} ms")
+    print(f"fixed cost (3 x 32 nets, batch 32, bf16): update {fixed['update']:.3f} ms, env step {fixed['env_step']:.3f} ms")
     print(json.dumps({"toggles": results, "fixed_ms": fixed}))
 
 
