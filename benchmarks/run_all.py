@@ -22,6 +22,8 @@ BENCHMARKS = {
     "inference_latency": ["--reps", "2000"],
     "train_throughput": ["--steps", "1000", "--threads", "1"],
     "fast_sac": ["--rounds", "5", "--threads", "1"],
+    "fast_sac_duel": ["--mode", "duel", "--rounds", "30", "--sb3-steps", "25", "--steps", "100", "--batched-steps", "10",
+                      "--threads", "1"],
 }
 QUICK = {
     "env_step": ["--steps", "3000"],
@@ -30,7 +32,10 @@ QUICK = {
     "inference_latency": ["--reps", "200"],
     "train_throughput": ["--steps", "100", "--threads", "1"],
     "fast_sac": ["--rounds", "1", "--threads", "1", "--steps", "20", "--batched-steps", "5", "--warmup", "300"],
+    "fast_sac_duel": ["--mode", "duel", "--rounds", "2", "--sb3-steps", "3", "--steps", "6", "--batched-steps", "2",
+                      "--runs", "2", "--warmup", "300", "--threads", "1"],
 }
+SCRIPT = {"fast_sac_duel": "fast_sac"}  # entries that run another benchmark's script in another mode
 
 
 def main() -> None:
@@ -46,10 +51,11 @@ def main() -> None:
     for name, extra in table.items():
         if args.only and name not in args.only:
             continue
-        cmd = [sys.executable, str(HERE / f"{name}.py"), *extra]
+        script = SCRIPT.get(name, name)
+        cmd = [sys.executable, str(HERE / f"{script}.py"), *extra]
         t0 = time.perf_counter()
         res = subprocess.run(cmd, capture_output=True, text=True)
-        text = f"$ python benchmarks/{name}.py {' '.join(extra)}\n{res.stdout}"
+        text = f"$ python benchmarks/{script}.py {' '.join(extra)}\n{res.stdout}"
         if res.returncode != 0:
             failed.append(name)
             text += f"\n[exit {res.returncode}]\n{res.stderr[-3000:]}"

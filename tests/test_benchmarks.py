@@ -16,5 +16,7 @@ def test_benchmarks_run_quick(tmp_path):
                          env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"})
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     names = {p.stem for p in tmp_path.glob("*.txt")}
-    assert names == {"env_step", "batched_env", "mpc_solve", "inference_latency", "train_throughput", "fast_sac"}
+    assert names == {"env_step", "batched_env", "mpc_solve", "inference_latency", "train_throughput", "fast_sac",
+                     "fast_sac_duel"}
     assert "x peer" in (tmp_path / "env_step.txt").read_text()
+    assert "x SB3 run" in (tmp_path / "fast_sac_duel.txt").read_text()
