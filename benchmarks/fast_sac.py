@@ -479,6 +479,11 @@ def _case_summary(case: str, controller: str, path: Path) -> dict:
 
 
 PROFILE_GROUPS = (  # (label, substrings of cProfile function names); the first match counts
+    ("AMX: hidden-layer forward + bias + ELU", ("amx_linear_elu",)),
+    ("AMX: input gradient + ELU backward", ("amx_linear_t_elu_bwd",)),
+    ("AMX: weight gradient", ("amx_weight_grad",)),
+    ("AMX: output layer, first-layer input gradient", ("amx_linear_out", "amx_linear_t")),
+    ("AMX: weight packing", ("amx_pack",)),
     ("bmm / baddbmm (matmuls)", ("torch.bmm", "torch.baddbmm")),
     ("C kernel: bias + ELU", ("bias_elu_",)),
     ("C kernels: narrow output layers", ("dense_forward", "dense_elu_backward")),
@@ -486,8 +491,8 @@ PROFILE_GROUPS = (  # (label, substrings of cProfile function names); the first 
     ("C kernel: ELU backward", ("elu_backward",)),
     ("C kernels: inputs, head, target, losses", ("squashed_gaussian", "critic_input", "actor_input",
                                                 "sac_target", "loss_grad")),
-    ("C kernel: Polyak + bf16 copy", ("polyak_",)),
-    ("Adam (C kernel + bf16 copies)", ("kernels.py:step", "_fused_adam_", "fused_adam", "_foreach_add_")),
+    ("C kernel: Polyak + bf16 copy (inside the critics' Adam once it runs)", ("polyak_",)),
+    ("Adam (C kernel + bf16 copies, + the targets' Polyak step)", ("kernels.py:step", "_fused_adam_", "fused_adam", "_foreach_add_")),
     ("env step (numpy line, numpy calls)", ("line_task.py", "reward.py", "observation.py", "numpy")),
 )
 
@@ -613,7 +618,7 @@ def profile(args) -> None:
           f"({faults:.1f} minor page faults per step: the per-step tensors reuse freed memory), "
           f"{1e3 * total / args.steps:.2f} ms under cProfile")
     for label, t in shares.items():
-        print(f"  {label:44s} {100 * t / total:5.1f} %")
+        print(f"  {label:66s} {100 * t / total:5.1f} %")
     print(json.dumps({"ms_per_step": 1e3 * total / args.steps, "ms_per_step_unprofiled": plain_ms,
                       "minor_faults_per_step": faults, "shares": {k: v / total for k, v in shares.items()}}))
 
