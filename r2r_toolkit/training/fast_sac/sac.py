@@ -11,7 +11,9 @@ One :meth:`BatchedSAC.update` is, for every run e independently:
 3. critic loss ``0.5 sum_c mean (Q_c(s, a) - y)^2``, one Adam step of both critics;
 4. actor loss ``mean(alpha log_prob - min_c Q_c(s, a_pi))`` through the *updated* critics
    and the actions of step 1, one Adam step of the actor;
-5. Polyak update of the target critics, ``Q' <- (1 - tau) Q' + tau Q``.
+5. Polyak update of the target critics, ``Q' <- (1 - tau) Q' + tau Q`` (with the C kernels done
+   inside the critics' Adam pass of step 3: the critics do not change after it and the targets
+   are not read again in this update, so the numbers are the same).
 
 Runs share nothing but tensors: each run's losses are means over its own batch and the
 total loss is their sum, so every run's gradients equal those of a run alone.
