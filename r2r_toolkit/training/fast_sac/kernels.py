@@ -10,6 +10,11 @@ machine (``$CC`` or ``cc``, ``-O3 -march=native``) into ``$R2R_KERNEL_CACHE`` (d
 written atomically, and loaded with :mod:`ctypes`. Where there is no compiler the engine falls
 back to the eager ops (``algo.elu_kernel=auto``) or stops with an error (``algo.elu_kernel=c``).
 
+A second library, ``amx_kernels.c`` (:func:`load_amx`), holds the bf16 layers on Intel AMX: built
+the same way with ``-mamx-tile -mamx-bf16`` and used only where the CPU reports AMX-BF16 and the
+OS grants the tile state; each of its calls gives the bits of the ``torch.bmm`` (+ C kernel) it
+replaces. ``elu_avx512.h``, included by both, is the ELU on 16 lanes where AVX-512 is there.
+
 The kernel's exp is Cephes' ``expf``; its fp32 results differ from the eager kernel's by at most
 one ulp, and in bf16 the rounded results are the same (``tests/test_fast_sac.py``). The bias is
 added in the same pass, in fp32 (the masters, not their bf16 copies), so the matmul before it

@@ -11,7 +11,9 @@ rule written out as ``bmm`` calls:
 For ELU, ``act'(z) = 1`` where ``z > 0`` and ``h + 1`` elsewhere, so only ``h`` is kept.
 Where the C kernels of :mod:`.kernels` are built, a hidden layer is ``bmm`` plus one fused pass
 (bias in fp32, ELU, rounding to the compute dtype) and its backward one more (ELU derivative and
-bias gradient); otherwise ``baddbmm`` and the eager ops. With ``compute_dtype=bfloat16`` the
+bias gradient); otherwise ``baddbmm`` and the eager ops. In bf16 on a CPU with Intel AMX each of
+those pairs is one call of ``amx_kernels.c`` instead (:class:`MLPWeights` ``amx``), with the
+same bits. With ``compute_dtype=bfloat16`` the
 matmuls read bf16 copies of the weights (cast once per optimiser step by
 :meth:`MLPWeights.refresh`), the elementwise arithmetic is fp32, and gradients come back in fp32
 for Adam. :func:`squashed_gaussian_backward` does the same for the actor's tanh-squashed Gaussian head
@@ -224,6 +226,7 @@ class MLPWeights:
         if self.lib is None or not t.is_contiguous():
             return out.copy_(t)
         return kernels.copy_cast_(self.lib, out, t)
+
 
 @dataclass
 class Tape:
