@@ -541,7 +541,8 @@ def test_amx_layers_equal_torch_bmm_and_c_kernels():
 
 
 def test_amx_training_is_bit_identical_to_torch_bmm():
-    """Two lockstep runs in bf16 with the AMX layers and with torch.bmm: the same weights after 60 updates."""
+    """Two lockstep runs in bf16 with the AMX layers (their outputs in reused buffers) and with
+    torch.bmm: the same weights after 60 updates."""
     _amx_or_skip()
     states = []
     for amx in ("on", "off"):
@@ -549,6 +550,12 @@ def test_amx_training_is_bit_identical_to_torch_bmm():
         assert bool(tr.sac._w["critic"].amx_layers) == (amx == "on")
         tr.train()
         states.append(tr.sac.state_dict())
+        if amx == "on":  # the AMX layers' activations and gradients live in buffers kept across updates
+            ws = tr.sac._w["critic"]._workspace
+            assert {k[0] for k in ws} == {"critic", "q_pi"}
+            ptrs = {k: t.data_ptr() for k, t in ws.items()}
+            tr._update()
+            assert {k: t.data_ptr() for k, t in ws.items()} == ptrs
     for key in ("actor", "critic", "critic_target"):
         for a, b in zip(states[0][key], states[1][key], strict=True):
             assert torch.equal(a, b)

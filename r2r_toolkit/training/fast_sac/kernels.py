@@ -514,6 +514,16 @@ class AdamStep:
 # ---------------------------------------------------------------------------------------------
 # AMX layers (amx_kernels.c): bit for bit torch.bmm + bias_elu_ / elu_backward_ in bf16.
 
+def _out(out: Optional[torch.Tensor], shape: tuple, dtype: torch.dtype, what: str) -> torch.Tensor:
+    """``out`` where given (checked: contiguous, ``shape``, ``dtype``), else a new tensor."""
+    if out is None:
+        return torch.empty(shape, dtype=dtype)
+    if tuple(out.shape) != tuple(shape) or out.dtype != dtype or not out.is_contiguous() or not out.is_cpu:
+        raise ValueError(f"{what}: out must be a contiguous CPU {dtype} tensor of shape {tuple(shape)}, "
+                         f"got {out.dtype} {tuple(out.shape)}")
+    return out
+
+
 def _amx_shape_ok(a: int, b: int = AMX_BLOCK, c: int = AMX_BLOCK) -> bool:
     """Whether each of up to three sizes is a positive multiple of :data:`AMX_BLOCK`."""
     return a > 0 and b > 0 and c > 0 and not (a % AMX_BLOCK or b % AMX_BLOCK or c % AMX_BLOCK)
@@ -536,7 +546,8 @@ def amx_pack(lib: ctypes.CDLL, w: torch.Tensor, wv: Optional[torch.Tensor], wtv:
     lib.amx_pack(w.data_ptr(), G, K, N, _ptr(wv), _ptr(wtv))
 
 
-def amx_linear_elu(lib: ctypes.CDLL, x: torch.Tensor, wv: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+def amx_linear_elu(lib: ctypes.CDLL, x: torch.Tensor, wv: torch.Tensor, bias: torch.Tensor,
+                   out: Optional[torch.Tensor] = None) -> torch.Tensor:
     """``elu(x W + b)`` in bf16 (rounded as ``bias_elu_(torch.bmm(x, W), b)``): x (G, R, K) bf16
     with contiguous rows (any K), ``wv`` W packed by :func:`amx_pack`, bias (G, 1, N) fp32 -> (G, R, N) bf16."""
     G, R, K = x.shape
@@ -546,13 +557,13 @@ def amx_linear_elu(lib: ctypes.CDLL, x: torch.Tensor, wv: torch.Tensor, bias: to
         raise ValueError(f"amx_linear_elu: x must be bf16 with R={R}, N={N} multiples of {AMX_BLOCK}")
     _check(wv, torch.bfloat16, G * amx_packed_size(K, N), "amx_linear_elu: wv")
     _check(bias, torch.float32, G * N, "amx_linear_elu: bias")
-    out = torch.empty(G, R, N, dtype=torch.bfloat16)
+    out = _out(out, (G, R, N), torch.bfloat16, "amx_linear_elu")
     lib.amx_linear_elu(x.data_ptr(), x_gs, wv.data_ptr(), bias.data_ptr(), G, R, K, N, out.data_ptr())
     return out
 
 
 def amx_linear_t_elu_bwd(lib: ctypes.CDLL, g: torch.Tensor, wtv: torch.Tensor, h: torch.Tensor,
-                         bias_grad: Optional[torch.Tensor] = None) -> torch.Tensor:
+                         bias_grad: Optional[torch.Tensor] = None, out: Optional[torch.Tensor] = None) -> torch.Tensor:
     """``dL/dz`` of the layer below from ``g = dL/dz`` of this one: ``(g W^T) * elu'(h)`` in bf16
     (rounded as ``elu_backward_(torch.bmm(g, W^T), h)``), and its row sums into ``bias_grad``.
 
@@ -577,7 +588,7 @@ def amx_linear_t_elu_bwd(lib: ctypes.CDLL, g: torch.Tensor, wtv: torch.Tensor, h
     _check(wtv, torch.bfloat16, G * amx_packed_size(K, N), "amx_linear_t_elu_bwd: wtv")
     if bias_grad is not None:
         _check(bias_grad, torch.float32, G * K, "amx_linear_t_elu_bwd: bias_grad")
-    out = torch.empty(G, R, K, dtype=torch.bfloat16)
+    out = _out(out, (G, R, K), torch.bfloat16, "amx_linear_t_elu_bwd")
     lib.amx_linear_t_elu_bwd(g.data_ptr(), wtv.data_ptr(), h.data_ptr(), h_gs, _ptr(bias_grad), G, R, N, K,
                              out.data_ptr())
     return out
@@ -607,7 +618,8 @@ def amx_weight_grad(lib: ctypes.CDLL, x: torch.Tensor, g: torch.Tensor, out: tor
     return out
 
 
-def amx_linear_out(lib: ctypes.CDLL, x: torch.Tensor, wv: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+def amx_linear_out(lib: ctypes.CDLL, x: torch.Tensor, wv: torch.Tensor, bias: torch.Tensor,
+                   out: Optional[torch.Tensor] = None) -> torch.Tensor:
     """An output layer ``x W + b`` rounded to bf16 once (``torch.baddbmm``'s bf16 result), as fp32:
     x (G, R, K) bf16 with contiguous rows, K and R multiples of 32; ``wv`` W packed by
     :func:`amx_pack`; bias (G, 1, N) bf16 -> (G, R, N) fp32."""
@@ -618,12 +630,13 @@ def amx_linear_out(lib: ctypes.CDLL, x: torch.Tensor, wv: torch.Tensor, bias: to
         raise ValueError(f"amx_linear_out: x must be bf16 with R={R}, K={K} multiples of {AMX_BLOCK}")
     _check(wv, torch.bfloat16, G * amx_packed_size(K, N), "amx_linear_out: wv")
     _check(bias, torch.bfloat16, G * N, "amx_linear_out: bias")
-    out = torch.empty(G, R, N)
+    out = _out(out, (G, R, N), torch.float32, "amx_linear_out")
     lib.amx_linear_out(x.data_ptr(), x_gs, wv.data_ptr(), bias.data_ptr(), G, R, K, N, out.data_ptr())
     return out
 
 
-def amx_linear_t(lib: ctypes.CDLL, g: torch.Tensor, wtv: torch.Tensor, k: int) -> torch.Tensor:
+def amx_linear_t(lib: ctypes.CDLL, g: torch.Tensor, wtv: torch.Tensor, k: int,
+                 out: Optional[torch.Tensor] = None) -> torch.Tensor:
     """``g W^T`` in bf16 (``torch.bmm``'s): g (G, R, N) contiguous bf16 with R and N multiples of 32,
     ``wtv`` W (G, k, N) packed by :func:`amx_pack` -> (G, R, k) bf16."""
     G, R, N = g.shape
@@ -631,6 +644,6 @@ def amx_linear_t(lib: ctypes.CDLL, g: torch.Tensor, wtv: torch.Tensor, k: int) -
     if not _amx_shape_ok(R, N):
         raise ValueError(f"amx_linear_t: R={R}, N={N} must be multiples of {AMX_BLOCK}")
     _check(wtv, torch.bfloat16, G * amx_packed_size(k, N), "amx_linear_t: wtv")
-    out = torch.empty(G, R, k, dtype=torch.bfloat16)
+    out = _out(out, (G, R, k), torch.bfloat16, "amx_linear_t")
     lib.amx_linear_t(g.data_ptr(), wtv.data_ptr(), G, R, N, k, out.data_ptr())
     return out

@@ -139,7 +139,19 @@ class MLPWeights:
                                         dtype=torch.bfloat16) for i in self.amx_layers}
         self.wtv: dict = {}
         self._amx_scratch = torch.empty(0, dtype=torch.bfloat16)
+        self._workspace: dict = {}
         self.refresh()
+
+    def buffer(self, key, shape: tuple, dtype: torch.dtype) -> Optional[torch.Tensor]:
+        """The tensor kept for call site ``key`` across updates (made on first use or when the shape
+        changes), or ``None`` for ``key=None`` (the kernel then allocates). Each key must be used once
+        per update: its contents last until that call site runs again."""
+        if key is None:
+            return None
+        t = self._workspace.get(key)
+        if t is None or tuple(t.shape) != tuple(shape) or t.dtype != dtype:
+            t = self._workspace[key] = torch.empty(shape, dtype=dtype)
+        return t
 
     def keep_bf16_weight_grads(self) -> None:
         """From now on :func:`backward` leaves the weight gradients its bf16 ``bmm`` computes in
@@ -172,10 +184,13 @@ class MLPWeights:
         """The compute-dtype copy of ``net.flat`` (``None`` in fp32: the masters are used)."""
         return self._flat_copy
 
-    def hidden_layer(self, i: int, x: torch.Tensor) -> torch.Tensor:
-        """``act(b_i + x W_i)`` for hidden layer ``i``: one AMX call, ``bmm`` + fused kernel, or ``baddbmm`` + eager."""
+    def hidden_layer(self, i: int, x: torch.Tensor, tag=None) -> torch.Tensor:
+        """``act(b_i + x W_i)`` for hidden layer ``i``: one AMX call (into the workspace buffer of
+        ``tag`` where given), ``bmm`` + fused kernel, or ``baddbmm`` + eager."""
         if i in self.wv and x.shape[1] % kernels.AMX_BLOCK == 0:
-            return kernels.amx_linear_elu(self.amx_lib, x, self.wv[i], self.b32[i])
+            out = self.buffer(None if tag is None else (tag, "h", i), (x.shape[0], x.shape[1], self.w[i].shape[2]),
+                              torch.bfloat16)
+            return kernels.amx_linear_elu(self.amx_lib, x, self.wv[i], self.b32[i], out)
         if self._lib is not None:
             return kernels.bias_elu_(self._lib, torch.bmm(x, self.w[i]), self.b32[i])
         return self._forward_act(torch.baddbmm(self.b[i], x, self.w[i]))
@@ -236,20 +251,26 @@ class Tape:
     hidden: list
 
 
-def forward(weights: MLPWeights, x: torch.Tensor, keep: bool = False) -> tuple[torch.Tensor, Optional[Tape]]:
-    """Map ``x`` (G, B, in) to the output (G, B, out) in fp32; with ``keep`` also the tape."""
+def forward(weights: MLPWeights, x: torch.Tensor, keep: bool = False, tag=None
+            ) -> tuple[torch.Tensor, Optional[Tape]]:
+    """Map ``x`` (G, B, in) to the output (G, B, out) in fp32; with ``keep`` also the tape.
+
+    ``tag`` names the call site: the AMX layers then write into buffers kept across updates
+    (:meth:`MLPWeights.buffer`), valid until the same call site runs again."""
     x = x.to(weights.dtype)
     inputs, hidden = [], []
     last = len(weights.w) - 1
     for i in range(last + 1):
         inputs.append(x)
         if i < last:
-            x = weights.hidden_layer(i, x)
+            x = weights.hidden_layer(i, x, tag)
             hidden.append(x)
         elif weights.narrow_out:
             x = kernels.dense_forward(weights.lib, x, weights.w32[i], weights.b32[i])
         elif i in weights.wv and x.shape[1] % kernels.AMX_BLOCK == 0:
-            x = kernels.amx_linear_out(weights.amx_lib, x, weights.wv[i], weights.b[i])
+            out = weights.buffer(None if tag is None else (tag, "out"), (x.shape[0], x.shape[1], weights.w[i].shape[2]),
+                                 torch.float32)
+            x = kernels.amx_linear_out(weights.amx_lib, x, weights.wv[i], weights.b[i], out)
         else:
             x = torch.baddbmm(weights.b[i], x, weights.w[i])
     return x.float(), (Tape(inputs, hidden) if keep else None)
@@ -266,7 +287,7 @@ def _rows(t: torch.Tensor, rows: Optional[int]) -> torch.Tensor:
 
 
 def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Optional[int] = None,
-             weight_grads: bool = True, input_grad: bool = False
+             weight_grads: bool = True, input_grad: bool = False, tag=None
              ) -> tuple[Optional[list], Optional[torch.Tensor]]:
     """Gradients of a loss whose gradient w.r.t. the output is ``grad_out`` (G, B', out).
 
@@ -281,6 +302,8 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
         ``weights.gw16`` instead (``weights.adam_grads`` lists where each one is).
     input_grad : bool
         Return ``dL/dx`` (in the compute dtype).
+    tag : hashable, optional
+        Names the call site: the AMX layers' gradients then go into buffers kept across updates.
     """
     n = len(weights.w)
     gx = None
@@ -319,11 +342,16 @@ def backward(weights: MLPWeights, tape: Tape, grad_out: torch.Tensor, rows: Opti
                 torch.sum(g, 1, keepdim=True, dtype=torch.float32, out=weights.gb32[i])
         done = False
         if i > 0 and weights.amx_input_grad(i, g.shape[1]):  # with layer i - 1's ELU backward and bias gradient
+            shape = (g.shape[0], g.shape[1], weights.w[i].shape[1])
             g = kernels.amx_linear_t_elu_bwd(weights.amx_lib, g, weights._packed_t(i), _rows(tape.hidden[i - 1], rows),
-                                             weights.gb32[i - 1] if weight_grads else None)
+                                             weights.gb32[i - 1] if weight_grads else None,
+                                             weights.buffer(None if tag is None else (tag, "g", i - 1), shape,
+                                                            torch.bfloat16))
             done = True
         elif i == 0 and input_grad and 0 in weights.wv and kernels._amx_shape_ok(g.shape[1], g.shape[2]):
-            gx = kernels.amx_linear_t(weights.amx_lib, g, weights._packed_t(0), weights.w[0].shape[1])
+            shape = (g.shape[0], g.shape[1], weights.w[0].shape[1])
+            gx = kernels.amx_linear_t(weights.amx_lib, g, weights._packed_t(0), weights.w[0].shape[1],
+                                      weights.buffer(None if tag is None else (tag, "gx"), shape, torch.bfloat16))
         elif i > 0 or input_grad:
             g_in = torch.bmm(g, weights.w[i].transpose(1, 2))
             if i == 0:

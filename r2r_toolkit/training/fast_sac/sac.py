@@ -379,7 +379,7 @@ class BatchedSAC:
         alpha = self.log_alpha.detach().exp()
         # The actor on obs and next_obs in one pass (the same weights); only the obs rows get a gradient.
         x = kernels.actor_input(lib, obs, next_obs, dtype) if lib else torch.cat((obs, next_obs), dim=1)
-        out_both, actor_tape = manual.forward(w_actor, x, keep=True)
+        out_both, actor_tape = manual.forward(w_actor, x, keep=True, tag="actor")
         if lib:
             act_pi, log_prob, std, in_range, lp_mean = kernels.squashed_gaussian(lib, out_both[:, :B], eps[0], A, True)
             head = HeadTape(act_pi, log_prob, std, eps[0], in_range)
@@ -392,21 +392,22 @@ class BatchedSAC:
             ent_mean = (log_prob + self.target_entropy).mean(1)
         ent_loss = -self.log_alpha.detach() * ent_mean
         g_log_alpha = -ent_mean  # d ent_loss / d log_alpha (log_prob detached, as SB3)
-        next_q, _ = manual.forward(w_target, self._critic_input_as(lib, next_obs, next_act, dtype))
+        next_q, _ = manual.forward(w_target, self._critic_input_as(lib, next_obs, next_act, dtype), tag="target")
         if lib:
             target = kernels.sac_target(lib, next_q, next_log_prob, alpha, reward, done, hp.gamma)
         else:
             next_q = next_q.view(E, 2, B).amin(1) - alpha[:, None] * next_log_prob
             target = reward + (1.0 - done) * hp.gamma * next_q
         # critic loss 0.5 sum_c mean_b (q - y)^2 and its gradient (q - y) / B
-        q, critic_tape = manual.forward(w_critic, self._critic_input_as(lib, obs, action, dtype), keep=True)
+        q, critic_tape = manual.forward(w_critic, self._critic_input_as(lib, obs, action, dtype), keep=True,
+                                        tag="critic")
         if lib:
             critic_loss, g_q = kernels.critic_loss_grad(lib, q, target)
         else:
             diff = q.view(E, 2, B) - target[:, None]
             critic_loss = 0.5 * diff.square().mean(2).sum(1)
             g_q = (diff / B).view(2 * E, B, 1)
-        grads, _ = manual.backward(w_critic, critic_tape, g_q)
+        grads, _ = manual.backward(w_critic, critic_tape, g_q, tag="critic")
         self._set_grads(self._critic_params, grads)
         if self._critic_step.step():  # the C Adam writes the bf16 copies itself
             w_critic.pack()
@@ -414,7 +415,8 @@ class BatchedSAC:
             w_critic.refresh()
 
         # Actor loss mean_b(alpha log_prob - min_c Q_c(s, a_pi)) through the updated critics.
-        q_pi, pi_tape = manual.forward(w_critic, self._critic_input_as(lib, obs, act_pi, dtype), keep=True)
+        q_pi, pi_tape = manual.forward(w_critic, self._critic_input_as(lib, obs, act_pi, dtype), keep=True,
+                                       tag="q_pi")
         if lib:
             actor_loss, g_q = kernels.actor_loss_grad(lib, q_pi, log_prob, alpha)
         else:
@@ -423,14 +425,14 @@ class BatchedSAC:
             actor_loss = (alpha[:, None] * log_prob - q_min).mean(1)
             ties = (q_pi == q_min[:, None]).float()  # amin's gradient is shared among equal values
             g_q = (-ties / (ties.sum(1, keepdim=True) * B)).view(2 * E, B, 1)
-        _, g_x = manual.backward(w_critic, pi_tape, g_q, weight_grads=False, input_grad=True)
+        _, g_x = manual.backward(w_critic, pi_tape, g_q, weight_grads=False, input_grad=True, tag="q_pi")
         if lib:
             g_out = kernels.squashed_gaussian_backward(lib, head.action, head.std, head.eps, head.in_range, g_x,
                                                        (alpha / B).contiguous())
         else:
             g_act = g_x.float().view(E, 2, B, -1)[..., -A:].sum(1)
             g_out = manual.squashed_gaussian_backward(head, g_act, (alpha / B)[:, None, None])
-        grads, _ = manual.backward(w_actor, actor_tape, g_out, rows=B)
+        grads, _ = manual.backward(w_actor, actor_tape, g_out, rows=B, tag="actor")
         self._set_grads(self._actor_params, grads)
         if self.log_alpha.grad is None:
             self.log_alpha.grad = torch.zeros_like(self.log_alpha)
