@@ -26,6 +26,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include "bf16.h"
 #include "elu_avx512.h"
 #ifndef R2R_HAVE_ELU16
 #error "amx_kernels.c needs AVX-512 (every AMX CPU has it): built with -march=native on such a CPU"
@@ -56,21 +57,6 @@ static void tile_config(void) {
     c.palette_id = 1;
     for (int t = 0; t < 8; ++t) { c.colsb[t] = 64; c.rows[t] = 16; }
     _tile_loadconfig(&c);
-}
-
-static inline float bf(uint16_t h) {
-    uint32_t u = (uint32_t)h << 16;
-    float f;
-    memcpy(&f, &u, sizeof f);
-    return f;
-}
-
-static inline uint16_t to_bf(float f) {  /* round to nearest even, NaN kept quiet (as torch) */
-    uint32_t u;
-    memcpy(&u, &f, sizeof u);
-    uint32_t rounded = (u + 0x7FFFu + ((u >> 16) & 1u)) >> 16;
-    uint32_t nan = ((u >> 16) | 0x40u);
-    return (uint16_t)(((u & 0x7FFFFFFFu) > 0x7F800000u) ? nan : rounded);
 }
 
 /* acc (32 x 32 fp32, row stride 32) <- A[m0:m0+32, :K] (row stride lda) times the VNNI-packed B's

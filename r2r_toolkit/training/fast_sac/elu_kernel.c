@@ -7,13 +7,13 @@
  * exp is Cephes' expf (range reduction by ln 2 split in two, degree-5 polynomial, relative
  * error ~1e-7 on the reduced range), evaluated only for z <= 0 where ELU needs it:
  *   elu(z) = z for z > 0, exp(z) - 1 otherwise (as the eager kernel computes it).
- * bf16 <-> fp32: bf16 is the top half of an fp32; rounding to bf16 is round-to-nearest-even,
- * NaN stays NaN. Built and loaded by kernels.py.
+ * bf16 <-> fp32: bf16.h. Built and loaded by kernels.py.
  */
 #include <stdint.h>
 #include <string.h>
 #include <math.h>
 
+#include "bf16.h"
 #include "elu_avx512.h"  /* the same ELU on 16 lanes where AVX-512 is there (R2R_HAVE_ELU16) */
 
 static inline float exp_nonpositive(float x) {
@@ -38,21 +38,6 @@ static inline float exp_nonpositive(float x) {
 static inline float elu1(float z) {
     float e = exp_nonpositive(z < 0.0f ? z : 0.0f) - 1.0f;
     return z > 0.0f ? z : (z == z ? e : z);        /* z == z: keep NaN */
-}
-
-static inline float bf16_to_f32(uint16_t h) {
-    uint32_t u = (uint32_t)h << 16;
-    float f;
-    memcpy(&f, &u, sizeof f);
-    return f;
-}
-
-static inline uint16_t f32_to_bf16(float f) {
-    uint32_t u;
-    memcpy(&u, &f, sizeof u);
-    uint32_t rounded = (u + 0x7FFFu + ((u >> 16) & 1u)) >> 16;
-    uint32_t nan = ((u >> 16) | 0x40u);
-    return (uint16_t)(((u & 0x7FFFFFFFu) > 0x7F800000u) ? nan : rounded);
 }
 
 /* z (groups, rows, cols) <- elu(z + bias[group]), bias (groups, cols) fp32 */
@@ -88,9 +73,9 @@ void bias_elu_bf16(uint16_t *z, const float *bias, int64_t groups, int64_t rows,
             uint16_t *zr = z + (g * rows + r) * cols;
             for (int64_t start = 0; start < cols; start += 1024) {
                 int64_t m = cols - start < 1024 ? cols - start : 1024;
-                for (int64_t c = 0; c < m; ++c) buf[c] = bf16_to_f32(zr[start + c]) + b[start + c];
+                for (int64_t c = 0; c < m; ++c) buf[c] = bf(zr[start + c]) + b[start + c];
                 for (int64_t c = 0; c < m; ++c) buf[c] = elu1(buf[c]);
-                for (int64_t c = 0; c < m; ++c) zr[start + c] = f32_to_bf16(buf[c]);
+                for (int64_t c = 0; c < m; ++c) zr[start + c] = to_bf(buf[c]);
             }
         }
     }
@@ -98,11 +83,11 @@ void bias_elu_bf16(uint16_t *z, const float *bias, int64_t groups, int64_t rows,
 
 /* dtype casts of contiguous buffers (the bf16 weight copies and the bf16 weight gradients) */
 void cast_f32_to_bf16(const float *src, uint16_t *dst, int64_t n) {
-    for (int64_t i = 0; i < n; ++i) dst[i] = f32_to_bf16(src[i]);
+    for (int64_t i = 0; i < n; ++i) dst[i] = to_bf(src[i]);
 }
 
 void cast_bf16_to_f32(const uint16_t *src, float *dst, int64_t n) {
-    for (int64_t i = 0; i < n; ++i) dst[i] = bf16_to_f32(src[i]);
+    for (int64_t i = 0; i < n; ++i) dst[i] = bf(src[i]);
 }
 
 /* ELU backward from the saved output h, in place on the gradient g (groups, rows, cols):
@@ -156,11 +141,11 @@ void elu_backward_bf16(uint16_t *g, const uint16_t *h, int64_t h_group_stride, f
             for (int64_t start = 0; start < cols; start += 1024) {
                 int64_t m = cols - start < 1024 ? cols - start : 1024;
                 for (int64_t c = 0; c < m; ++c) {
-                    float hv = bf16_to_f32(hr[start + c]), gv = bf16_to_f32(gr[start + c]);
+                    float hv = bf(hr[start + c]), gv = bf(gr[start + c]);
                     buf[c] = hv <= 0.0f ? gv * (hv + 1.0f) : gv;
                 }
-                for (int64_t c = 0; c < m; ++c) gr[start + c] = f32_to_bf16(buf[c]);
-                if (bg) for (int64_t c = 0; c < m; ++c) bg[start + c] += bf16_to_f32(gr[start + c]);
+                for (int64_t c = 0; c < m; ++c) gr[start + c] = to_bf(buf[c]);
+                if (bg) for (int64_t c = 0; c < m; ++c) bg[start + c] += bf(gr[start + c]);
             }
         }
     }

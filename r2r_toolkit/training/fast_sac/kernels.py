@@ -38,7 +38,7 @@ from typing import Optional
 import torch
 
 SOURCES = (Path(__file__).with_name("elu_kernel.c"), Path(__file__).with_name("sac_kernels.c"))
-HEADERS = (Path(__file__).with_name("elu_avx512.h"),)  # included by the sources: part of the build's hash
+HEADERS = (Path(__file__).with_name("elu_avx512.h"), Path(__file__).with_name("bf16.h"))  # included by the sources: part of the build's hash
 FLAGS = ("-O3", "-march=native", "-fno-math-errno", "-fno-trapping-math", "-mprefer-vector-width=512",
          "-shared", "-fPIC")
 _P, _I64, _I, _F = ctypes.c_void_p, ctypes.c_int64, ctypes.c_int, ctypes.c_float

@@ -11,19 +11,7 @@
 #include <math.h>
 #include <stdlib.h>
 
-static inline float bf(uint16_t h) {
-    uint32_t u = (uint32_t)h << 16;
-    float f;
-    memcpy(&f, &u, sizeof f);
-    return f;
-}
-
-static inline uint16_t to_bf(float f) {  /* round to nearest even, NaN kept quiet (as torch) */
-    uint32_t u;
-    memcpy(&u, &f, sizeof u);
-    uint32_t rounded = (u + 0x7FFFu + ((u >> 16) & 1u)) >> 16;
-    return (uint16_t)(((u & 0x7FFFFFFFu) > 0x7F800000u) ? ((u >> 16) | 0x40u) : rounded);
-}
+#include "bf16.h"
 
 static inline float load(const void *p, int is_bf16, int64_t i) {
     return is_bf16 ? bf(((const uint16_t *)p)[i]) : ((const float *)p)[i];
