@@ -546,20 +546,28 @@ def amx_pack(lib: ctypes.CDLL, w: torch.Tensor, wv: Optional[torch.Tensor], wtv:
     lib.amx_pack(w.data_ptr(), G, K, N, _ptr(wv), _ptr(wtv))
 
 
+def _amx_forward(fn, x: torch.Tensor, wv: torch.Tensor, bias: torch.Tensor, bias_dtype: torch.dtype,
+                 out_dtype: torch.dtype, out: Optional[torch.Tensor], what: str, any_k: bool) -> torch.Tensor:
+    """Check and run one of the AMX forward calls ``fn(x, x_gs, wv, bias, G, R, K, N, out)``."""
+    G, R, K = x.shape
+    N = bias.shape[-1]
+    x_gs = _group_stride(x, f"{what}: x", K, fp32=False)
+    if x.dtype != torch.bfloat16 or not _amx_shape_ok(R, N if any_k else K):
+        need = f"R={R}, N={N}" if any_k else f"R={R}, K={K}"
+        raise ValueError(f"{what}: x must be bf16 with {need} multiples of {AMX_BLOCK}")
+    _check(wv, torch.bfloat16, G * amx_packed_size(K, N), f"{what}: wv")
+    _check(bias, bias_dtype, G * N, f"{what}: bias")
+    out = _out(out, (G, R, N), out_dtype, what)
+    fn(x.data_ptr(), x_gs, wv.data_ptr(), bias.data_ptr(), G, R, K, N, out.data_ptr())
+    return out
+
+
 def amx_linear_elu(lib: ctypes.CDLL, x: torch.Tensor, wv: torch.Tensor, bias: torch.Tensor,
                    out: Optional[torch.Tensor] = None) -> torch.Tensor:
     """``elu(x W + b)`` in bf16 (rounded as ``bias_elu_(torch.bmm(x, W), b)``): x (G, R, K) bf16
     with contiguous rows (any K), ``wv`` W packed by :func:`amx_pack`, bias (G, 1, N) fp32 -> (G, R, N) bf16."""
-    G, R, K = x.shape
-    N = bias.shape[-1]
-    x_gs = _group_stride(x, "amx_linear_elu: x", K, fp32=False)
-    if x.dtype != torch.bfloat16 or not _amx_shape_ok(R, N):
-        raise ValueError(f"amx_linear_elu: x must be bf16 with R={R}, N={N} multiples of {AMX_BLOCK}")
-    _check(wv, torch.bfloat16, G * amx_packed_size(K, N), "amx_linear_elu: wv")
-    _check(bias, torch.float32, G * N, "amx_linear_elu: bias")
-    out = _out(out, (G, R, N), torch.bfloat16, "amx_linear_elu")
-    lib.amx_linear_elu(x.data_ptr(), x_gs, wv.data_ptr(), bias.data_ptr(), G, R, K, N, out.data_ptr())
-    return out
+    return _amx_forward(lib.amx_linear_elu, x, wv, bias, torch.float32, torch.bfloat16, out, "amx_linear_elu",
+                        any_k=True)
 
 
 def amx_linear_t_elu_bwd(lib: ctypes.CDLL, g: torch.Tensor, wtv: torch.Tensor, h: torch.Tensor,
@@ -623,16 +631,8 @@ def amx_linear_out(lib: ctypes.CDLL, x: torch.Tensor, wv: torch.Tensor, bias: to
     """An output layer ``x W + b`` rounded to bf16 once (``torch.baddbmm``'s bf16 result), as fp32:
     x (G, R, K) bf16 with contiguous rows, K and R multiples of 32; ``wv`` W packed by
     :func:`amx_pack`; bias (G, 1, N) bf16 -> (G, R, N) fp32."""
-    G, R, K = x.shape
-    N = bias.shape[-1]
-    x_gs = _group_stride(x, "amx_linear_out: x", K, fp32=False)
-    if x.dtype != torch.bfloat16 or not _amx_shape_ok(R, K):
-        raise ValueError(f"amx_linear_out: x must be bf16 with R={R}, K={K} multiples of {AMX_BLOCK}")
-    _check(wv, torch.bfloat16, G * amx_packed_size(K, N), "amx_linear_out: wv")
-    _check(bias, torch.bfloat16, G * N, "amx_linear_out: bias")
-    out = _out(out, (G, R, N), torch.float32, "amx_linear_out")
-    lib.amx_linear_out(x.data_ptr(), x_gs, wv.data_ptr(), bias.data_ptr(), G, R, K, N, out.data_ptr())
-    return out
+    return _amx_forward(lib.amx_linear_out, x, wv, bias, torch.bfloat16, torch.float32, out, "amx_linear_out",
+                        any_k=False)
 
 
 def amx_linear_t(lib: ctypes.CDLL, g: torch.Tensor, wtv: torch.Tensor, k: int,

@@ -269,8 +269,7 @@ class BatchedSAC:
         # their Adam step and the end of the update, and the targets are not read in between: the same numbers)
         w_target = self._w["critic_target"]
         self._critic_step = _stepper(self.critic_opt, hp, self._w["critic"] if manual_w else None,
-                                     polyak=(self._target_params, w_target.copies if w_target.flat_copy is not None
-                                             else [None] * len(self._target_params), hp.tau))
+                                     polyak=(self._target_params, w_target.copies, hp.tau))
         self._actor_step = _stepper(self.actor_opt, hp, self._w["actor"] if manual_w else None, extra=1)
 
     # ------------------------------------------------------------------ pieces
