@@ -41,7 +41,8 @@ ratios), and the fixed cost of a step with 3 x 32 networks (batch 32: the AMX pa
 ``python benchmarks/fast_sac.py --mode profile --steps 200``.
 
 ``--mode kernels`` times the C output-layer kernels against the bmm path they replace, per
-shape (which of the two the engine uses where), and compares the C Adam's weights with torch's
+shape (which of the two the engine uses where), each AMX layer call against the ``torch.bmm`` +
+C kernel pair it replaces (and ``torch.bmm``'s per-call floor), and compares the C Adam's weights with torch's
 fused Adam's over 48 steps: ``python benchmarks/fast_sac.py --mode kernels``.
 """
 
@@ -546,11 +547,60 @@ def kernels_bench(args) -> None:
         print(f"{G:>3} {R:>4} {N:>2}  {med['fwd C']:7.1f} {med['fwd bmm']:8.1f} {med['fwd bmm'] / med['fwd C']:6.2f}"
               f"  {med['bwd C']:7.1f} {med['bwd bmm']:8.1f} {med['bwd bmm'] / med['bwd C']:6.2f}")
         rows.append({"G": G, "R": R, "N": N, **{k.replace(" ", "_"): v for k, v in med.items()}})
+    amx = _amx_against_bmm(torch, kernels, lib, args.rounds, per_call)
     adam = _adam_against_torch(torch, kernels, lib)
     print(f"C Adam against torch.optim.Adam(fused=True), {adam['steps']} steps on {adam['numel']} weights "
           f"(gradients over 10 decades): largest |difference| {adam['max_abs_diff']:.3g}, "
           f"identical values {100 * adam['identical_fraction']:.2f} %")
-    print(json.dumps({"threads": args.threads, "rows": rows, "adam": adam}))
+    print(json.dumps({"threads": args.threads, "rows": rows, "amx": amx, "adam": adam}))
+
+
+def _amx_against_bmm(torch, kernels, lib, rounds: int, per_call) -> list:
+    """Each AMX layer call against the torch.bmm (+ C kernel) pair it replaces, bf16, microseconds
+    per call (median over rounds, interleaved), and torch.bmm on a 16 x 32 x 16 product (its
+    per-call floor) and the C bias + ELU pass alone. Empty where the AMX kernels are unavailable."""
+    amx = kernels.load_amx()
+    if amx is None:
+        print("AMX layers: unavailable here (torch.bmm is used)")
+        return []
+    bf, gen = torch.bfloat16, torch.Generator().manual_seed(0)
+
+    def rnd(*shape, scale=1.0):
+        return (torch.randn(*shape, generator=gen) * scale).to(bf)
+
+    rows = []
+    print("AMX layers against torch.bmm + C kernels (bf16, 256-wide): microseconds per call, median of rounds")
+    def cases_for(G: int, R: int) -> dict:
+        x, w, b = rnd(G, R, 256), rnd(G, 256, 256, scale=1 / 16), torch.randn(G, 1, 256, generator=gen) * 0.3
+        g, h, gb = rnd(G, R, 256, scale=0.01), rnd(G, R, 256), torch.empty(G, 1, 256)
+        wv, wtv = (torch.empty(G * kernels.amx_packed_size(256, 256), dtype=bf) for _ in range(2))
+        kernels.amx_pack(amx, w, wv, wtv)
+        gw, scratch = torch.empty(G, 256, 256, dtype=bf), torch.empty(kernels.amx_scratch_size(R, 256, 256), dtype=bf)
+        return {
+            "fwd AMX": lambda: kernels.amx_linear_elu(amx, x, wv, b),
+            "fwd bmm+C": lambda: kernels.bias_elu_(lib, torch.bmm(x, w), b),
+            "bias+ELU C on a copy": lambda: kernels.bias_elu_(lib, x.clone(), b),
+            "bmm alone": lambda: torch.bmm(x, w),
+            "dX AMX": lambda: kernels.amx_linear_t_elu_bwd(amx, g, wtv, h, gb),
+            "dX bmm+C": lambda: kernels.elu_backward_(lib, torch.bmm(g, w.transpose(1, 2)), h, out=gb),
+            "dW AMX": lambda: kernels.amx_weight_grad(amx, x, g, gw, scratch),
+            "dW bmm": lambda: torch.bmm(x.transpose(1, 2), g, out=gw),
+        }
+
+    for G, R in ((1, 512), (2, 256)):
+        cases = cases_for(G, R)
+        times: dict = {k: [] for k in cases}
+        for _ in range(rounds):
+            for k, f in cases.items():
+                times[k].append(per_call(f))
+        med = {k: statistics.median(v) for k, v in times.items()}
+        print(f"  G={G} R={R}: " + ", ".join(f"{k} {v:.1f}" for k, v in med.items()))
+        rows.append({"G": G, "R": R, **med})
+    a, c = rnd(1, 16, 32), rnd(1, 32, 16)
+    floor = statistics.median([per_call(lambda: torch.bmm(a, c), 200) for _ in range(rounds)])
+    print(f"  torch.bmm of a 16 x 32 x 16 bf16 product (its per-call floor): {floor:.1f}")
+    rows.append({"bmm_16x32x16": floor})
+    return rows
 
 
 def _adam_against_torch(torch, kernels, lib, n: int = 100_000, steps: int = 48) -> dict:
