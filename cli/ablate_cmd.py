@@ -1,12 +1,13 @@
-"""``r2r ablate`` (curriculum x seed sweep through Hydra's multirun) and ``r2r report``."""
+"""``r2r ablate`` (an ablation's variants x seeds through Hydra) and ``r2r report``."""
 
 from __future__ import annotations
 
 import json
 import os
 import traceback
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Optional, Sequence
 
 from omegaconf import OmegaConf
 
@@ -67,7 +68,6 @@ def ablate_job(cfg: Any) -> str:
 
 
 ABLATION_SEEDS = [42, 43, 44]
-ABLATION_CURRICULA = ["three_phase", "domain_randomization", "vanilla"]
 
 
 def _curriculum_node(name: str) -> Any:
@@ -93,7 +93,7 @@ def ablate_fast_job(cfg: Any) -> list[str]:
 
     out = Path(HydraConfig.get().runtime.output_dir)
     seeds = [int(s) for s in (cfg.algo.get("seeds") or ABLATION_SEEDS)]
-    curricula = [str(c) for c in (cfg.algo.get("curricula") or ABLATION_CURRICULA)]
+    curricula = [str(c) for c in (cfg.algo.get("curricula") or [cfg.curriculum.name])]
     cfg = OmegaConf.merge(cfg, {"algo": {"seeds": seeds, "curricula": curricula}})
     lock = out / "fast_sac_lockstep"
     if (lock / "summary.json").is_file():
@@ -110,6 +110,8 @@ def ablate_fast_job(cfg: Any) -> list[str]:
             label = f"{cur} seed {seed}"
             run_cfg = OmegaConf.merge(cfg, {"seed": seed, "algo": {"seeds": [seed], "curricula": [cur]}})
             run_cfg.curriculum = _curriculum_node(cur)
+            if run_cfg.get("ablation_variant") is None and len(curricula) > 1:
+                run_cfg.ablation_variant = cur  # the curricula of one lockstep job are the variants
             atomic_write_text(run / "config.yaml", OmegaConf.to_yaml(run_cfg, resolve=True))
             if (run / "final_scores.json").is_file():
                 status.append(f"[skip] {label}: scored")
@@ -127,15 +129,149 @@ def ablate_fast_job(cfg: Any) -> list[str]:
     return status
 
 
-def ablate_dir(overrides: Sequence[str]) -> Path:
-    """The sweep folder the overrides lead to (sweep values left out: they do not change it)."""
+@dataclass
+class AblationJob:
+    """One call of Hydra: a variant's overrides (multirun over seeds, or one lockstep job)."""
+
+    variant: str
+    overrides: list[str]
+    multirun: bool
+    fast: bool
+
+
+@dataclass
+class AblationPlan:
+    """What ``r2r ablate`` runs: the ablation's variants x seeds, as Hydra jobs."""
+
+    name: str
+    description: str
+    folder: Path
+    seeds: list[int]
+    variants: dict[str, list[str]]
+    base: list[str]
+    jobs: list[AblationJob] = field(default_factory=list)
+
+    def record(self) -> dict:
+        return {"ablation": self.name, "description": self.description, "seeds": self.seeds,
+                "base": self.base, "variants": self.variants}
+
+
+def _parse(overrides: Sequence[str]):
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from r2r_toolkit.config import compose
+    return OverridesParser.create().parse_overrides(list(overrides))
 
-    parsed = OverridesParser.create().parse_overrides([o for o in overrides if not o.startswith("-")])
+
+def _values(ov) -> list[str]:
+    return list(ov.sweep_string_iterator()) if ov.is_sweep_override() else [ov.get_value_element_as_str()]
+
+
+def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
+    """Turn an ``r2r ablate`` command line into Hydra jobs.
+
+    The ablation (``ablation=<name>``, conf/ablation/) names its variants (each a list of
+    overrides), the seeds and the overrides common to all (``base``). The command line's own
+    overrides apply to every job, after the variant's; ``seed=...`` (or ``algo.seeds=[...]``)
+    replaces the ablation's seeds, and a variant that sets a key the command line sets to another
+    value is left out (``curriculum=vanilla`` keeps only the ablation's vanilla variant). With a
+    fast_sac learner a variant's seeds train in lockstep in one job (one job for all variants
+    when they differ only in the curriculum); otherwise each variant is a multirun over seeds.
+    """
+    from r2r_toolkit.config import ConfigError, compose
+
+    user = [o for o in overrides if not o.startswith("-")]
+    try:
+        parsed = _parse(user)
+    except Exception as err:  # Hydra's parser errors are multi-line
+        raise ConfigError(f"bad override: {str(err).splitlines()[0]}") from None
     plain = [o.input_line for o in parsed if not o.is_sweep_override() and not o.key_or_group.startswith("hydra")]
-    return Path(str(compose("ablate", plain).ablate_dir))
+    cfg = compose("ablate", plain)
+    ab = cfg.ablation
+    user_keys = {o.key_or_group: o for o in parsed}
+    seeds = [int(s) for s in ab.seeds]
+    rest = list(user)
+    if "seed" in user_keys:
+        seeds = [int(v) for v in _values(user_keys["seed"])]
+        rest = [o for o, p in zip(user, parsed, strict=True) if p.key_or_group != "seed"]
+        user_keys.pop("seed")  # consumed: the plan sets the seeds
+    elif cfg.algo.get("seeds"):
+        seeds = [int(s) for s in cfg.algo.seeds]
+    if not seeds:
+        raise ConfigError("ablation.seeds=[]: give at least one seed")
+    variants: dict[str, list[str]] = {}
+    for name, ovs in ab.variants.items():
+        ovs = [str(o) for o in ovs]
+        clash = False
+        for v in _parse(ovs):
+            u = user_keys.get(v.key_or_group)
+            if u is not None and _values(u) != _values(v):
+                clash = True
+        if not clash:
+            variants[str(name)] = ovs
+    if not variants:
+        raise ConfigError(f"ablation={ab.name}: the command line overrides every variant's own setting; "
+                          f"variants: {', '.join(ab.variants)}")
+    plan = AblationPlan(str(ab.name), str(ab.get("description", "")), Path(str(cfg.ablate_dir)), seeds,
+                        variants, [str(o) for o in ab.base])
+
+    def composed(v_ovs: list[str]):
+        return compose("ablate", plan.base + v_ovs + plain)
+
+    def merged(ovs: list[str]) -> list[str]:
+        """``ovs`` without the keys the command line sets, then the command line (it wins)."""
+        return [o for o, p in zip(ovs, _parse(ovs), strict=True) if p.key_or_group not in user_keys] + rest
+
+    fast = {name: composed(v).algo.get("name") == "fast_sac" for name, v in variants.items()}
+    only_curricula = all(len(v) == 1 and v[0].startswith("curriculum=") for v in variants.values())
+    seeds_list = "[" + ",".join(str(s) for s in seeds) + "]"
+    if all(fast.values()) and only_curricula:
+        curricula = "[" + ",".join(v[0].split("=", 1)[1] for v in variants.values()) + "]"
+        plan.jobs.append(AblationJob("*", merged(plan.base + [f"algo.curricula={curricula}", f"algo.seeds={seeds_list}",
+                                                               f"hydra.run.dir={plan.folder}"]), False, True))
+        return plan
+    for name, v in variants.items():
+        mine = [f"ablation_variant={name}"]
+        if fast[name]:
+            mine += [f"algo.seeds={seeds_list}", f"hydra.run.dir={plan.folder / name}"]
+            plan.jobs.append(AblationJob(name, merged(plan.base + v + mine), False, True))
+        else:
+            mine += ["seed=" + ",".join(str(s) for s in seeds), f"hydra.sweep.dir={plan.folder}"]
+            mine.append(f"hydra.sweep.subdir={name}_s${{seed}}")
+            plan.jobs.append(AblationJob(name, merged(plan.base + v + mine), True, False))
+    return plan
+
+
+def ablate_dir(overrides: Sequence[str]) -> Path:
+    """The folder an ``r2r ablate`` command line writes to."""
+    return ablation_plan(overrides).folder
+
+
+def summarise_variants(folder: Path) -> Optional[str]:
+    """The table of every variant of an ablation folder (Markdown; also .tex and .csv), or None
+    where the folder holds no ``ablation.json``."""
+    import pandas as pd
+
+    from r2r_toolkit.reporting import discover
+    from r2r_toolkit.reporting.tables import variant_table
+
+    info = _read_ablation(folder)
+    if info is None:
+        return None
+    runs, _ = discover([folder])
+    table = variant_table(runs, info)
+    stem = f"ablation_{info['ablation']}"
+    md = table.to_markdown()
+    (folder / f"{stem}.md").write_text(md)
+    (folder / f"{stem}.tex").write_text(table.to_latex())
+    pd.DataFrame(table.to_records()).to_csv(folder / f"{stem}.csv", index=False)
+    return md
+
+
+def _read_ablation(folder: Path) -> Optional[dict]:
+    try:
+        return json.loads((folder / "ablation.json").read_text())
+    except (OSError, ValueError):
+        return None
 
 
 def summarise_sweep(folder: Path) -> str:

@@ -111,24 +111,43 @@ def export_(ctx: typer.Context) -> None:
 
 @app.command(context_settings=HYDRA_ARGS)
 def ablate(ctx: typer.Context) -> None:
-    """The paper's ablation: train and score every curriculum x seed (Hydra multirun), then Table 4.
+    """Train and score every variant x seed of an ablation (conf/ablation/), then table it.
 
-    Finished runs are skipped and interrupted ones resumed when the same command runs again; a
-    failed run is reported and the others go on.
-    Examples: r2r ablate;  r2r ablate preset=quick seed=42;  r2r ablate hydra/launcher=parallel;
-    r2r ablate algo=fast_sac (all nine runs in lockstep in one process)
+    The default, ablation=curriculum, is the paper's Table 4. Finished runs are skipped and
+    interrupted ones resumed when the same command runs again; a failed run is reported and the
+    others go on.
+    Examples: r2r ablate;  r2r ablate preset=quick seed=42;  r2r ablate ablation=warmup;
+    r2r ablate algo=fast_sac (the nine runs in lockstep);  r2r ablate hydra/launcher=parallel
     """
-    from r2r_cli.ablate_cmd import ablate_dir, ablate_fast_job, ablate_job, summarise_sweep
-    from r2r_cli.hydra_app import run_hydra
+    from r2r_cli.ablate_cmd import (
+        ablate_fast_job,
+        ablate_job,
+        ablation_plan,
+        summarise_sweep,
+        summarise_variants,
+    )
+    from r2r_cli.hydra_app import fail, run_hydra
+
+    from r2r_toolkit.config import ConfigError
+    from r2r_toolkit.training.checkpoint import atomic_write_json
 
     overrides, _ = _split_multirun(list(ctx.args))
-    folder = ablate_dir(overrides)
-    if "algo=fast_sac" in overrides:  # one lockstep job instead of one job per run
-        run_hydra("ablate", ablate_fast_job, overrides + [f"hydra.run.dir={folder}"], multirun=False)
-    else:
-        run_hydra("ablate", ablate_job, overrides, multirun=True)
-    typer.echo(summarise_sweep(folder))
-    typer.echo(f"sweep folder: {folder}  (r2r report runs=[{folder}] out={folder}/report)")
+    try:
+        plan = ablation_plan(overrides)
+    except ConfigError as err:
+        fail(str(err))
+    except Exception as err:  # composition errors (unknown group choice or key)
+        fail(str(err).strip().splitlines()[0])
+    typer.echo(f"[ablate] {plan.name}: {', '.join(plan.variants)} x seeds {plan.seeds} -> {plan.folder}")
+    plan.folder.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(plan.folder / "ablation.json", plan.record())
+    for job in plan.jobs:
+        task = ablate_fast_job if job.fast else ablate_job
+        run_hydra("ablate", task, job.overrides, multirun=job.multirun)
+    if plan.name == "curriculum":
+        typer.echo(summarise_sweep(plan.folder))
+    typer.echo(summarise_variants(plan.folder) or "")
+    typer.echo(f"sweep folder: {plan.folder}  (r2r report runs=[{plan.folder}] out={plan.folder}/report)")
 
 
 @app.command(context_settings=HYDRA_ARGS)

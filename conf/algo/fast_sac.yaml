@@ -3,6 +3,7 @@
 #   r2r train algo=fast_sac seed=43
 #   r2r train algo=fast_sac algo.seeds=[42,43,44] algo.curricula=[vanilla,domain_randomization,three_phase]
 name: fast_sac
+label: fast_sac
 total_timesteps: 500000   # env steps per run
 learning_rate: 3.0e-4     # Adam, actor, critics and temperature
 gamma: 0.99
@@ -23,3 +24,15 @@ elu_kernel: auto          # manual engine, all C kernels (fused ELU, small steps
 amx: auto                 # manual engine, bf16: hidden layers on Intel AMX (same bits as torch.bmm): auto (where the CPU has it) | on | off
 seeds: null               # list of seeds run in lockstep; null: [seed]
 curricula: null           # list of conf/curriculum names crossed with seeds; null: [curriculum]
+# --- what the learner owns around the update (off here: the paper's run; algo=residual_sac sets them)
+actor_learning_rate: null # Adam step of actor and temperature; null: learning_rate
+init_ent_coef: 1.0        # initial temperature alpha (SB3 auto: 1)
+init_log_std: 0.0         # initial bias of the actor's log-std head (SB3: 0, std 1 before tanh)
+actor_starts: 0           # env steps before the actor's first update (critic burn-in from learning_starts on)
+warmup: uniform           # warm-up actions: uniform in [-1, 1]^N | gaussian (std warmup_std, around zero residual)
+warmup_std: 0.1
+reward_scale: 1.0         # the critic's reward: reward_scale * r ...
+reward_transform: linear  # ... linear | symlog(reward_scale * r)
+obs_transform:            # the networks' view of the error features: symlog(error / unit); null: unchanged
+  tension_error: null     # N
+  velocity_error: null    # m/s

@@ -3,6 +3,7 @@
 # Env steps of a run = max_iterations * num_steps_per_env * num_envs (line steps; the
 # per-roller view has N agents per line). The paper trains SAC for 500k steps on one line.
 name: ppo
+label: ppo
 view: centralised          # centralised (one policy for the line) | per_roller (shared, N agents/line)
 local_ratio: 0.0           # per_roller: weight of each roller's own reward share, in [0, 1]
 num_envs: 512              # lines simulated at once

@@ -5,6 +5,7 @@ defaults:
   - _self_
 
 name: sac
+label: sac
 total_timesteps: 500000   # env steps per seed
 learning_rate: 3.0e-4     # Adam, actor, critics and temperature
 gamma: 0.99

@@ -123,6 +123,7 @@ class SacSchema:
     """Stable-Baselines3 SAC hyper-parameters (paper Sec. 2.4-2.5 and appendix)."""
 
     name: str = "sac"
+    label: str = "sac"  # how tables name this learner
     total_timesteps: int = 500_000
     learning_rate: float = 3e-4
     gamma: float = 0.99

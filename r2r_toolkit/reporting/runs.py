@@ -29,6 +29,8 @@ class TrainingRun:
     curve: object  # pandas.DataFrame of learning_curve.csv
     summary: Optional[dict] = None
     scores: dict[str, dict] = field(default_factory=dict)  # case -> metric -> {mean, std, n}
+    variant: Optional[str] = None  # the ablation variant that made it (r2r ablate), if any
+    learner: str = "sac"  # algo.label of its config
 
     @property
     def finished(self) -> bool:
@@ -79,8 +81,10 @@ def load_training_run(path: Path) -> Optional[TrainingRun]:
         if isinstance(res, dict) and "summary" in res:
             scores[case] = res["summary"]
     ends = [float(ph["end"]) for ph in cfg.curriculum.phases]
+    variant = cfg.get("ablation_variant")
+    learner = str(cfg.algo.get("label") or cfg.algo.get("name") or "sac")
     return TrainingRun(path, str(cfg.curriculum.name), int(cfg.seed), int(cfg.algo.total_timesteps), ends, curve,
-                       summary, scores)
+                       summary, scores, None if variant is None else str(variant), learner)
 
 
 def load_eval_run(path: Path) -> Optional[EvalRun]:

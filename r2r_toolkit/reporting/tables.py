@@ -219,6 +219,38 @@ def ablation_table(runs: Sequence[TrainingRun], paper: Optional[dict] = None, bo
     return t
 
 
+VARIANT_METRICS = ["nominal:tension_mae", "nominal:episode_reward", "step:step_mae", "step:episode_reward",
+                   "step:rise_time", "step:settling_time"]
+
+
+def variant_table(runs: Sequence[TrainingRun], ablation: dict, metrics: Sequence[str] = VARIANT_METRICS) -> Table:
+    """One column per variant of an ablation (``ablation.json``), mean ± std over its seeds.
+
+    Runs are matched to a variant by the ``ablation_variant`` their config records; the column
+    names the variant and how many seeds were scored, and the notes list each variant's overrides.
+    """
+    names = list(ablation.get("variants") or {})
+    cols: list[str] = []
+    t = Table(f"Ablation '{ablation.get('ablation')}': {ablation.get('description', '')}".rstrip(": "),
+              list(metrics), cols)
+    for name in names:
+        rs = [r for r in runs if r.variant == name and r.scores]
+        col = f"{name} ({len(rs)} seed{'s' if len(rs) != 1 else ''})"
+        cols.append(col)
+        for m in metrics:
+            case, key = m.split(":")
+            t.cells[(m, col)] = seed_cell(rs, case, key)
+        ovs = ablation["variants"][name]
+        t.notes.append(f"{name}: {' '.join(ovs) if ovs else '(the reference)'}"
+                       + (f"; seeds {sorted(r.seed for r in rs)}" if rs else "; no scored run yet"))
+    if ablation.get("base"):
+        t.notes.append(f"every variant: {' '.join(ablation['base'])}")
+    for m in metrics:
+        case, key = m.split(":")
+        METRIC_LABELS.setdefault(m, f"{'Nominal' if case == 'nominal' else 'Step'}: {METRIC_LABELS.get(key, key)}")
+    return t
+
+
 def disagreements(table: Table, ours: Sequence[str], paper_of: dict[str, str], rel_tol: float = 0.25) -> list[str]:
     """Plain sentences for every metric where our value and the paper's differ.
 

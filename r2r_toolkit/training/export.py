@@ -80,6 +80,10 @@ class NumpyActor:
         self.W = [np.asarray(weights[f"W{i}"], dtype=np.float32) for i in range(n)]
         self.b = [np.asarray(weights[f"b{i}"], dtype=np.float32) for i in range(n)]
         self.activation = str(weights["activation"])
+        from r2r_toolkit.training.obs_transform import ObservationTransform
+
+        # a learner's fixed view of the observation (see r2r_toolkit.training.obs_transform)
+        self.transform = ObservationTransform.from_arrays(weights)
 
     @classmethod
     def load(cls, path: Union[str, Path]) -> NumpyActor:
@@ -98,6 +102,8 @@ class NumpyActor:
         x = np.asarray(obs, dtype=np.float32)
         single = x.ndim == 1
         x = x.reshape(1, -1) if single else x
+        if self.transform is not None:
+            x = self.transform(x)
         for W, b in zip(self.W[:-1], self.b[:-1], strict=True):
             x = self._act(x @ W + b)
         y = np.tanh(x @ self.W[-1] + self.b[-1])

@@ -3,14 +3,23 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from typing import Any, Optional
 
 from r2r_toolkit.training.fast_sac import kernels
 from r2r_toolkit.training.fast_sac.sac import ENGINES, SACHyper
-from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
+from r2r_toolkit.training.fast_sac.trainer import (
+    REWARD_TRANSFORMS,
+    WARMUPS,
+    FastSACTrainer,
+    LearnerAids,
+    RunSpec,
+    Schedule,
+)
+from r2r_toolkit.training.obs_transform import ObservationTransform
 
-HYPER_KEYS = ("learning_rate", "gamma", "tau", "target_entropy", "activation", "hidden_gain", "actor_out_gain",
+HYPER_KEYS = ("learning_rate", "actor_learning_rate", "init_log_std", "gamma", "tau", "target_entropy", "activation", "hidden_gain", "actor_out_gain",
               "critic_out_gain", "bf16", "optimizer_impl", "engine", "elu_kernel", "amx")
 
 
@@ -32,7 +41,22 @@ def validate_fast_sac(cfg: Any) -> None:
          " or ".join(kernels.AMX_CHOICES)),
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(int(h) >= 1 for h in a.net_arch),
          "one or more positive widths"),
+        ("algo.warmup", a.get("warmup", "uniform"), a.get("warmup", "uniform") in WARMUPS, " or ".join(WARMUPS)),
+        ("algo.reward_transform", a.get("reward_transform", "linear"),
+         a.get("reward_transform", "linear") in REWARD_TRANSFORMS, " or ".join(REWARD_TRANSFORMS)),
     ]
+    for key in ("warmup_std", "reward_scale", "init_ent_coef"):
+        v = a.get(key, 1.0)
+        checks.append((f"algo.{key}", v, _positive(v), "a positive number"))
+    alr = a.get("actor_learning_rate")
+    checks.append(("algo.actor_learning_rate", alr, alr is None or _positive(alr), "null or a positive number"))
+    checks.append(("algo.init_log_std", a.get("init_log_std", 0.0), _finite(a.get("init_log_std", 0.0)),
+                   "a finite number"))
+    checks.append(("algo.actor_starts", a.get("actor_starts", 0), _int_at_least(a.get("actor_starts", 0), 0),
+                   "an integer >= 0"))
+    for key in ("tension_error", "velocity_error"):
+        v = (a.get("obs_transform") or {}).get(key)
+        checks.append((f"algo.obs_transform.{key}", v, v is None or _positive(v), "null or a positive number [its unit]"))
     for name, value, ok, allowed in checks:
         if not ok:
             raise ConfigError(f"{name}={value}: must be {allowed}")
@@ -44,6 +68,43 @@ def validate_fast_sac(cfg: Any) -> None:
         runs_from_cfg(cfg)
     except CurriculumError as err:
         raise ConfigError(str(err)) from None
+
+
+def _positive(v: Any) -> bool:
+    try:
+        return math.isfinite(float(v)) and float(v) > 0
+    except (TypeError, ValueError):
+        return False
+
+
+def _finite(v: Any) -> bool:
+    try:
+        return math.isfinite(float(v))
+    except (TypeError, ValueError):
+        return False
+
+
+def _int_at_least(v: Any, lo: int) -> bool:
+    try:
+        return int(v) == float(v) and int(v) >= lo
+    except (TypeError, ValueError):
+        return False
+
+
+def aids_from_cfg(cfg: Any) -> LearnerAids:
+    """The :class:`LearnerAids` of an ``algo`` node (absent keys: the paper's run)."""
+    from r2r_toolkit.config import plant_from_cfg, task_from_cfg
+
+    a = cfg.algo
+    ot = a.get("obs_transform") or {}
+    te, ve = ot.get("tension_error"), ot.get("velocity_error")
+    tf = None
+    if te is not None or ve is not None:
+        tf = ObservationTransform.for_task(task_from_cfg(cfg.task), plant_from_cfg(cfg.plant).n_sections,
+                                           None if te is None else float(te), None if ve is None else float(ve))
+    return LearnerAids(obs_transform=tf, reward_scale=float(a.get("reward_scale", 1.0)),
+                       reward_transform=str(a.get("reward_transform", "linear")),
+                       warmup=str(a.get("warmup", "uniform")), warmup_std=float(a.get("warmup_std", 0.1)))
 
 
 def runs_from_cfg(cfg: Any) -> list[RunSpec]:
@@ -67,13 +128,16 @@ def trainer_from_cfg(cfg: Any, out_dir: Optional[Path]) -> FastSACTrainer:
     a = cfg.algo
     plant, spec = plant_from_cfg(cfg.plant), task_from_cfg(cfg.task)
     sched = Schedule(total_timesteps=int(a.total_timesteps), learning_starts=int(a.learning_starts),
+                     actor_starts=int(a.get("actor_starts", 0)),
                      batch_size=int(a.batch_size), buffer_size=int(a.buffer_size), eval_freq=int(cfg.eval.freq),
                      n_eval_episodes=int(cfg.eval.n_episodes), eval_seed=int(cfg.eval.seed),
                      checkpoint_freq=int(cfg.checkpoint.freq), keep=int(cfg.checkpoint.keep))
     fields = {f.name for f in dataclasses.fields(SACHyper)}
     kw = {k: a[k] for k in HYPER_KEYS if k in a and k in fields}
+    kw["init_log_alpha"] = math.log(float(a.get("init_ent_coef", 1.0)))
     return FastSACTrainer(runs_from_cfg(cfg), plant, spec, schedule=sched, out_dir=out_dir,
-                          verbose=int(cfg.get("verbose", 1)), net_arch=tuple(int(h) for h in a.net_arch), **kw)
+                          verbose=int(cfg.get("verbose", 1)), aids=aids_from_cfg(cfg),
+                          net_arch=tuple(int(h) for h in a.net_arch), **kw)
 
 
 def train_fast_sac(cfg: Any, run_dir: Optional[str] = None) -> dict:

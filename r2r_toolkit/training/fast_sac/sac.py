@@ -52,7 +52,10 @@ class SACHyper:
     activation : str
         ``elu`` | ``relu`` | ``tanh``.
     learning_rate : float
-        Adam step size of actor, critics and log-temperature.
+        Adam step size of the critics (and of actor and log-temperature unless set below).
+    actor_learning_rate : float or None
+        Adam step size of the actor and the log-temperature (one optimiser); ``None``: as
+        ``learning_rate`` (SB3, the paper).
     gamma : float
         Discount.
     tau : float
@@ -61,6 +64,8 @@ class SACHyper:
         ``None``: ``-act_dim``.
     init_log_alpha : float
         Initial log-temperature (SB3 ``ent_coef="auto"``: log 1 = 0).
+    init_log_std : float
+        Initial bias of the actor's log-std head (SB3: 0, a pre-tanh std of 1).
     hidden_gain, actor_out_gain, critic_out_gain : float
         Orthogonal-init gains.
     bf16 : bool
@@ -86,10 +91,12 @@ class SACHyper:
     net_arch: tuple[int, ...] = (256, 256, 256)
     activation: str = "elu"
     learning_rate: float = 3e-4
+    actor_learning_rate: Optional[float] = None
     gamma: float = 0.99
     tau: float = 0.005
     target_entropy: Optional[float] = None
     init_log_alpha: float = 0.0
+    init_log_std: float = 0.0
     hidden_gain: float = math.sqrt(2.0)
     actor_out_gain: float = 0.01
     critic_out_gain: float = 1.0
@@ -105,11 +112,12 @@ class SACHyper:
         return -float(self.act_dim) if self.target_entropy is None else float(self.target_entropy)
 
 
-def _adam(params: Sequence[torch.Tensor], hp: SACHyper) -> torch.optim.Adam:
+def _adam(params: Sequence[torch.Tensor], hp: SACHyper, lr: Optional[float] = None) -> torch.optim.Adam:
     kw = {"fused": {"fused": True}, "foreach": {"foreach": True}, "default": {}}
     if hp.optimizer_impl not in kw:
         raise ValueError(f"optimizer_impl={hp.optimizer_impl!r}: allowed fused, foreach, default")
-    return torch.optim.Adam(list(params), lr=hp.learning_rate, eps=hp.adam_eps, **kw[hp.optimizer_impl])
+    return torch.optim.Adam(list(params), lr=hp.learning_rate if lr is None else lr, eps=hp.adam_eps,
+                            **kw[hp.optimizer_impl])
 
 
 class _DirectFusedAdam:
@@ -246,10 +254,13 @@ class BatchedSAC:
             generators = [torch.Generator().manual_seed(e) for e in range(E)]
         self.actor.orthogonal_init(generators, hp.hidden_gain, hp.actor_out_gain, out_chunks=2)
         self.critic.orthogonal_init(generators, hp.hidden_gain, hp.critic_out_gain, groups_per_generator=2)
+        if hp.init_log_std != 0.0:
+            with torch.no_grad():
+                self.actor.biases[-1][:, :, A:] = float(hp.init_log_std)
         self.critic_target.load(self.critic.state())
         self.log_alpha = torch.full((E,), float(hp.init_log_alpha), requires_grad=True)
         self.critic_opt = _adam(self.critic.parameters(), hp)
-        self.actor_opt = _adam([*self.actor.parameters(), self.log_alpha], hp)
+        self.actor_opt = _adam([*self.actor.parameters(), self.log_alpha], hp, hp.actor_learning_rate)
         self._actor_params = self.actor.parameters()
         self._critic_params = self.critic.parameters()
         self._target_params = self.critic_target.parameters()
@@ -308,7 +319,7 @@ class BatchedSAC:
 
     # ------------------------------------------------------------------ the update
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_obs: torch.Tensor,
-               done: torch.Tensor, eps: torch.Tensor) -> dict[str, torch.Tensor]:
+               done: torch.Tensor, eps: torch.Tensor, update_actor: bool = True) -> dict[str, torch.Tensor]:
         """One gradient step of every run.
 
         Parameters
@@ -323,6 +334,9 @@ class BatchedSAC:
             (E, B) 1.0 where the transition *terminated* (not on a time-out).
         eps : torch.Tensor
             (2, E, B, N) standard normal noise: [0] for the actions on ``obs``, [1] for ``next_obs``.
+        update_actor : bool
+            False: step the critics (and their targets) only, actor and temperature unchanged
+            (a critic burn-in; the returned actor loss is then computed but not applied).
 
         Returns
         -------
@@ -332,7 +346,7 @@ class BatchedSAC:
         """
         if self.hp.engine == "manual":
             with torch.no_grad():
-                return self._update_manual(obs, action, reward, next_obs, done, eps)
+                return self._update_manual(obs, action, reward, next_obs, done, eps, update_actor)
         hp, A = self.hp, self.hp.act_dim
         alpha = self.log_alpha.detach().exp()  # (E,)
         # One autocast region up to the critic step, so each weight is cast to bf16 once.
@@ -353,9 +367,10 @@ class BatchedSAC:
         with self._autocast():
             q_pi = self._q(self.critic, obs, act_pi).amin(1)
         actor_loss = (alpha[:, None] * log_prob - q_pi).mean(1)
-        params = [*self._actor_params, self.log_alpha]
-        self._set_grads(params, torch.autograd.grad(actor_loss.sum() + ent_loss.sum(), params))
-        self.actor_opt.step()
+        if update_actor:
+            params = [*self._actor_params, self.log_alpha]
+            self._set_grads(params, torch.autograd.grad(actor_loss.sum() + ent_loss.sum(), params))
+            self.actor_opt.step()
 
         with torch.no_grad():
             torch._foreach_mul_(self._target_params, 1.0 - hp.tau)
@@ -364,7 +379,8 @@ class BatchedSAC:
                 "actor_loss": actor_loss.detach()}
 
     def _update_manual(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
-                       next_obs: torch.Tensor, done: torch.Tensor, eps: torch.Tensor) -> dict[str, torch.Tensor]:
+                       next_obs: torch.Tensor, done: torch.Tensor, eps: torch.Tensor,
+                       update_actor: bool = True) -> dict[str, torch.Tensor]:
         """:meth:`update` with the MLP passes of :mod:`.manual` (the same steps in the same order).
 
         Runs under the caller's ``torch.no_grad()``: no step needs autograd. Where the C kernels
@@ -413,6 +429,11 @@ class BatchedSAC:
         else:
             w_critic.refresh()
 
+        if not update_actor:  # critic burn-in: the actor and the temperature stay as they are
+            self._polyak_manual(lib, hp, w_target)
+            return {"ent_coef": alpha, "ent_coef_loss": ent_loss, "critic_loss": critic_loss,
+                    "actor_loss": torch.full_like(critic_loss, float("nan"))}
+
         # Actor loss mean_b(alpha log_prob - min_c Q_c(s, a_pi)) through the updated critics.
         q_pi, pi_tape = manual.forward(w_critic, self._critic_input_as(lib, obs, act_pi, dtype), keep=True,
                                        tag="q_pi")
@@ -441,6 +462,11 @@ class BatchedSAC:
         else:
             w_actor.refresh()
 
+        self._polyak_manual(lib, hp, w_target)
+        return {"ent_coef": alpha, "ent_coef_loss": ent_loss, "critic_loss": critic_loss, "actor_loss": actor_loss}
+
+    def _polyak_manual(self, lib, hp: SACHyper, w_target: manual.MLPWeights) -> None:
+        """The targets' Polyak step of the manual engine (already done where the C Adam did it)."""
         if getattr(self._critic_step, "polyak_done", False):  # done in the critics' C Adam pass
             w_target.pack()
         elif lib:
@@ -450,7 +476,6 @@ class BatchedSAC:
             torch._foreach_mul_(self._target_params, 1.0 - hp.tau)
             torch._foreach_add_(self._target_params, self._critic_params, alpha=hp.tau)
             w_target.refresh()
-        return {"ent_coef": alpha, "ent_coef_loss": ent_loss, "critic_loss": critic_loss, "actor_loss": actor_loss}
 
     def _critic_input_as(self, lib, obs: torch.Tensor, act: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
         """:meth:`_critic_input` in the compute dtype (one C pass where the kernels are built)."""

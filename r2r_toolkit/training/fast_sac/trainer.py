@@ -34,8 +34,20 @@ from r2r_toolkit.task import LineTask, TaskSpec
 from r2r_toolkit.training.callbacks import CURVE_COLUMNS, write_curve
 from r2r_toolkit.training.checkpoint import atomic_write_bytes, atomic_write_json
 from r2r_toolkit.training.curriculum import Curriculum
+from r2r_toolkit.training.diagnostics import (
+    EpisodeTerms,
+    ScalarLog,
+    discounted_returns,
+    q_against_return,
+    sac_batch_stats,
+    write_diagnostics,
+)
 from r2r_toolkit.training.fast_sac.buffer import ReplayBuffer
 from r2r_toolkit.training.fast_sac.sac import BatchedSAC, SACHyper
+from r2r_toolkit.training.obs_transform import ObservationTransform, symlog
+
+WARMUPS = ("uniform", "gaussian")
+REWARD_TRANSFORMS = ("linear", "symlog")
 
 
 @dataclass(frozen=True)
@@ -60,6 +72,10 @@ class Schedule:
         Env steps per run.
     learning_starts : int
         Uniform random warm-up steps (no update while ``t <= learning_starts``).
+    actor_starts : int
+        Env steps before the actor and temperature are first updated (the critics alone are
+        updated from ``learning_starts`` on: a critic burn-in); at most ``learning_starts``
+        means no burn-in (SB3, the paper).
     batch_size, buffer_size : int
     eval_freq, n_eval_episodes : int
         Evaluate every ``eval_freq`` env steps on ``n_eval_episodes`` deterministic episodes.
@@ -71,6 +87,7 @@ class Schedule:
 
     total_timesteps: int = 500_000
     learning_starts: int = 10_000
+    actor_starts: int = 0
     batch_size: int = 256
     buffer_size: int = 1_000_000
     eval_freq: int = 5_000
@@ -80,21 +97,65 @@ class Schedule:
     keep: int = 2
 
 
-def save_actor(path: Path, sac: BatchedSAC, run: int, extra: Optional[dict] = None) -> Path:
+@dataclass(frozen=True)
+class LearnerAids:
+    """What the learner owns around the SAC update (the paper's run uses none of it).
+
+    Parameters
+    ----------
+    obs_transform : ObservationTransform or None
+        The networks see ``obs_transform(obs)`` (acting, replay, evaluation, saved actors).
+    reward_scale : float
+        Rewards are multiplied by it before they enter the replay buffer (the task's reward,
+        the evaluation returns and the metrics are unchanged).
+    reward_transform : {"linear", "symlog"}
+        What the critic regresses on: ``reward_scale * r`` or ``symlog(reward_scale * r)``,
+        linear where ``|reward_scale * r| << 1`` and logarithmic for the quadratic penalties of
+        far-off states (see :mod:`r2r_toolkit.training.obs_transform` for symlog).
+    warmup : {"uniform", "gaussian"}
+        Actions of the ``learning_starts`` warm-up steps: uniform in [-1, 1]^N (SB3, the paper)
+        or ``clip(N(0, warmup_std^2))``, residuals around the feed-forward torque.
+    warmup_std : float
+        Std of the Gaussian warm-up actions (normalised units).
+    """
+
+    obs_transform: Optional[ObservationTransform] = None
+    reward_scale: float = 1.0
+    reward_transform: str = "linear"
+    warmup: str = "uniform"
+    warmup_std: float = 0.1
+
+    def __post_init__(self) -> None:
+        if self.reward_transform not in REWARD_TRANSFORMS:
+            raise ValueError(f"reward_transform={self.reward_transform!r}: allowed {', '.join(REWARD_TRANSFORMS)}")
+        if self.warmup not in WARMUPS:
+            raise ValueError(f"warmup={self.warmup!r}: allowed {', '.join(WARMUPS)}")
+        if not (np.isfinite(self.reward_scale) and self.reward_scale > 0):
+            raise ValueError(f"reward_scale={self.reward_scale}: must be a positive number")
+        if not (np.isfinite(self.warmup_std) and self.warmup_std > 0):
+            raise ValueError(f"warmup_std={self.warmup_std}: must be a positive number")
+
+
+def save_actor(path: Path, sac: BatchedSAC, run: int, extra: Optional[dict] = None,
+               transform: Optional[ObservationTransform] = None) -> Path:
     """Atomically write run ``run``'s deterministic actor (``tanh(mean)``) as a torch file."""
     hp = sac.hp
     payload = {"format": "r2r_fast_sac_actor/1", "obs_dim": hp.obs_dim, "act_dim": hp.act_dim,
                "net_arch": list(hp.net_arch), "activation": hp.activation,
                "layers": sac.run_actor(run), **(extra or {})}
+    if transform is not None:
+        payload["obs_transform"] = {k: torch.from_numpy(v) for k, v in transform.arrays().items()}
     buf = io.BytesIO()
     torch.save(payload, buf)
     return atomic_write_bytes(path, buf.getvalue())
 
 
-def save_numpy_actor(path: Path, sac: BatchedSAC, run: int) -> Path:
+def save_numpy_actor(path: Path, sac: BatchedSAC, run: int,
+                     transform: Optional[ObservationTransform] = None) -> Path:
     """Atomically write run ``run``'s deterministic actor in the ``actor.npz`` format of
     :class:`r2r_toolkit.training.export.NumpyActor` (``W_i`` (in, out), ``b_i``, ``n_layers``,
-    ``activation``; the last layer is the mean head only)."""
+    ``activation``; the last layer is the mean head only; ``obs_scale``/``obs_symlog`` where the
+    learner transforms its observations)."""
     hp = sac.hp
     layers = sac.run_actor(run)
     names = {"elu": "ELU", "relu": "ReLU", "tanh": "Tanh"}
@@ -103,6 +164,8 @@ def save_numpy_actor(path: Path, sac: BatchedSAC, run: int) -> Path:
         if i == len(layers) - 1:
             w, b = w[:, :hp.act_dim], b[:hp.act_dim]
         arrays[f"W{i}"], arrays[f"b{i}"] = w.numpy().astype(np.float32), b.numpy().astype(np.float32)
+    if transform is not None:
+        arrays.update(transform.arrays())
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     return atomic_write_bytes(path, buf.getvalue())
@@ -122,13 +185,16 @@ class FastSACTrainer:
     out_dir : path or None
         Where artefacts go; ``None`` writes nothing (tests, benchmarks).
     verbose : int
+    aids : LearnerAids
+        Observation transform, reward scale and warm-up policy (defaults: the paper's run).
     hp_kwargs : dict
         Used to build ``hp`` when it is None.
     """
 
     def __init__(self, runs: Sequence[RunSpec], plant: PlantParams, spec: TaskSpec,
                  hp: Optional[SACHyper] = None, schedule: Schedule = Schedule(),
-                 out_dir: Optional[Path] = None, verbose: int = 1, **hp_kwargs: Any):
+                 out_dir: Optional[Path] = None, verbose: int = 1, aids: LearnerAids = LearnerAids(),
+                 **hp_kwargs: Any):
         if not runs:
             raise ValueError("runs=[]: need at least one run")
         for r in runs:
@@ -137,6 +203,9 @@ class FastSACTrainer:
         self.E = E = len(self.runs)
         self.out = Path(out_dir) if out_dir is not None else None
         self.verbose = verbose
+        self.aids = aids
+        tf = aids.obs_transform
+        self._tf = None if tf is None or tf.is_identity else tf
         first = [r.curriculum.phases[0].reference for r in self.runs]
         self.lines = [LineTask(plant, spec, first[e], n_envs=1) for e in range(E)]
         self.eval_lines = [LineTask(plant, spec, first[e], n_envs=schedule.n_eval_episodes) for e in range(E)]
@@ -151,6 +220,11 @@ class FastSACTrainer:
         self.act_rng = [np.random.default_rng(s[1]) for s in seqs]
         self.eval_rng = [np.random.default_rng(r.seed + schedule.eval_seed) for r in self.runs]
         self.gen = [torch.Generator().manual_seed(int(s[2].generate_state(1, np.uint64)[0] >> 1)) for s in seqs]
+        # the instruments draw their replay batches from generators of their own (training numbers unchanged)
+        self.diag_gen = [torch.Generator().manual_seed(int(r.seed) + 7_919) for r in self.runs]
+        self.terms = EpisodeTerms(spec.reward, E)
+        self.diags: list[list[dict]] = [[] for _ in range(E)]
+        self._tb: dict[int, ScalarLog] = {}
         self.sac = BatchedSAC(E, hp, generators=self.gen)
         self.buffer = ReplayBuffer(E, min(schedule.buffer_size, schedule.total_timesteps), obs_dim, n,
                                    schedule.batch_size)
@@ -181,18 +255,35 @@ class FastSACTrainer:
     def _actions(self) -> np.ndarray:
         E, n = self.E, self.n
         if self.t < self.sched.learning_starts:
+            if self.aids.warmup == "gaussian":
+                sd = self.aids.warmup_std
+                return np.stack([np.clip(sd * self.act_rng[e].standard_normal(n), -1.0, 1.0)
+                                 for e in range(E)]).astype(np.float32)
             return np.stack([self.act_rng[e].uniform(-1.0, 1.0, n) for e in range(E)]).astype(np.float32)
         for e in range(E):
             torch.randn(1, n, generator=self.gen[e], out=self._eps_act[e])
-        obs = torch.from_numpy(self.obs).view(E, 1, -1)
+        obs = torch.from_numpy(self._view(self.obs)).view(E, 1, -1)
         return self.sac.act(obs, self._eps_act).view(E, n).numpy()
+
+    def learner_reward(self, rew: np.ndarray) -> np.ndarray:
+        """The reward the critic regresses on (:class:`LearnerAids`); float32."""
+        a = self.aids
+        if a.reward_transform == "symlog":
+            return symlog(rew.astype(np.float64) * a.reward_scale).astype(np.float32)
+        if a.reward_scale != 1.0:
+            return (rew * np.float32(a.reward_scale)).astype(np.float32)
+        return rew
+
+    def _view(self, obs: np.ndarray) -> np.ndarray:
+        """What the networks see of task observations (the learner's transform, if any)."""
+        return obs if self._tf is None else self._tf(obs)
 
     def _update(self) -> None:
         b = self.buffer.sample(self.gen)
         for e in range(self.E):
             torch.randn(2, self.sched.batch_size, self.n, generator=self.gen[e], out=self._eps[e])
         self.last_losses = self.sac.update(b["obs"], b["action"], b["reward"], b["next_obs"], b["done"],
-                                           self._eps.transpose(0, 1))
+                                           self._eps.transpose(0, 1), update_actor=self.t > self.sched.actor_starts)
 
     def env_step(self) -> None:
         """One env step of every run (action, transition into the buffer, resets)."""
@@ -203,12 +294,15 @@ class FastSACTrainer:
         for e, line in enumerate(self.lines):
             res = line.step(act[e:e + 1].astype(np.float64))
             nxt[e], rew[e], done[e] = res.obs[0], res.reward[0], float(res.terminated[0])
-            if res.terminated[0] or res.truncated[0]:
+            finished = bool(res.terminated[0] or res.truncated[0])
+            self.terms.add(e, res.terms, bool(res.terminated[0]), finished)
+            if finished:
                 self.obs[e] = line.reset(self.env_rng[e])[0]
             else:
                 self.obs[e] = res.obs[0]
-        self.buffer.add(torch.from_numpy(self._last_obs), torch.from_numpy(act), torch.from_numpy(rew),
-                        torch.from_numpy(nxt), torch.from_numpy(done))
+        rew = self.learner_reward(rew)
+        self.buffer.add(torch.from_numpy(self._view(self._last_obs)), torch.from_numpy(act), torch.from_numpy(rew),
+                        torch.from_numpy(self._view(nxt)), torch.from_numpy(done))
         self.t += 1
 
     def step(self) -> None:
@@ -219,20 +313,45 @@ class FastSACTrainer:
             self._update()
 
     def evaluate(self) -> tuple[np.ndarray, np.ndarray]:
-        """Mean and std (E,) of the deterministic return over ``n_eval_episodes`` per run."""
-        E, m = self.E, self.sched.n_eval_episodes
+        """Mean and std (E,) of the deterministic return over ``n_eval_episodes`` per run.
+
+        Also keeps, in ``self.last_q_check``, each run's mean Q(s, a) over the episodes' states
+        against the discounted return collected from them (see :mod:`..diagnostics`).
+        """
+        E, m, K = self.E, self.sched.n_eval_episodes, self.spec.max_steps
         obs = np.stack([self.eval_lines[e].reset(self.eval_rng[e]) for e in range(E)])
         ret, alive = np.zeros((E, m)), np.ones((E, m), bool)
-        for _ in range(self.spec.max_steps):
-            act = self.sac.act(torch.from_numpy(obs.astype(np.float32))).numpy().astype(np.float64)
+        rews, alives = np.zeros((K, E, m)), np.zeros((K, E, m), bool)
+        n_q = max(K - 300, 1)
+        q_in = np.zeros((n_q, E, m, self.obs_dim), np.float32)
+        q_act = np.zeros((n_q, E, m, self.n), np.float32)
+        for k in range(K):
+            view = self._view(obs.astype(np.float32))
+            act = self.sac.act(torch.from_numpy(view)).numpy().astype(np.float64)
+            if k < n_q:
+                q_in[k], q_act[k] = view, act
+            alives[k] = alive
             for e, line in enumerate(self.eval_lines):
                 res = line.step(act[e])
-                ret[e] += np.where(alive[e], res.reward, 0.0)
+                rews[k, e] = np.where(alive[e], res.reward, 0.0)
+                ret[e] += rews[k, e]
                 alive[e] &= ~(res.terminated | res.truncated)
                 obs[e] = res.obs
             if not alive.any():
                 break
+        G = discounted_returns(rews, alives, self.sac.hp.gamma)
+        with torch.no_grad():
+            q = self.sac._q(self.sac.critic, torch.from_numpy(q_in.transpose(1, 0, 2, 3).reshape(E, -1, self.obs_dim)),
+                            torch.from_numpy(q_act.transpose(1, 0, 2, 3).reshape(E, -1, self.n))).amin(1)
+        q = q.numpy().reshape(E, n_q, m).transpose(1, 0, 2) / self.aids.reward_scale
+        self.last_q_check = [q_against_return(q[:, e], G[:n_q, e], alives[:n_q, e], tail=0) for e in range(E)]
         return ret.mean(1), ret.std(1)
+
+    def batch_stats(self) -> list[dict]:
+        """Losses, gradient norms, temperature, entropy and std of every run on a fresh replay batch."""
+        b = self.buffer.sample(self.diag_gen)
+        eps = torch.stack([torch.randn(2, self.sched.batch_size, self.n, generator=g) for g in self.diag_gen], 1)
+        return sac_batch_stats(self.sac, b["obs"], b["action"], b["reward"], b["next_obs"], b["done"], eps)
 
     # ------------------------------------------------------------------ artefacts
     def _run_dir(self, e: int) -> Path:
@@ -241,7 +360,10 @@ class FastSACTrainer:
 
     def _record_eval(self, wall: float, rate: float) -> None:
         mean, std = self.evaluate()
+        stats = self.batch_stats() if self.buffer.size else [{} for _ in range(self.E)]
         for e in range(self.E):
+            diag = {"timesteps": self.t, **stats[e], **self.last_q_check[e], **self.terms.summary(e)}
+            self.diags[e].append(diag)
             row = {"timesteps": self.t, "phase": self.phase[e] + 1, "eval_mean_reward": float(mean[e]),
                    "eval_std_reward": float(std[e]), "wall_time_s": wall, "steps_per_s": rate}
             self.curves[e].append(row)
@@ -251,9 +373,16 @@ class FastSACTrainer:
             if self.out is not None:
                 d = self._run_dir(e)
                 write_curve(d / "curve.csv", self.curves[e])
+                write_diagnostics(d / "diagnostics.csv", self.diags[e])
+                if e not in self._tb:
+                    self._tb[e] = ScalarLog(d / "tb")
+                self._tb[e].add({"eval/mean_reward": float(mean[e]), "curriculum/phase": self.phase[e] + 1}, self.t,
+                                prefix="")
+                self._tb[e].add(diag, self.t)
                 if better:
-                    save_actor(d / "best_model.pt", self.sac, e, {"timesteps": self.t, "eval_mean_reward": float(mean[e])})
-                    save_numpy_actor(d / "best_actor.npz", self.sac, e)
+                    save_actor(d / "best_model.pt", self.sac, e, {"timesteps": self.t, "eval_mean_reward": float(mean[e])},
+                               self._tf)
+                    save_numpy_actor(d / "best_actor.npz", self.sac, e, self._tf)
         if self.verbose:
             print(f"[fast_sac] step {self.t}: eval " + ", ".join(f"{m:.3f}" for m in mean), flush=True)
 
@@ -263,6 +392,7 @@ class FastSACTrainer:
                 "gen": [g.get_state() for g in self.gen], "lines": self.lines, "eval_lines": self.eval_lines,
                 "env_rng": self.env_rng, "act_rng": self.act_rng, "eval_rng": self.eval_rng,
                 "obs": self.obs.copy(), "phase": list(self.phase), "curves": self.curves, "best": self.best,
+                "diags": self.diags, "terms": self.terms.state(), "diag_gen": [g.get_state() for g in self.diag_gen],
                 "best_t": self.best_t, "wall": self.wall_offset, "total_timesteps": self.sched.total_timesteps}
 
     def load_state(self, d: dict) -> None:
@@ -277,6 +407,11 @@ class FastSACTrainer:
         self.env_rng, self.act_rng, self.eval_rng = d["env_rng"], d["act_rng"], d["eval_rng"]
         self.obs, self.phase, self.curves = d["obs"], list(d["phase"]), d["curves"]
         self.best, self.best_t, self.wall_offset = list(d["best"]), list(d["best_t"]), float(d["wall"])
+        if "diags" in d:
+            self.diags = d["diags"]
+            self.terms.load_state(d["terms"])
+            for g, st in zip(self.diag_gen, d["diag_gen"], strict=True):
+                g.set_state(st)
 
     def save_checkpoint(self) -> Path:
         """Write ``checkpoints/step_<t>/state.pt``, then ``latest.json``; keep the newest ``keep``."""
@@ -325,9 +460,11 @@ class FastSACTrainer:
                     "wall_time_s": self.wall_offset, "n_runs_in_batch": self.E}
             summaries.append(summ)
             if self.out is not None:
-                save_actor(self._run_dir(e) / "last_model.pt", self.sac, e, {"timesteps": self.t})
-                save_numpy_actor(self._run_dir(e) / "last_actor.npz", self.sac, e)
+                save_actor(self._run_dir(e) / "last_model.pt", self.sac, e, {"timesteps": self.t}, self._tf)
+                save_numpy_actor(self._run_dir(e) / "last_actor.npz", self.sac, e, self._tf)
                 atomic_write_json(self._run_dir(e) / "summary.json", summ)
         if self.out is not None:
             atomic_write_json(self.out / "summary.json", {"runs": summaries, "columns": list(CURVE_COLUMNS)})
+        for log in self._tb.values():
+            log.close()
         return summaries

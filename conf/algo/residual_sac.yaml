@@ -1,0 +1,27 @@
+# SAC made to learn this line (issue: every paper-recipe SAC scored worse than its feed-forward).
+# The same batched SAC update as algo=fast_sac; only what the learner owns differs, each choice a
+# cause shown in docs/sac_diagnosis.md by a controlled comparison (r2r ablate ablation=<name>):
+#   - the networks see the tracking errors in mN-scale units (symlog(error / unit)), not /40 N;
+#   - the critic regresses on symlog(10 r): linear near the operating point, logarithmic for the
+#     quadratic penalties of far-off states, so these no longer dominate its loss;
+#   - warm-up and start of learning stay near the operating point: Gaussian residuals (std 0.1)
+#     around the feed-forward, a narrow initial policy (std 0.135), a small initial temperature.
+# The plant, the task's observation and reward, the noise, the metrics and the cases are the task's.
+#   r2r train algo=residual_sac curriculum=three_phase seed=43
+defaults:
+  - fast_sac
+  - _self_
+
+name: fast_sac
+label: residual_sac
+net_arch: [64, 64]
+learning_starts: 5000
+init_ent_coef: 0.01
+init_log_std: -2.0
+warmup: gaussian
+warmup_std: 0.1
+reward_scale: 10.0
+reward_transform: symlog
+obs_transform:
+  tension_error: 0.05     # N: a 5 mN error is 0.1 at the network's input
+  velocity_error: 1.0e-4  # m/s

@@ -1,0 +1,211 @@
+"""Instruments of a SAC run, recorded at every evaluation into ``diagnostics.csv``.
+
+What they show (see ``docs/sac_diagnosis.md`` for how they are read):
+
+========================  ==================================================================
+column                    meaning
+========================  ==================================================================
+``ent_coef``              temperature alpha
+``entropy``               -mean log pi(a|s) over a replay batch [nats]
+``policy_std``            mean pre-tanh std of the policy over the batch (normalised action)
+``critic_loss``           0.5 sum_c mean (Q_c - y)^2 on the batch (the update's loss)
+``actor_loss``            mean (alpha log pi - min_c Q_c) on the batch
+``critic_grad_norm``      L2 norm of the critic loss gradient over both critics' parameters
+``actor_grad_norm``       L2 norm of the actor loss gradient over the actor's parameters
+``q_mean``                mean min_c Q_c(s, a) over the evaluation episodes' states
+``mc_return``             mean discounted return actually collected from the same states
+``q_bias``                ``q_mean - mc_return`` (> 0: over-estimation)
+``ep_<term>``             each term of Eq. 4 (signed, scaled as in the reward) summed over an
+                          episode, mean over the last training episodes: tension, velocity,
+                          effort, smoothness, violation, success; ``ep_reward`` is their sum
+``episodes``              training episodes finished since the previous evaluation
+``hard_limit_fraction``   of those, the fraction that ended at a hard physical limit
+========================  ==================================================================
+
+Q and the returns are in the task's reward units (the learner's ``reward_scale`` divided
+out); the losses and gradient norms are the learner's own (with its reward scale). Q is the *soft* value (its target includes the entropy bonus) of the stochastic policy,
+the return is that of the deterministic evaluation policy: with a small temperature the two
+agree, and a gap much larger than the returns themselves is the critic's error. Only states
+at least ``MC_TAIL`` steps before the episode's end are compared, so the truncated tail weighs
+at most ``gamma^MC_TAIL`` (0.05 at gamma = 0.99).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections import deque
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from r2r_toolkit.task.reward import RewardTerms
+from r2r_toolkit.task.spec import RewardSpec
+from r2r_toolkit.training.checkpoint import atomic_write_text
+
+TERM_NAMES = ("tension", "velocity", "effort", "smoothness", "violation", "success")
+DIAG_COLUMNS = ("timesteps", "ent_coef", "entropy", "policy_std", "critic_loss", "actor_loss",
+                "critic_grad_norm", "actor_grad_norm", "q_mean", "mc_return", "q_bias",
+                *(f"ep_{t}" for t in TERM_NAMES), "ep_reward", "episodes", "hard_limit_fraction")
+MC_TAIL = 300
+
+
+def weighted_terms(spec: RewardSpec, t: RewardTerms) -> np.ndarray:
+    """The signed reward contribution of each term of Eq. 4, shape (B, 6); rows sum to the reward."""
+    parts = [-spec.w_T * t.sq_tension_error.mean(-1), -spec.w_v * t.sq_velocity_error.mean(-1),
+             -spec.w_c * t.effort.sum(-1), -spec.w_s * t.smoothness.sum(-1),
+             -spec.w_viol * t.violation.sum(-1), spec.w_succ * t.success.all(-1)]
+    return spec.scale * np.stack([np.asarray(p, dtype=np.float64) for p in parts], axis=-1)
+
+
+class EpisodeTerms:
+    """Per-run sums of the reward terms over training episodes.
+
+    Parameters
+    ----------
+    spec : RewardSpec
+    n_runs : int
+    keep : int
+        Finished episodes over which :meth:`summary` averages the term sums.
+    """
+
+    def __init__(self, spec: RewardSpec, n_runs: int, keep: int = 10) -> None:
+        self.spec, self.E = spec, int(n_runs)
+        self.current = np.zeros((self.E, len(TERM_NAMES)))
+        self.done: list[deque] = [deque(maxlen=keep) for _ in range(self.E)]
+        self.ended = np.zeros(self.E, dtype=np.int64)
+        self.at_limit = np.zeros(self.E, dtype=np.int64)
+
+    def add(self, run: int, terms: RewardTerms, terminated: bool, finished: bool) -> None:
+        """Add one step of run ``run`` (terms of a batch of one line)."""
+        w = weighted_terms(self.spec, terms)[0]
+        self.current[run] += np.where(np.isfinite(w), w, 0.0)
+        if finished:
+            self.done[run].append(self.current[run].copy())
+            self.current[run] = 0.0
+            self.ended[run] += 1
+            self.at_limit[run] += int(terminated)
+
+    def summary(self, run: int) -> dict[str, float]:
+        """Mean term sums of the last episodes and the hard-limit fraction since the last call."""
+        out: dict[str, float] = {}
+        if self.done[run]:
+            m = np.mean(np.stack(self.done[run]), axis=0)
+            out.update({f"ep_{t}": float(v) for t, v in zip(TERM_NAMES, m, strict=True)})
+            out["ep_reward"] = float(m.sum())
+        else:
+            out.update({f"ep_{t}": float("nan") for t in TERM_NAMES})
+            out["ep_reward"] = float("nan")
+        n = int(self.ended[run])
+        out["episodes"] = n
+        out["hard_limit_fraction"] = float(self.at_limit[run] / n) if n else float("nan")
+        self.ended[run], self.at_limit[run] = 0, 0
+        return out
+
+    def state(self) -> dict:
+        return {"current": self.current.copy(), "done": [list(d) for d in self.done],
+                "ended": self.ended.copy(), "at_limit": self.at_limit.copy()}
+
+    def load_state(self, d: dict) -> None:
+        self.current = np.asarray(d["current"], dtype=np.float64).copy()
+        for q, items in zip(self.done, d["done"], strict=True):
+            q.clear()
+            q.extend(np.asarray(x) for x in items)
+        self.ended, self.at_limit = np.asarray(d["ended"]).copy(), np.asarray(d["at_limit"]).copy()
+
+
+def discounted_returns(rewards: np.ndarray, alive: np.ndarray, gamma: float) -> np.ndarray:
+    """Discounted returns G_t = sum_k gamma^k r_{t+k} within each episode.
+
+    Parameters
+    ----------
+    rewards, alive : array (K, ...)
+        Per-step rewards and whether the episode was still running at that step (a finished
+        episode's later steps count zero).
+    """
+    G = np.zeros_like(rewards, dtype=np.float64)
+    acc = np.zeros(rewards.shape[1:])
+    for k in range(rewards.shape[0] - 1, -1, -1):
+        acc = np.where(alive[k], rewards[k] + gamma * acc, 0.0)
+        G[k] = acc
+    return G
+
+
+def q_against_return(q: np.ndarray, G: np.ndarray, alive: np.ndarray, tail: int = MC_TAIL) -> dict[str, float]:
+    """Mean Q and mean return over the states at least ``tail`` steps before the horizon."""
+    K = q.shape[0]
+    use = alive[:max(K - tail, 1)]
+    qm = float(q[:use.shape[0]][use].mean()) if use.any() else float("nan")
+    gm = float(G[:use.shape[0]][use].mean()) if use.any() else float("nan")
+    return {"q_mean": qm, "mc_return": gm, "q_bias": qm - gm}
+
+
+def sac_batch_stats(sac, obs, action, reward, next_obs, done, eps) -> list[dict[str, float]]:
+    """Losses, gradient norms, temperature, entropy and std of a :class:`BatchedSAC` on a batch.
+
+    The same losses as the update (fp32 masters through autograd), computed without stepping
+    any optimiser. Shapes as :meth:`BatchedSAC.update`; returns one dict per run.
+    """
+    import torch
+
+    from r2r_toolkit.training.fast_sac.nets import LOG_STD_MAX, LOG_STD_MIN, squashed_gaussian
+
+    hp, A, E = sac.hp, sac.hp.act_dim, sac.E
+    alpha = sac.log_alpha.detach().exp()
+    out = sac.actor(obs).float()
+    act_pi, log_prob = squashed_gaussian(out, eps[0], A)
+    with torch.no_grad():
+        next_act, next_lp = squashed_gaussian(sac.actor(next_obs).float(), eps[1], A)
+        next_q = sac._q(sac.critic_target, next_obs, next_act).amin(1) - alpha[:, None] * next_lp
+        target = reward + (1.0 - done) * hp.gamma * next_q
+    q = sac._q(sac.critic, obs, action)
+    critic_loss = 0.5 * (q - target[:, None]).square().mean(2).sum(1)
+    g_c = torch.autograd.grad(critic_loss.sum(), sac.critic.parameters())
+    q_pi = sac._q(sac.critic, obs, act_pi).amin(1)
+    actor_loss = (alpha[:, None] * log_prob - q_pi).mean(1)
+    g_a = torch.autograd.grad(actor_loss.sum(), sac.actor.parameters())
+    critic_loss, actor_loss = critic_loss.detach(), actor_loss.detach()
+    c_norm = torch.stack([g.reshape(E, -1).square().sum(1) for g in g_c]).sum(0).sqrt()
+    a_norm = torch.stack([g.reshape(E, -1).square().sum(1) for g in g_a]).sum(0).sqrt()
+    std = out.detach()[..., A:].clamp(LOG_STD_MIN, LOG_STD_MAX).exp().mean((1, 2))
+    ent = -log_prob.detach().mean(1)
+    return [{"ent_coef": float(alpha[e]), "entropy": float(ent[e]), "policy_std": float(std[e]),
+             "critic_loss": float(critic_loss[e]), "actor_loss": float(actor_loss[e]),
+             "critic_grad_norm": float(c_norm[e]), "actor_grad_norm": float(a_norm[e])} for e in range(E)]
+
+
+def write_diagnostics(path: Path, rows: list[dict]) -> None:
+    """Atomically write the diagnostics rows as CSV (pandas reads it)."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(DIAG_COLUMNS), lineterminator="\n", extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: r.get(k, float("nan")) for k in DIAG_COLUMNS})
+    atomic_write_text(path, buf.getvalue())
+
+
+class ScalarLog:
+    """TensorBoard scalars of a run folder (``tb/``), where tensorboard is installed."""
+
+    def __init__(self, folder: Optional[Path]) -> None:
+        self.writer = None
+        if folder is None:
+            return
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+        except ImportError:  # tensorboard is a dependency; a stripped install still trains
+            return
+        self.writer = SummaryWriter(str(folder))
+
+    def add(self, row: dict, step: int, prefix: str = "diag/") -> None:
+        if self.writer is None:
+            return
+        for k, v in row.items():
+            if k != "timesteps" and isinstance(v, (int, float)) and np.isfinite(v):
+                self.writer.add_scalar(prefix + k, float(v), step)
+        self.writer.flush()
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
