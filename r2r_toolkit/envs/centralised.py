@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from r2r_toolkit.envs.parallel import R2RParallelEnv
 from r2r_toolkit.task import TERMINATION_REASONS
+from r2r_toolkit.task.reward import reward_contributions
 
 
 class CentralisedR2REnv(gym.Env):
@@ -70,7 +71,8 @@ class CentralisedR2REnv(gym.Env):
     def step(self, action):
         res = self.par.step_line(np.asarray(action, dtype=np.float64).reshape(1, -1))
         term, trunc = bool(res.terminated[0]), bool(res.truncated[0])
-        info = {"success": bool(res.terms.success[0].all()), "torque": res.torque[0]}
+        info = {"success": bool(res.terms.success[0].all()), "torque": res.torque[0],
+                "reward_terms": reward_contributions(self.line.spec.reward, res.terms)[0]}
         if term:
             info["termination"] = TERMINATION_REASONS[int(res.termination[0])]
         return res.obs[0], float(res.reward[0]), term, trunc, info

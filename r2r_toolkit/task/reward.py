@@ -44,6 +44,18 @@ def line_reward(spec: RewardSpec, t: RewardTerms) -> np.ndarray:
     return spec.scale * r
 
 
+REWARD_TERM_NAMES = ("tension", "velocity", "effort", "smoothness", "violation", "success")
+
+
+def reward_contributions(spec: RewardSpec, t: RewardTerms) -> np.ndarray:
+    """Each term's signed share of :func:`line_reward`, shape (B, 6) in the order of
+    :data:`REWARD_TERM_NAMES`; a row sums to the line reward."""
+    parts = [-spec.w_T * t.sq_tension_error.mean(-1), -spec.w_v * t.sq_velocity_error.mean(-1),
+             -spec.w_c * t.effort.sum(-1), -spec.w_s * t.smoothness.sum(-1),
+             -spec.w_viol * t.violation.sum(-1), spec.w_succ * t.success.all(-1)]
+    return spec.scale * np.stack([np.asarray(p, dtype=np.float64) for p in parts], axis=-1)
+
+
 def local_reward(spec: RewardSpec, t: RewardTerms) -> np.ndarray:
     """Each roller's own share of Eq. 4, shape (B, N): its span's errors, effort and success."""
     r = (

@@ -46,6 +46,7 @@ class RunRecord:
     """
 
     curve: list = field(default_factory=list)
+    diagnostics: list = field(default_factory=list)
     best_mean_reward: float = -np.inf
     best_timesteps: int = -1
     wall_offset_s: float = 0.0
@@ -55,12 +56,14 @@ class RunRecord:
         return self.wall_offset_s + time.perf_counter() - self.started
 
     def to_state(self) -> dict[str, Any]:
-        return {"curve": list(self.curve), "best_mean_reward": self.best_mean_reward,
+        return {"curve": list(self.curve), "diagnostics": list(self.diagnostics),
+                "best_mean_reward": self.best_mean_reward,
                 "best_timesteps": self.best_timesteps, "wall_time_s": self.wall_time()}
 
     @classmethod
     def from_state(cls, d: dict[str, Any]) -> RunRecord:
-        return cls(curve=list(d["curve"]), best_mean_reward=float(d["best_mean_reward"]),
+        return cls(curve=list(d["curve"]), diagnostics=list(d.get("diagnostics", [])),
+                   best_mean_reward=float(d["best_mean_reward"]),
                    best_timesteps=int(d["best_timesteps"]), wall_offset_s=float(d["wall_time_s"]))
 
 
@@ -76,8 +79,9 @@ def write_curve(path: Path, rows: list) -> None:
 
 def make_callbacks(run_dir: Path, record: RunRecord, curriculum_cb, eval_env, total_timesteps: int,
                    eval_freq: int, n_eval_episodes: int, eval_seed: int, checkpoint_freq: int,
-                   keep: int, progress_bar: bool, resume_state: Optional[dict] = None) -> list:
-    """The run's callbacks, in order: curriculum, evaluation, checkpoint, (progress bar)."""
+                   keep: int, progress_bar: bool, resume_state: Optional[dict] = None, task_spec=None) -> list:
+    """The run's callbacks, in order: curriculum, evaluation, diagnostics (given ``task_spec``, the
+    run's :class:`~r2r_toolkit.task.TaskSpec`), checkpoint, (progress bar)."""
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.evaluation import evaluate_policy
 
@@ -184,7 +188,13 @@ def make_callbacks(run_dir: Path, record: RunRecord, curriculum_cb, eval_env, to
         def _on_training_end(self) -> None:
             self.bar.close()
 
-    cbs = [curriculum_cb, EvalCallback(), CheckpointCallback()]
+    from r2r_toolkit.training.diagnostics import make_sb3_diagnostics_callback
+
+    cbs = [curriculum_cb, EvalCallback()]
+    if task_spec is not None:
+        cbs.append(make_sb3_diagnostics_callback(run_dir, task_spec.reward, eval_env, eval_freq, n_eval_episodes,
+                                                 eval_seed, task_spec.max_steps, record.diagnostics))
+    cbs.append(CheckpointCallback())
     if progress_bar:
         cbs.append(ProgressCallback())
     return cbs

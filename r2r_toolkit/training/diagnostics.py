@@ -40,11 +40,11 @@ from typing import Optional
 
 import numpy as np
 
-from r2r_toolkit.task.reward import RewardTerms
+from r2r_toolkit.task.reward import REWARD_TERM_NAMES, RewardTerms, reward_contributions
 from r2r_toolkit.task.spec import RewardSpec
 from r2r_toolkit.training.checkpoint import atomic_write_text
 
-TERM_NAMES = ("tension", "velocity", "effort", "smoothness", "violation", "success")
+TERM_NAMES = REWARD_TERM_NAMES
 DIAG_COLUMNS = ("timesteps", "ent_coef", "entropy", "policy_std", "critic_loss", "actor_loss",
                 "critic_grad_norm", "actor_grad_norm", "q_mean", "mc_return", "q_bias",
                 *(f"ep_{t}" for t in TERM_NAMES), "ep_reward", "episodes", "hard_limit_fraction")
@@ -53,10 +53,7 @@ MC_TAIL = 300
 
 def weighted_terms(spec: RewardSpec, t: RewardTerms) -> np.ndarray:
     """The signed reward contribution of each term of Eq. 4, shape (B, 6); rows sum to the reward."""
-    parts = [-spec.w_T * t.sq_tension_error.mean(-1), -spec.w_v * t.sq_velocity_error.mean(-1),
-             -spec.w_c * t.effort.sum(-1), -spec.w_s * t.smoothness.sum(-1),
-             -spec.w_viol * t.violation.sum(-1), spec.w_succ * t.success.all(-1)]
-    return spec.scale * np.stack([np.asarray(p, dtype=np.float64) for p in parts], axis=-1)
+    return reward_contributions(spec, t)
 
 
 class EpisodeTerms:
@@ -79,7 +76,11 @@ class EpisodeTerms:
 
     def add(self, run: int, terms: RewardTerms, terminated: bool, finished: bool) -> None:
         """Add one step of run ``run`` (terms of a batch of one line)."""
-        w = weighted_terms(self.spec, terms)[0]
+        self.add_contributions(run, weighted_terms(self.spec, terms)[0], terminated, finished)
+
+    def add_contributions(self, run: int, w: np.ndarray, terminated: bool, finished: bool) -> None:
+        """Add one step of run ``run`` given its signed term contributions (6,)."""
+        w = np.asarray(w, dtype=np.float64)
         self.current[run] += np.where(np.isfinite(w), w, 0.0)
         if finished:
             self.done[run].append(self.current[run].copy())
@@ -209,3 +210,109 @@ class ScalarLog:
     def close(self) -> None:
         if self.writer is not None:
             self.writer.close()
+
+
+def sb3_batch_stats(model) -> dict[str, float]:
+    """:func:`sac_batch_stats` for a Stable-Baselines3 SAC model (one replay batch)."""
+    import torch
+    from torch.nn import functional as F
+
+    rb = model.replay_buffer
+    data = rb.sample(model.batch_size, env=model._vec_normalize_env)
+    if model.ent_coef_optimizer is not None:
+        ent_coef = torch.exp(model.log_ent_coef.detach())
+    else:
+        ent_coef = model.ent_coef_tensor
+    with torch.no_grad():
+        next_act, next_lp = model.actor.action_log_prob(data.next_observations)
+        next_q = torch.cat(model.critic_target(data.next_observations, next_act), dim=1)
+        next_q, _ = torch.min(next_q, dim=1, keepdim=True)
+        next_q = next_q - ent_coef * next_lp.reshape(-1, 1)
+        target = data.rewards + (1 - data.dones) * model.gamma * next_q
+    qs = model.critic(data.observations, data.actions)
+    critic_loss = 0.5 * sum(F.mse_loss(q, target) for q in qs)
+    c_params = [p for p in model.critic.parameters() if p.requires_grad]
+    g_c = torch.autograd.grad(critic_loss, c_params, allow_unused=True)
+    act_pi, log_prob = model.actor.action_log_prob(data.observations)
+    q_pi, _ = torch.min(torch.cat(model.critic(data.observations, act_pi), dim=1), dim=1, keepdim=True)
+    actor_loss = (ent_coef * log_prob.reshape(-1, 1) - q_pi).mean()
+    a_params = [p for p in model.actor.parameters() if p.requires_grad]
+    g_a = torch.autograd.grad(actor_loss, a_params, allow_unused=True)
+    with torch.no_grad():
+        _, log_std, _ = model.actor.get_action_dist_params(data.observations)
+    norm = lambda gs: float(torch.sqrt(sum(g.square().sum() for g in gs if g is not None)))  # noqa: E731
+    return {"ent_coef": float(ent_coef), "entropy": float(-log_prob.detach().mean()),
+            "policy_std": float(log_std.exp().mean()), "critic_loss": float(critic_loss.detach()),
+            "actor_loss": float(actor_loss.detach()), "critic_grad_norm": norm(g_c), "actor_grad_norm": norm(g_a)}
+
+
+def sb3_q_check(model, env, seed: int, n_episodes: int, max_steps: int) -> dict[str, float]:
+    """Mean Q(s, a) of ``model`` against the discounted return along ``n_episodes`` deterministic
+    episodes of the VecEnv ``env`` (one env), re-seeded with ``seed`` first."""
+    import torch
+
+    env.seed(seed)
+    n_q = max(max_steps - MC_TAIL, 1)
+    rews, alive = np.zeros((max_steps, n_episodes)), np.zeros((max_steps, n_episodes), bool)
+    obs_q, act_q = [], []
+    for ep in range(n_episodes):
+        obs = env.reset()
+        for k in range(max_steps):
+            act, _ = model.predict(obs, deterministic=True)
+            if k < n_q:
+                obs_q.append(obs[0].copy())
+                act_q.append(np.asarray(act[0], dtype=np.float32).copy())
+            obs, r, done, _ = env.step(act)
+            rews[k, ep], alive[k, ep] = float(r[0]), True
+            if done[0]:
+                if k < n_q:  # pad the rest of the compared window of this episode
+                    obs_q.extend([obs_q[-1]] * (n_q - 1 - k))
+                    act_q.extend([act_q[-1]] * (n_q - 1 - k))
+                break
+    G = discounted_returns(rews, alive, model.gamma)
+    with torch.no_grad():
+        o = torch.as_tensor(np.stack(obs_q), dtype=torch.float32, device=model.device)
+        a = torch.as_tensor(np.stack(act_q), dtype=torch.float32, device=model.device)
+        q = torch.min(torch.cat(model.critic(o, a), dim=1), dim=1)[0]
+    q = q.cpu().numpy().reshape(n_episodes, n_q).T
+    return q_against_return(q, G[:n_q], alive[:n_q], tail=0)
+
+
+def make_sb3_diagnostics_callback(run_dir: Path, spec: RewardSpec, eval_env, eval_freq: int, n_episodes: int,
+                                  eval_seed: int, max_steps: int, rows: list):
+    """An SB3 callback that appends a diagnostics row to ``rows`` every ``eval_freq`` steps
+    (and at the end), writes ``diagnostics.csv`` and logs the row to TensorBoard."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class DiagnosticsCallback(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.terms = EpisodeTerms(spec, 1)
+            self.last = rows[-1]["timesteps"] if rows else 0
+
+        def _on_step(self) -> bool:
+            for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
+                if "reward_terms" in info:
+                    self.terms.add_contributions(0, info["reward_terms"], "termination" in info, bool(done))
+            if self.num_timesteps - self.last >= eval_freq:
+                self.record()
+            return True
+
+        def _on_training_end(self) -> None:
+            if self.num_timesteps > self.last:
+                self.record()
+
+        def record(self) -> None:
+            row = {"timesteps": int(self.num_timesteps)}
+            if self.model.replay_buffer.size() > 0 and self.num_timesteps > self.model.learning_starts:
+                row.update(sb3_batch_stats(self.model))
+            row.update(sb3_q_check(self.model, eval_env, eval_seed + 1, n_episodes, max_steps))
+            row.update(self.terms.summary(0))
+            rows.append(row)
+            write_diagnostics(Path(run_dir) / "diagnostics.csv", rows)
+            for k, v in row.items():
+                if k != "timesteps" and isinstance(v, (int, float)) and np.isfinite(v):
+                    self.logger.record(f"diag/{k}", float(v))
+            self.last = self.num_timesteps
+
+    return DiagnosticsCallback()

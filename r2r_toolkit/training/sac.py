@@ -17,7 +17,7 @@ from typing import Any, Optional
 import numpy as np
 from omegaconf import OmegaConf
 
-from r2r_toolkit.config import ConfigError, env_kwargs
+from r2r_toolkit.config import ConfigError, env_kwargs, task_from_cfg
 from r2r_toolkit.training.checkpoint import (
     atomic_save_model,
     atomic_write_json,
@@ -218,7 +218,7 @@ def train(cfg: Any, run_dir: Optional[str] = None) -> dict[str, Any]:
     callbacks = make_callbacks(
         out, record, cur_cb, eval_env, total, int(cfg.eval.freq), int(cfg.eval.n_episodes), eval_seed,
         int(cfg.checkpoint.freq), int(cfg.checkpoint.keep), bool(cfg.get("progress_bar", True)),
-        resume_state=resume_state)
+        resume_state=resume_state, task_spec=task_from_cfg(cfg.task))
     remaining = total - int(model.num_timesteps)
     print(f"[train] {cfg.curriculum.name} seed {seed}: {total} steps ({remaining} to go), phases "
           + "; ".join(f"<{ph.end:g}: {describe_phase(ph)}" for ph in curriculum.phases)
