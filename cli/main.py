@@ -163,6 +163,36 @@ def report(ctx: typer.Context) -> None:
     run_hydra("report", run_report, overrides, multirun=False)
 
 
+@app.command()
+def zoo(json_out: bool = typer.Option(False, "--json", help="print the full cards as JSON")) -> None:
+    """List the policy zoo: trained actors shipped with the package (checkpoint=zoo:<name>).
+
+    Example: r2r zoo;  r2r eval case=nominal controller=sac checkpoint=zoo:three_phase_s43
+    """
+    import json
+
+    from r2r_toolkit import zoo as z
+
+    if json_out:
+        typer.echo(json.dumps(z.entries(), indent=1))
+        return
+    rows = z.summary_rows()
+    if not rows:
+        typer.echo("the zoo is empty")
+        return
+    head = ["name", "learner", "curriculum", "seed", "steps", "model", "nominal_tension_mae", "step_mae",
+            "wall_time_min"]
+    fmt = lambda v: f"{v:.4g}" if isinstance(v, float) else str(v)  # noqa: E731
+    table = [head] + [[fmt(r[k]) for k in head] for r in rows]
+    widths = [max(len(r[i]) for r in table) for i in range(len(head))]
+    for i, r in enumerate(table):
+        typer.echo("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
+        if i == 0:
+            typer.echo("  ".join("-" * w for w in widths))
+    for r in rows:
+        typer.echo(f"zoo:{r['name']}: {r['description']}")
+
+
 def main() -> None:
     """Console-script entry point; errors are one line unless R2R_DEBUG=1."""
     try:

@@ -41,6 +41,29 @@ def load_controller_node(root: Any, name: str) -> Any:
     return cfg.controller
 
 
+SB3_TARGET = "r2r_toolkit.controllers.learned.SB3PolicyController"
+NUMPY_TARGET = "r2r_toolkit.controllers.learned.NumpyPolicyController"
+
+
+def _resolve_zoo(node: Any) -> Any:
+    """``checkpoint=zoo:<name>``: the zoo's actor file, loaded as a numpy actor (also for ``controller=sac``)."""
+    from r2r_toolkit.zoo import ZooError, is_zoo_ref, resolve
+
+    ckpt = node.get("checkpoint")
+    if not is_zoo_ref(ckpt):
+        return node
+    try:
+        path = resolve(str(ckpt))
+    except ZooError as err:
+        raise ControllerConfigError(str(err)) from None
+    node = OmegaConf.create(OmegaConf.to_container(node, resolve=True))
+    if node.get("_target_") == SB3_TARGET:
+        node._target_ = NUMPY_TARGET
+        node.pop("device", None)
+    node.checkpoint = str(path)
+    return node
+
+
 def build_controller(node: Any, plant: PlantParams, spec: TaskSpec, name: str) -> Controller:
     """Instantiate a controller node and give it the result name ``name``.
 
@@ -54,6 +77,7 @@ def build_controller(node: Any, plant: PlantParams, spec: TaskSpec, name: str) -
     from hydra.utils import instantiate
 
     if "checkpoint" in node:
+        node = _resolve_zoo(node)
         ckpt = node.checkpoint
         if ckpt is None:
             raise ControllerConfigError(f"checkpoint=null: controller {name} needs checkpoint=PATH")

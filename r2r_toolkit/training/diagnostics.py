@@ -154,10 +154,10 @@ def sac_batch_stats(sac, obs, action, reward, next_obs, done, eps) -> list[dict[
 
     hp, A, E = sac.hp, sac.hp.act_dim, sac.E
     alpha = sac.log_alpha.detach().exp()
-    out = sac.actor(obs).float()
+    out = sac.actor_out(obs)
     act_pi, log_prob = squashed_gaussian(out, eps[0], A)
     with torch.no_grad():
-        next_act, next_lp = squashed_gaussian(sac.actor(next_obs).float(), eps[1], A)
+        next_act, next_lp = squashed_gaussian(sac.actor_out(next_obs), eps[1], A)
         next_q = sac._q(sac.critic_target, next_obs, next_act).amin(1) - alpha[:, None] * next_lp
         target = reward + (1.0 - done) * hp.gamma * next_q
     q = sac._q(sac.critic, obs, action)

@@ -84,6 +84,9 @@ class NumpyActor:
 
         # a learner's fixed view of the observation (see r2r_toolkit.training.obs_transform)
         self.transform = ObservationTransform.from_arrays(weights)
+        # an anchored actor (fast SAC ``anchor``): mean(s) - mean(anchor(s))
+        self.anchor = (tuple(int(i) for i in weights["anchor_src"]), tuple(int(i) for i in weights["anchor_dst"]),
+                       tuple(int(i) for i in weights["anchor_zero"])) if "anchor_src" in weights else None
 
     @classmethod
     def load(cls, path: Union[str, Path]) -> NumpyActor:
@@ -104,10 +107,19 @@ class NumpyActor:
         x = x.reshape(1, -1) if single else x
         if self.transform is not None:
             x = self.transform(x)
+        m = self.mean(x)
+        if self.anchor is not None:
+            from r2r_toolkit.training.obs_transform import anchor_numpy
+
+            m = m - self.mean(anchor_numpy(x, self.anchor))
+        y = np.tanh(m)
+        return y[0] if single else y
+
+    def mean(self, x: np.ndarray) -> np.ndarray:
+        """The network's pre-tanh mean on (already transformed) inputs (B, in)."""
         for W, b in zip(self.W[:-1], self.b[:-1], strict=True):
             x = self._act(x @ W + b)
-        y = np.tanh(x @ self.W[-1] + self.b[-1])
-        return y[0] if single else y
+        return x @ self.W[-1] + self.b[-1]
 
 
 def onnx_available() -> bool:

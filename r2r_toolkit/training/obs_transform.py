@@ -100,3 +100,26 @@ class ObservationTransform:
         if "obs_scale" not in d:
             return None
         return cls(np.asarray(d["obs_scale"], np.float32), np.asarray(d["obs_symlog"], bool))
+
+
+def reference_anchor(n: int) -> tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]:
+    """``(src, dst, zero)`` feature indices that put a 7N+1 observation on its reference.
+
+    The anchor of an observation has T := T_ref, v := v_ref, both error blocks and the previous
+    action a~ zero; references and progress are kept. An anchored actor outputs
+    ``m(s) - m(anchor(s))``: exactly zero residual (the feed-forward torque, which holds the
+    equilibrium exactly) whenever the line is on its reference, for any reference. The features
+    it moves are untouched by :class:`ObservationTransform`, and the ones it zeroes map 0 to 0,
+    so the anchor commutes with the transform.
+    """
+    T, v, Tr, vr = (tuple(range(b * n, (b + 1) * n)) for b in range(4))
+    return Tr + vr, T + v, tuple(range(4 * n, 7 * n))
+
+
+def anchor_numpy(x: np.ndarray, anchor) -> np.ndarray:
+    """:func:`reference_anchor`'s map on numpy observations (..., 7N+1)."""
+    src, dst, zero = (list(a) for a in anchor)
+    y = np.array(x, copy=True)
+    y[..., dst] = x[..., src]
+    y[..., zero] = 0.0
+    return y

@@ -17,7 +17,7 @@ from r2r_toolkit.training.fast_sac.trainer import (
     RunSpec,
     Schedule,
 )
-from r2r_toolkit.training.obs_transform import ObservationTransform
+from r2r_toolkit.training.obs_transform import ObservationTransform, reference_anchor
 
 HYPER_KEYS = ("learning_rate", "actor_learning_rate", "init_log_std", "gamma", "tau", "target_entropy", "activation", "hidden_gain", "actor_out_gain",
               "critic_out_gain", "bf16", "optimizer_impl", "engine", "elu_kernel", "amx")
@@ -135,6 +135,8 @@ def trainer_from_cfg(cfg: Any, out_dir: Optional[Path]) -> FastSACTrainer:
     fields = {f.name for f in dataclasses.fields(SACHyper)}
     kw = {k: a[k] for k in HYPER_KEYS if k in a and k in fields}
     kw["init_log_alpha"] = math.log(float(a.get("init_ent_coef", 1.0)))
+    if bool(a.get("anchor", False)):
+        kw["anchor"] = reference_anchor(plant.n_sections)
     return FastSACTrainer(runs_from_cfg(cfg), plant, spec, schedule=sched, out_dir=out_dir,
                           verbose=int(cfg.get("verbose", 1)), aids=aids_from_cfg(cfg),
                           net_arch=tuple(int(h) for h in a.net_arch), **kw)

@@ -80,6 +80,12 @@ class SACHyper:
         Manual engine: the C kernels of :mod:`.kernels` (fused ELU, the small update steps;
         ``auto`` falls back to the eager ops where no C compiler is found) or the eager ops.
         Equal to float tolerance (tested).
+    anchor : (src, dst, zero) index tuples or None
+        An anchored actor: its mean is ``m(s) - m(anchor(s))``, where ``anchor(s)`` is ``s`` with
+        features ``dst`` set to features ``src`` and features ``zero`` set to 0 (on the web line:
+        the state on its reference with no error and no residual, see
+        :func:`r2r_toolkit.training.obs_transform.reference_anchor`), so the policy's action there
+        is exactly 0 (the feed-forward). The log-std is the network's on ``s``. ``None``: SB3's actor.
     amx : {"auto", "on", "off"}
         Manual engine in bf16 with the C kernels: the 256-wide hidden layers on Intel AMX
         (:mod:`.kernels`, ``amx_kernels.c``) where the CPU has it (``auto``), required (``on``)
@@ -106,6 +112,7 @@ class SACHyper:
     elu_kernel: str = "auto"
     amx: str = "auto"
     adam_eps: float = field(default=1e-8)
+    anchor: Optional[tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]] = None
 
     @property
     def entropy_target(self) -> float:
@@ -301,6 +308,28 @@ class BatchedSAC:
         for p, g in zip(params, grads, strict=True):
             p.grad = g
 
+    def anchor_obs(self, obs: torch.Tensor) -> torch.Tensor:
+        """``anchor(obs)`` (see :class:`SACHyper`): a copy of ``obs`` on its reference."""
+        src, dst, zero = self.hp.anchor
+        x = obs.clone()
+        x[..., list(dst)] = obs[..., list(src)]
+        x[..., list(zero)] = 0.0
+        return x
+
+    def _anchored(self, out: torch.Tensor, B: int) -> torch.Tensor:
+        """Outputs of a forward over ``[x, anchor(x)]`` (2B rows) -> (G, B, 2N): mean minus the anchor's mean."""
+        A = self.hp.act_dim
+        res = out[:, :B].float().clone()
+        res[..., :A] -= out[:, B:2 * B, :A].float()
+        return res.to(out.dtype)
+
+    def actor_out(self, obs: torch.Tensor) -> torch.Tensor:
+        """The actor's output (mean, log-std) on ``obs`` through autograd (anchored where set)."""
+        if self.hp.anchor is None:
+            return self.actor(obs).float()
+        B = obs.shape[1]
+        return self._anchored(self.actor(torch.cat((obs, self.anchor_obs(obs)), dim=1)), B)
+
     def _q(self, net: BatchedMLP, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         """Both critics of every run: (E, B, ·) inputs -> (E, 2, B)."""
         return net(self._critic_input(obs, act)).view(obs.shape[0], 2, obs.shape[1]).float()
@@ -309,12 +338,17 @@ class BatchedSAC:
         """Actions (E, B, N) for observations (E, B, obs_dim): ``tanh(mean)`` when ``eps`` is None."""
         if self.hp.engine == "manual":
             with torch.no_grad():
-                out, _ = manual.forward(self._w_act, obs)
+                if self.hp.anchor is not None:
+                    B = obs.shape[1]
+                    out, _ = manual.forward(self._w_act, torch.cat((obs, self.anchor_obs(obs)), dim=1))
+                    out = self._anchored(out, B)
+                else:
+                    out, _ = manual.forward(self._w_act, obs)
                 if eps is not None and self._w_act.lib is not None:
                     return kernels.squashed_gaussian(self._w_act.lib, out, eps, self.hp.act_dim, False)[0]
                 return squashed_gaussian(out, eps, self.hp.act_dim)[0]
         with torch.no_grad(), self._autocast():
-            a, _ = squashed_gaussian(self.actor(obs).float(), eps, self.hp.act_dim)
+            a, _ = squashed_gaussian(self.actor_out(obs), eps, self.hp.act_dim)
         return a
 
     # ------------------------------------------------------------------ the update
@@ -351,9 +385,9 @@ class BatchedSAC:
         alpha = self.log_alpha.detach().exp()  # (E,)
         # One autocast region up to the critic step, so each weight is cast to bf16 once.
         with self._autocast():
-            act_pi, log_prob = squashed_gaussian(self.actor(obs).float(), eps[0], A)
+            act_pi, log_prob = squashed_gaussian(self.actor_out(obs), eps[0], A)
             with torch.no_grad():
-                next_act, next_log_prob = squashed_gaussian(self.actor(next_obs).float(), eps[1], A)
+                next_act, next_log_prob = squashed_gaussian(self.actor_out(next_obs), eps[1], A)
                 next_q = self._q(self.critic_target, next_obs, next_act).amin(1)
             q = self._q(self.critic, obs, action)
         ent_loss = -(self.log_alpha[:, None] * (log_prob.detach() + self.target_entropy)).mean(1)
@@ -393,8 +427,15 @@ class BatchedSAC:
         lib, dtype = w_actor.lib, w_actor.dtype
         alpha = self.log_alpha.detach().exp()
         # The actor on obs and next_obs in one pass (the same weights); only the obs rows get a gradient.
-        x = kernels.actor_input(lib, obs, next_obs, dtype) if lib else torch.cat((obs, next_obs), dim=1)
-        out_both, actor_tape = manual.forward(w_actor, x, keep=True, tag="actor")
+        anchored = hp.anchor is not None
+        if anchored:  # rows [obs, anchor(obs), next_obs, anchor(next_obs)]; the first 2B carry the gradient
+            x = torch.cat((obs, self.anchor_obs(obs), next_obs, self.anchor_obs(next_obs)), dim=1)
+            x = x.to(dtype).contiguous() if lib else x
+            out_all, actor_tape = manual.forward(w_actor, x, keep=True, tag="actor")
+            out_both = torch.cat((self._anchored(out_all, B), self._anchored(out_all[:, 2 * B:], B)), dim=1)
+        else:
+            x = kernels.actor_input(lib, obs, next_obs, dtype) if lib else torch.cat((obs, next_obs), dim=1)
+            out_both, actor_tape = manual.forward(w_actor, x, keep=True, tag="actor")
         if lib:
             act_pi, log_prob, std, in_range, lp_mean = kernels.squashed_gaussian(lib, out_both[:, :B], eps[0], A, True)
             head = HeadTape(act_pi, log_prob, std, eps[0], in_range)
@@ -452,7 +493,13 @@ class BatchedSAC:
         else:
             g_act = g_x.float().view(E, 2, B, -1)[..., -A:].sum(1)
             g_out = manual.squashed_gaussian_backward(head, g_act, (alpha / B)[:, None, None])
-        grads, _ = manual.backward(w_actor, actor_tape, g_out, rows=B, tag="actor")
+        if anchored:  # d mean(anchor) = -d mean; the anchor's log-std is not used
+            g_anchor = -g_out.float()
+            g_anchor[..., A:] = 0.0
+            g_out = torch.cat((g_out.float(), g_anchor), dim=1).to(g_out.dtype)
+            grads, _ = manual.backward(w_actor, actor_tape, g_out, rows=2 * B, tag="actor")
+        else:
+            grads, _ = manual.backward(w_actor, actor_tape, g_out, rows=B, tag="actor")
         self._set_grads(self._actor_params, grads)
         if self.log_alpha.grad is None:
             self.log_alpha.grad = torch.zeros_like(self.log_alpha)

@@ -145,6 +145,8 @@ def save_actor(path: Path, sac: BatchedSAC, run: int, extra: Optional[dict] = No
                "layers": sac.run_actor(run), **(extra or {})}
     if transform is not None:
         payload["obs_transform"] = {k: torch.from_numpy(v) for k, v in transform.arrays().items()}
+    if hp.anchor is not None:
+        payload["anchor"] = [list(a) for a in hp.anchor]
     buf = io.BytesIO()
     torch.save(payload, buf)
     return atomic_write_bytes(path, buf.getvalue())
@@ -166,6 +168,9 @@ def save_numpy_actor(path: Path, sac: BatchedSAC, run: int,
         arrays[f"W{i}"], arrays[f"b{i}"] = w.numpy().astype(np.float32), b.numpy().astype(np.float32)
     if transform is not None:
         arrays.update(transform.arrays())
+    if hp.anchor is not None:
+        for key, idx in zip(("anchor_src", "anchor_dst", "anchor_zero"), hp.anchor, strict=True):
+            arrays[key] = np.asarray(idx, dtype=np.int64)
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     return atomic_write_bytes(path, buf.getvalue())
