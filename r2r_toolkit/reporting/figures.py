@@ -8,7 +8,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from r2r_toolkit.reporting.runs import TrainingRun
-from r2r_toolkit.reporting.tables import CURRICULUM_LABELS
+from r2r_toolkit.reporting.tables import group_by_learner_and_curriculum
 
 COLORS = {"sac": "tab:blue", "mpc": "tab:purple", "lqr": "tab:orange", "pi": "tab:green", "feedforward": "tab:gray",
           "ppo": "tab:red"}
@@ -46,11 +46,9 @@ def learning_curve(runs: Sequence[TrainingRun], out: Path, baselines: Optional[d
     """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(9, 4.5))
-    groups: dict[str, list[TrainingRun]] = {}
-    for r in runs:
-        groups.setdefault(r.curriculum, []).append(r)
-    palette = ["tab:blue", "tab:green", "tab:red", "tab:brown"]
-    for i, (cur, rs) in enumerate(sorted(groups.items())):
+    groups = group_by_learner_and_curriculum(runs)
+    palette = ["tab:blue", "tab:green", "tab:red", "tab:brown", "tab:purple", "tab:olive", "tab:cyan"]
+    for i, (cur, rs) in enumerate(groups.items()):
         color = palette[i % len(palette)]
         steps = sorted(set().union(*[set(r.curve["timesteps"]) for r in rs]))
         mat = np.full((len(rs), len(steps)), np.nan)
@@ -60,7 +58,7 @@ def learning_curve(runs: Sequence[TrainingRun], out: Path, baselines: Optional[d
                 mat[j, idx[s]] = val
             ax.plot(r.curve["timesteps"], r.curve["eval_mean_reward"], color=color, alpha=0.25, lw=0.8)
         mean, std = np.nanmean(mat, axis=0), np.nanstd(mat, axis=0)
-        label = f"{CURRICULUM_LABELS.get(cur, cur)} (n={len(rs)})"
+        label = f"{cur} (n={len(rs)})"
         ax.plot(steps, mean, color=color, lw=2, label=label)
         ax.fill_between(steps, mean - std, mean + std, color=color, alpha=0.15)
         if len(steps):
@@ -82,6 +80,41 @@ def learning_curve(runs: Sequence[TrainingRun], out: Path, baselines: Optional[d
     ax.set_ylabel("mean evaluation reward (5 episodes)")
     ax.legend(fontsize=7, loc="best")
     ax.grid(alpha=0.3)
+    return _save(fig, out, stem)
+
+
+DIAG_PANELS = (("ent_coef", "temperature alpha", True), ("policy_std", "policy std (pre-tanh)", True),
+               ("critic_loss", "critic loss (learner units)", True), ("q_bias", "Q - MC return (reward units)", "symlog"),
+               ("ep_reward", "training episode reward", "symlog"), ("hard_limit_fraction", "episodes at a hard limit", False))
+
+
+def diagnostics_figure(runs: Sequence[TrainingRun], out: Path, stem: str = "sac_diagnostics") -> list[Path]:
+    """The SAC instruments (``diagnostics.csv``) of every run that has them, one colour per
+    (learner, curriculum) group, seeds as separate thin lines."""
+    runs = [r for r in runs if r.diagnostics is not None and len(r.diagnostics)]
+    if not runs:
+        return []
+    plt = _plt()
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), sharex=True)
+    palette = ["tab:blue", "tab:green", "tab:red", "tab:brown", "tab:purple", "tab:olive", "tab:cyan"]
+    for i, (label, rs) in enumerate(group_by_learner_and_curriculum(runs).items()):
+        color = palette[i % len(palette)]
+        for j, r in enumerate(rs):
+            d = r.diagnostics
+            for ax, (col, _title, _scale) in zip(axes.flat, DIAG_PANELS, strict=True):
+                if col in d:
+                    ax.plot(d["timesteps"], d[col], color=color, lw=1, alpha=0.8,
+                            label=f"{label} (n={len(rs)})" if j == 0 else None)
+    for ax, (_col, title, scale) in zip(axes.flat, DIAG_PANELS, strict=True):
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+        if scale is True:
+            ax.set_yscale("log")
+        elif scale == "symlog":
+            ax.set_yscale("symlog", linthresh=1.0)
+    for ax in axes[-1]:
+        ax.set_xlabel("training timesteps")
+    axes[0, 0].legend(fontsize=7)
     return _save(fig, out, stem)
 
 

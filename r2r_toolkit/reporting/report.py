@@ -11,7 +11,7 @@ import math
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
-from r2r_toolkit.reporting.figures import learning_curve, trajectory_figures
+from r2r_toolkit.reporting.figures import diagnostics_figure, learning_curve, trajectory_figures
 from r2r_toolkit.reporting.runs import EvalRun, discover, load_trajectories
 from r2r_toolkit.reporting.tables import (
     CURRICULUM_LABELS,
@@ -22,6 +22,7 @@ from r2r_toolkit.reporting.tables import (
     comparison_table,
     disagreements,
     improvement_rows,
+    variant_table,
 )
 
 
@@ -36,6 +37,23 @@ def find_bounds(paths: Sequence[Path]) -> dict[str, dict]:
             except (OSError, ValueError, KeyError):
                 continue
     return out
+
+
+def find_ablations(paths: Sequence[Path]) -> list[tuple[Path, dict]]:
+    """``(folder, ablation.json content)`` of every ``r2r ablate`` folder at or below ``paths``."""
+    import json
+
+    found, seen = [], set()
+    for root in paths:
+        root = Path(root)
+        for f in sorted([root / "ablation.json"] + list(root.rglob("ablation.json"))):
+            if f.is_file() and f.resolve() not in seen:
+                seen.add(f.resolve())
+                try:
+                    found.append((f.parent.resolve(), json.loads(f.read_text())))
+                except ValueError:
+                    continue
+    return found
 
 
 def run_baselines(cases: Sequence[str], controllers: Sequence[str], out_dir: Path,
@@ -152,6 +170,11 @@ def build_report(paths: Sequence[Path], out_dir: Path, paper: Optional[dict] = N
     md += ["", "## Tables", ""]
     for t in (t2, t3, t4):
         md += [t.to_markdown(), ""]
+    for folder, info in find_ablations(paths):
+        inside = [r for r in scored if folder in r.path.resolve().parents]
+        tv = variant_table(inside, info)
+        _save_table(tv, tdir, f"ablation_{info['ablation']}")
+        md += [f"Ablation folder `{folder}`:", "", tv.to_markdown(), ""]
 
     md += ["## Figures", ""]
     if train:
@@ -163,6 +186,11 @@ def build_report(paths: Sequence[Path], out_dir: Path, paper: Optional[dict] = N
         learning_curve(train, fdir, base_reward)
         md += ["Learning curve (evaluation reward on the current phase's distribution; dotted lines: phase "
                "switches; dashed: baselines' nominal episode reward):", "", "![](figures/learning_curve.png)", ""]
+        if diagnostics_figure(train, fdir):
+            md += ["SAC instruments at every evaluation (`diagnostics.csv` of each run; see "
+                   "docs/sac_diagnosis.md): temperature, policy std, critic loss, Q against the Monte-Carlo "
+                   "return of the same states, training-episode reward, fraction of episodes ended at a hard "
+                   "limit:", "", "![](figures/sac_diagnostics.png)", ""]
     for case in ("nominal", "step"):
         series: dict[str, Any] = {}
         if main and main[0].trajectories(case):

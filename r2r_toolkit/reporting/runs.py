@@ -15,6 +15,7 @@ from typing import Iterable, Optional
 import numpy as np
 
 CURVE_FILES = ("learning_curve.csv", "curve.csv")  # algo=sac | algo=fast_sac
+PAPER_LEARNERS = ("sac", "fast_sac")  # algo labels of the paper's SAC recipe
 
 
 @dataclass
@@ -31,6 +32,20 @@ class TrainingRun:
     scores: dict[str, dict] = field(default_factory=dict)  # case -> metric -> {mean, std, n}
     variant: Optional[str] = None  # the ablation variant that made it (r2r ablate), if any
     learner: str = "sac"  # algo.label of its config
+    diagnostics: object = None  # pandas.DataFrame of diagnostics.csv, where the run has one
+
+    @property
+    def paper_recipe(self) -> bool:
+        """Trained with the paper's SAC (SB3, or the fast SAC that equals it)."""
+        return self.learner in PAPER_LEARNERS
+
+    @property
+    def group(self) -> str:
+        """Label of its (learner, curriculum) group in tables and figures."""
+        from r2r_toolkit.reporting.tables import CURRICULUM_LABELS
+
+        cur = CURRICULUM_LABELS.get(self.curriculum, self.curriculum)
+        return cur if self.paper_recipe else f"{cur}, {self.learner}"
 
     @property
     def finished(self) -> bool:
@@ -83,8 +98,9 @@ def load_training_run(path: Path) -> Optional[TrainingRun]:
     ends = [float(ph["end"]) for ph in cfg.curriculum.phases]
     variant = cfg.get("ablation_variant")
     learner = str(cfg.algo.get("label") or cfg.algo.get("name") or "sac")
+    diag = pd.read_csv(path / "diagnostics.csv") if (path / "diagnostics.csv").is_file() else None
     return TrainingRun(path, str(cfg.curriculum.name), int(cfg.seed), int(cfg.algo.total_timesteps), ends, curve,
-                       summary, scores, None if variant is None else str(variant), learner)
+                       summary, scores, None if variant is None else str(variant), learner, diag)
 
 
 def load_eval_run(path: Path) -> Optional[EvalRun]:

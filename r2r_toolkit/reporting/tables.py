@@ -127,6 +127,16 @@ def eval_cell(evals: Sequence[EvalRun], case: str, controller: str, metric: str)
     return None
 
 
+def group_by_learner_and_curriculum(runs: Sequence[TrainingRun]) -> dict[str, list[TrainingRun]]:
+    """Runs keyed by :attr:`TrainingRun.group` (the paper's learners by curriculum alone), in the
+    paper's curriculum order, then the other learners."""
+    order = {c: i for i, c in enumerate(CURRICULUM_LABELS)}
+    groups: dict[str, list[TrainingRun]] = {}
+    for r in sorted(runs, key=lambda r: (not r.paper_recipe, r.learner, order.get(r.curriculum, 99), r.curriculum)):
+        groups.setdefault(r.group, []).append(r)
+    return groups
+
+
 def group_by_curriculum(runs: Sequence[TrainingRun]) -> dict[str, list[TrainingRun]]:
     """Runs per curriculum, the paper's three first in the paper's order, then any others."""
     order = {c: i for i, c in enumerate(CURRICULUM_LABELS)}
@@ -142,11 +152,14 @@ def comparison_table(title: str, case: str, metrics: list[str], sac_runs: Sequen
     """Table 2 / 3 layout: SAC (over seeds) and baselines, then the paper's columns and bounds."""
     cols = []
     t = Table(title, list(metrics), cols)
-    if sac_runs:
-        col = f"SAC (ours, {len(sac_runs)} seed{'s' if len(sac_runs) > 1 else ''})"
+    by_learner: dict[str, list[TrainingRun]] = {}
+    for r in sac_runs:
+        by_learner.setdefault("SAC" if r.paper_recipe else r.learner, []).append(r)
+    for name, rs in by_learner.items():
+        col = f"{name} (ours, {len(rs)} seed{'s' if len(rs) > 1 else ''})"
         cols.append(col)
         for m in metrics:
-            t.cells[(m, col)] = seed_cell(sac_runs, case, m)
+            t.cells[(m, col)] = seed_cell(rs, case, m)
     for b in baselines:
         col = f"{b.upper()} (ours)"
         present = False
@@ -187,12 +200,12 @@ def improvement_rows(table: Table, metric: str, reference: str) -> dict[str, flo
 
 def ablation_table(runs: Sequence[TrainingRun], paper: Optional[dict] = None, bounds: Optional[dict] = None) -> Table:
     """Table 4: one column per curriculum (mean ± std over seeds), then the paper's columns."""
-    groups = group_by_curriculum([r for r in runs if r.scores])
+    groups = group_by_learner_and_curriculum([r for r in runs if r.scores])
     metrics = [f"nominal:{m}" for m in TABLE4_NOMINAL] + [f"step:{m}" for m in TABLE4_STEP]
     cols: list[str] = []
     t = Table("Table 4: ablation, effect of the training strategy on SAC", metrics, cols)
-    for cur, rs in groups.items():
-        col = f"{CURRICULUM_LABELS.get(cur, cur)} (ours, {len(rs)} seed{'s' if len(rs) > 1 else ''})"
+    for label, rs in groups.items():
+        col = f"{label} (ours, {len(rs)} seed{'s' if len(rs) > 1 else ''})"
         cols.append(col)
         for m in metrics:
             case, key = m.split(":")

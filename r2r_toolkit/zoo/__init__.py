@@ -66,7 +66,7 @@ def summary_rows() -> list[dict]:
     for c in entries():
         s = c.get("scores", {})
 
-        def mean(case: str, key: str) -> Optional[float]:
+        def mean(case: str, key: str, s: dict = s) -> Optional[float]:
             return (s.get(case, {}).get(key) or {}).get("mean")
 
         rows.append({"name": c["name"], "learner": c.get("learner"), "curriculum": c.get("curriculum"),
