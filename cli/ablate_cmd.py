@@ -150,10 +150,12 @@ class AblationPlan:
     variants: dict[str, list[str]]
     base: list[str]
     jobs: list[AblationJob] = field(default_factory=list)
+    all_variants: dict[str, list[str]] = field(default_factory=dict)
 
     def record(self) -> dict:
+        """``ablation.json``: every variant of the ablation (also those this call leaves out)."""
         return {"ablation": self.name, "description": self.description, "seeds": self.seeds,
-                "base": self.base, "variants": self.variants}
+                "base": self.base, "variants": self.all_variants or self.variants}
 
 
 def _parse(overrides: Sequence[str]):
@@ -208,11 +210,20 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
                 clash = True
         if not clash:
             variants[str(name)] = ovs
+    only = cfg.get("only")
+    if only is not None:
+        only = [str(o) for o in (only if not isinstance(only, str) else [only])]
+        unknown = [o for o in only if o not in ab.variants]
+        if unknown:
+            raise ConfigError(f"only={only}: unknown variant {unknown[0]!r}; variants of ablation={ab.name}: "
+                              f"{', '.join(ab.variants)}")
+        variants = {k: v for k, v in variants.items() if k in only}
     if not variants:
         raise ConfigError(f"ablation={ab.name}: the command line overrides every variant's own setting; "
                           f"variants: {', '.join(ab.variants)}")
     plan = AblationPlan(str(ab.name), str(ab.get("description", "")), Path(str(cfg.ablate_dir)), seeds,
-                        variants, [str(o) for o in ab.base])
+                        variants, [str(o) for o in ab.base],
+                        all_variants={str(k): [str(o) for o in v] for k, v in ab.variants.items()})
 
     def composed(v_ovs: list[str]):
         return compose("ablate", plan.base + v_ovs + plain)

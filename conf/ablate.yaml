@@ -15,3 +15,4 @@ defaults:
 
 ablate_dir: runs/ablate/${ablation.name}/${preset_label}
 ablation_variant: null   # set per job by `r2r ablate` (recorded in each run's config.yaml)
+only: null               # a list of variant names: run only those (e.g. only=[uniform]); null: all
