@@ -182,3 +182,48 @@ def test_results_doc_keeps_sections_whose_runs_are_absent(tmp_path):
     assert "1.23" in kept_a and rd.KEPT_NOTE in kept_a
     assert rd.kept({"A": kept_a}, "A") == [kept_a]  # marked once, not once per render
     assert rd.kept(prev, "C") == []
+
+
+def test_ablation_plan_variants_seeds_and_lockstep_grouping():
+    from r2r_cli.ablate_cmd import ablation_plan
+
+    from r2r_toolkit.config import ConfigError
+
+    p = ablation_plan(["preset=quick", "seed=42"])  # the default: the paper's Table 4, SB3 jobs
+    assert p.name == "curriculum" and p.seeds == [42] and list(p.variants) == ["three_phase", "domain_randomization",
+                                                                               "vanilla"]
+    assert all(j.multirun and not j.fast for j in p.jobs)
+    assert "hydra.sweep.subdir=vanilla_s${seed}" in p.jobs[2].overrides and "seed=42" in p.jobs[2].overrides
+    fast = ablation_plan(["algo=fast_sac", "algo.seeds=[1,2]"])  # curricula only: one lockstep job
+    assert len(fast.jobs) == 1 and fast.jobs[0].fast and fast.seeds == [1, 2]
+    assert "algo.curricula=[three_phase,domain_randomization,vanilla]" in fast.jobs[0].overrides
+    w = ablation_plan(["ablation=warmup"])  # one lockstep job per variant, the base on every job
+    assert [j.variant for j in w.jobs] == ["gaussian", "uniform"] and all(j.fast for j in w.jobs)
+    assert "algo.warmup=uniform" in w.jobs[1].overrides and "algo=residual_sac" in w.jobs[1].overrides
+    assert w.record()["variants"]["uniform"] == ["algo.warmup=uniform"]
+    # a command-line setting keeps only the variants that agree with it
+    assert list(ablation_plan(["curriculum=vanilla"]).variants) == ["vanilla"]
+    assert list(ablation_plan(["ablation=residual", "only=[no_anchor]"]).variants) == ["no_anchor"]
+    with pytest.raises(ConfigError, match="unknown variant 'nope'"):
+        ablation_plan(["ablation=residual", "only=[nope]"])
+
+
+def test_variant_table_is_mean_and_std_per_variant(fixture_runs):
+    from omegaconf import OmegaConf
+
+    from r2r_toolkit.reporting.tables import variant_table
+
+    for cur, seeds in FIXTURE.items():  # record the variant as r2r ablate does
+        for seed in seeds:
+            f = fixture_runs / "sweep" / f"{cur}_s{seed}" / "config.yaml"
+            cfg = OmegaConf.load(f)
+            cfg.ablation_variant = "ref" if cur == "three_phase" else "other"
+            f.write_text(OmegaConf.to_yaml(cfg))
+    train, _ = discover([fixture_runs])
+    info = {"ablation": "demo", "description": "d", "base": ["algo=residual_sac"],
+            "variants": {"ref": [], "other": ["curriculum=vanilla"], "missing": ["algo.warmup=uniform"]}}
+    t = variant_table(train, info)
+    assert t.columns == ["ref (3 seeds)", "other (2 seeds)", "missing (0 seeds)"]
+    assert t.get("nominal:tension_mae", "ref (3 seeds)").mean == pytest.approx(0.005)
+    assert t.get("step:step_mae", "other (2 seeds)").std == pytest.approx(0.3)
+    assert any("no scored run yet" in n for n in t.notes) and any("algo=residual_sac" in n for n in t.notes)
