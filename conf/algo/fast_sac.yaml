@@ -17,7 +17,7 @@ activation: elu           # elu | relu | tanh
 hidden_gain: 1.4142135623730951  # orthogonal init gains, as algo=sac
 actor_out_gain: 0.01
 critic_out_gain: 1.0
-bf16: false               # bfloat16 autocast of the network arithmetic (weights and Adam stay fp32)
+bf16: auto                # bfloat16 network arithmetic (weights and Adam stay fp32): auto = where the CPU has AMX-BF16 (faster there, slower without) | true | false
 optimizer_impl: fused     # fused | foreach | default (torch.optim.Adam; fused with the C kernels: one C call per network)
 engine: manual            # manual (hand-written MLP backward, bf16 weight copies) | autograd (same numbers)
 elu_kernel: auto          # manual engine, all C kernels (fused ELU, small steps): auto (where a C compiler is found, else eager) | c | eager

@@ -146,6 +146,19 @@ def load(required: bool = False) -> Optional[ctypes.CDLL]:
     return _lib
 
 
+def cpu_has_amx_bf16() -> bool:
+    """Whether the CPU advertises AMX-BF16 tiles (``amx_bf16`` in /proc/cpuinfo; False elsewhere).
+
+    ``algo.bf16=auto`` trains in bf16 only there: measured on a 2-core Xeon with AVX-512 and no
+    AMX, bf16 ran at 0.64x SB3 against 2.16x in fp32; with AMX it is the faster one (docs/fast_sac.md).
+    """
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+    return any(line.startswith("flags") and "amx_bf16" in line.split() for line in text.splitlines())
+
+
 def load_amx(required: bool = False) -> Optional[ctypes.CDLL]:
     """The AMX library (``amx_kernels.c``), or ``None`` where the CPU lacks AMX-BF16, the OS does
     not grant the tile state, or it cannot be built (``algo.amx=auto`` then keeps ``torch.bmm``).

@@ -42,6 +42,7 @@ def validate_fast_sac(cfg: Any) -> None:
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(int(h) >= 1 for h in a.net_arch),
          "one or more positive widths"),
         ("algo.warmup", a.get("warmup", "uniform"), a.get("warmup", "uniform") in WARMUPS, " or ".join(WARMUPS)),
+        ("algo.bf16", a.get("bf16", False), a.get("bf16", False) in (True, False, "auto"), "true, false or auto"),
         ("algo.reward_transform", a.get("reward_transform", "linear"),
          a.get("reward_transform", "linear") in REWARD_TRANSFORMS, " or ".join(REWARD_TRANSFORMS)),
     ]
@@ -91,6 +92,13 @@ def _int_at_least(v: Any, lo: int) -> bool:
         return False
 
 
+def resolve_bf16(value: Any) -> bool:
+    """``algo.bf16``: true | false | auto (bf16 where the CPU has AMX-BF16, fp32 elsewhere)."""
+    if isinstance(value, str) and value == "auto":
+        return kernels.cpu_has_amx_bf16()
+    return bool(value)
+
+
 def aids_from_cfg(cfg: Any) -> LearnerAids:
     """The :class:`LearnerAids` of an ``algo`` node (absent keys: the paper's run)."""
     from r2r_toolkit.config import plant_from_cfg, task_from_cfg
@@ -135,6 +143,7 @@ def trainer_from_cfg(cfg: Any, out_dir: Optional[Path]) -> FastSACTrainer:
     fields = {f.name for f in dataclasses.fields(SACHyper)}
     kw = {k: a[k] for k in HYPER_KEYS if k in a and k in fields}
     kw["init_log_alpha"] = math.log(float(a.get("init_ent_coef", 1.0)))
+    kw["bf16"] = resolve_bf16(a.get("bf16", False))
     if bool(a.get("anchor", False)):
         kw["anchor"] = reference_anchor(plant.n_sections)
     return FastSACTrainer(runs_from_cfg(cfg), plant, spec, schedule=sched, out_dir=out_dir,

@@ -462,7 +462,7 @@ class FastSACTrainer:
             summ = {"run": r.name, "seed": r.seed, "curriculum": r.curriculum.name, "timesteps": self.t,
                     "best_timesteps": self.best_t[e], "best_eval_mean_reward": self.best[e],
                     "last_eval_mean_reward": self.curves[e][-1]["eval_mean_reward"] if self.curves[e] else None,
-                    "wall_time_s": self.wall_offset, "n_runs_in_batch": self.E}
+                    "wall_time_s": self.wall_offset, "n_runs_in_batch": self.E, "bf16": bool(self.sac.hp.bf16)}
             summaries.append(summ)
             if self.out is not None:
                 save_actor(self._run_dir(e) / "last_model.pt", self.sac, e, {"timesteps": self.t}, self._tf)
