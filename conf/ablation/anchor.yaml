@@ -1,9 +1,10 @@
-# The anchored actor (zero residual whenever the line is on its reference) against SB3's plain
-# actor, all else residual_sac's.
+# Where the actor is anchored (zero residual whenever the line is on its reference): only the
+# deployed policy (residual_sac), the trained actor too, or nowhere (SB3's actor).
 name: anchor
-description: "Actor: anchored m(s) - m(s on reference) (residual_sac) vs SB3's plain actor"
+description: "Anchor: deployed policy only (residual_sac) vs trained anchored actor vs none"
 base: [algo=residual_sac, curriculum=three_phase]
 seeds: [42, 43, 44]
 variants:
-  anchored: []
-  plain: [algo.anchor=false]
+  deploy: []
+  train: [algo.anchor=train]
+  "off": [algo.anchor=off]

@@ -8,7 +8,7 @@ base: [algo=residual_sac, curriculum=three_phase]
 seeds: [42, 43, 44]
 variants:
   residual_sac: []
-  no_anchor: [algo.anchor=false]
+  no_anchor: [algo.anchor=off]
   paper_obs_scaling: [algo.obs_transform.tension_error=null, algo.obs_transform.velocity_error=null]
   raw_reward: [algo.reward_transform=linear, algo.reward_scale=1.0]
   uniform_warmup: [algo.warmup=uniform]

@@ -33,7 +33,7 @@ warmup: uniform           # warm-up actions: uniform in [-1, 1]^N | gaussian (st
 warmup_std: 0.1
 reward_scale: 1.0         # the critic's reward: reward_scale * r ...
 reward_transform: linear  # ... linear | symlog(reward_scale * r)
-anchor: false             # actor mean m(s) - m(s on its reference): zero residual on the reference
+anchor: "off"               # off | train (actor mean m(s) - m(s on its reference), trained so) | deploy (only the saved, deterministic policy)
 obs_transform:            # the networks' view of the error features: symlog(error / unit); null: unchanged
   tension_error: null     # N
   velocity_error: null    # m/s

@@ -22,7 +22,7 @@ warmup: gaussian
 warmup_std: 0.1
 reward_scale: 10.0
 reward_transform: symlog
-anchor: true              # zero residual whenever the line is on its reference (the feed-forward holds it exactly)
+anchor: deploy            # the deployed policy gives zero residual on the reference (the feed-forward holds it exactly)
 obs_transform:
   tension_error: 0.05     # N: a 5 mN error is 0.1 at the network's input
   velocity_error: 1.0e-4  # m/s

@@ -42,6 +42,8 @@ def validate_fast_sac(cfg: Any) -> None:
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(int(h) >= 1 for h in a.net_arch),
          "one or more positive widths"),
         ("algo.warmup", a.get("warmup", "uniform"), a.get("warmup", "uniform") in WARMUPS, " or ".join(WARMUPS)),
+        ("algo.anchor", a.get("anchor", "off"), str(a.get("anchor", "off")).lower() in ANCHORS,
+         " or ".join(ANCHORS[:3])),
         ("algo.bf16", a.get("bf16", False), a.get("bf16", False) in (True, False, "auto"), "true, false or auto"),
         ("algo.reward_transform", a.get("reward_transform", "linear"),
          a.get("reward_transform", "linear") in REWARD_TRANSFORMS, " or ".join(REWARD_TRANSFORMS)),
@@ -69,6 +71,9 @@ def validate_fast_sac(cfg: Any) -> None:
         runs_from_cfg(cfg)
     except CurriculumError as err:
         raise ConfigError(str(err)) from None
+
+
+ANCHORS = ("off", "train", "deploy", "false", "true")  # false/true: off/train
 
 
 def _positive(v: Any) -> bool:
@@ -144,8 +149,10 @@ def trainer_from_cfg(cfg: Any, out_dir: Optional[Path]) -> FastSACTrainer:
     kw = {k: a[k] for k in HYPER_KEYS if k in a and k in fields}
     kw["init_log_alpha"] = math.log(float(a.get("init_ent_coef", 1.0)))
     kw["bf16"] = resolve_bf16(a.get("bf16", False))
-    if bool(a.get("anchor", False)):
+    anchor = str(a.get("anchor", "off")).lower()
+    if anchor in ("train", "deploy", "true"):
         kw["anchor"] = reference_anchor(plant.n_sections)
+        kw["anchor_in_training"] = anchor != "deploy"
     return FastSACTrainer(runs_from_cfg(cfg), plant, spec, schedule=sched, out_dir=out_dir,
                           verbose=int(cfg.get("verbose", 1)), aids=aids_from_cfg(cfg),
                           net_arch=tuple(int(h) for h in a.net_arch), **kw)

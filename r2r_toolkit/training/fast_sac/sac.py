@@ -86,6 +86,10 @@ class SACHyper:
         the state on its reference with no error and no residual, see
         :func:`r2r_toolkit.training.obs_transform.reference_anchor`), so the policy's action there
         is exactly 0 (the feed-forward). The log-std is the network's on ``s``. ``None``: SB3's actor.
+    anchor_in_training : bool
+        True: the anchored actor is trained (every update, exploration and the saved actor).
+        False: training uses the plain actor and only the deterministic policy (evaluation, saved
+        actors) is anchored: a calibration of the trained actor at deployment.
     amx : {"auto", "on", "off"}
         Manual engine in bf16 with the C kernels: the 256-wide hidden layers on Intel AMX
         (:mod:`.kernels`, ``amx_kernels.c``) where the CPU has it (``auto``), required (``on``)
@@ -113,6 +117,7 @@ class SACHyper:
     amx: str = "auto"
     adam_eps: float = field(default=1e-8)
     anchor: Optional[tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]] = None
+    anchor_in_training: bool = True
 
     @property
     def entropy_target(self) -> float:
@@ -323,9 +328,15 @@ class BatchedSAC:
         res[..., :A] -= out[:, B:2 * B, :A].float()
         return res.to(out.dtype)
 
-    def actor_out(self, obs: torch.Tensor) -> torch.Tensor:
-        """The actor's output (mean, log-std) on ``obs`` through autograd (anchored where set)."""
-        if self.hp.anchor is None:
+    @property
+    def train_anchor(self):
+        """The anchor of the trained actor (None where only the deployed policy is anchored)."""
+        return self.hp.anchor if self.hp.anchor_in_training else None
+
+    def actor_out(self, obs: torch.Tensor, deployed: bool = False) -> torch.Tensor:
+        """The actor's output (mean, log-std) on ``obs`` through autograd (anchored where the
+        trained actor is, or where ``deployed`` and the deployed policy is)."""
+        if (self.hp.anchor if deployed else self.train_anchor) is None:
             return self.actor(obs).float()
         B = obs.shape[1]
         return self._anchored(self.actor(torch.cat((obs, self.anchor_obs(obs)), dim=1)), B)
@@ -338,7 +349,7 @@ class BatchedSAC:
         """Actions (E, B, N) for observations (E, B, obs_dim): ``tanh(mean)`` when ``eps`` is None."""
         if self.hp.engine == "manual":
             with torch.no_grad():
-                if self.hp.anchor is not None:
+                if (self.hp.anchor if eps is None else self.train_anchor) is not None:
                     B = obs.shape[1]
                     out, _ = manual.forward(self._w_act, torch.cat((obs, self.anchor_obs(obs)), dim=1))
                     out = self._anchored(out, B)
@@ -348,7 +359,7 @@ class BatchedSAC:
                     return kernels.squashed_gaussian(self._w_act.lib, out, eps, self.hp.act_dim, False)[0]
                 return squashed_gaussian(out, eps, self.hp.act_dim)[0]
         with torch.no_grad(), self._autocast():
-            a, _ = squashed_gaussian(self.actor_out(obs), eps, self.hp.act_dim)
+            a, _ = squashed_gaussian(self.actor_out(obs, deployed=eps is None), eps, self.hp.act_dim)
         return a
 
     # ------------------------------------------------------------------ the update
@@ -427,7 +438,7 @@ class BatchedSAC:
         lib, dtype = w_actor.lib, w_actor.dtype
         alpha = self.log_alpha.detach().exp()
         # The actor on obs and next_obs in one pass (the same weights); only the obs rows get a gradient.
-        anchored = hp.anchor is not None
+        anchored = self.train_anchor is not None
         if anchored:  # rows [obs, anchor(obs), next_obs, anchor(next_obs)]; the first 2B carry the gradient
             x = torch.cat((obs, self.anchor_obs(obs), next_obs, self.anchor_obs(next_obs)), dim=1)
             x = x.to(dtype).contiguous() if lib else x
