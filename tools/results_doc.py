@@ -79,6 +79,23 @@ PPO_RUNS["runs/ppo_fix05_s1"] = PPO_RUNS["runs/ppo_fix05"].replace("seed=0", "se
 PPO_EVAL = ("for r in ppo_long400 ppo_long800 ppo_steps240 ppo_fix03 ppo_fix05 ppo_fix05_800 ppo_fix05_1600 ppo_fix07_800 ppo_fix05_s1; do for k in nominal step; do r2r eval case=$k "
             f"'controllers=[ppo,lqr,feedforward]' checkpoint=runs/$r figures=false hydra.run.dir={RES}/$r-$k; "
             "done; done")
+# issue 16: the learner that works, the paper's recipe at the paper's budget, the leave-one-out ablation, the zoo
+RESID_RUN = "runs/residual_3s_300k"
+RESID = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac 'algo.seeds=[42,43,44]' algo.total_timesteps=300000 "
+         f"curriculum=three_phase hydra.run.dir={RESID_RUN}")
+RESID_EVAL = (f"for s in 42 43 44; do for k in nominal step; do r2r eval case=$k "
+              f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={RESID_RUN}/three_phase_s$s/best_actor.npz "
+              f"figures=false hydra.run.dir={RES}/residual_s${{s}}_$k; done; done")
+PAPER500_RUN = "runs/paper_recipe_500k"
+PAPER500 = (f"OMP_NUM_THREADS=1 r2r train algo=fast_sac algo.bf16=true seed=43 curriculum=three_phase "
+            f"hydra.run.dir={PAPER500_RUN}")
+PAPER500_EVAL = (f"for m in best last; do for k in nominal step; do r2r eval case=$k "
+                 f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={PAPER500_RUN}/three_phase_s43/${{m}}_actor.npz "
+                 f"figures=false hydra.run.dir={RES}/paper500_${{m}}_$k; done; done")
+LOO_DIR = "runs/ablate_residual_50k"
+LOO = (f"OMP_NUM_THREADS=1 r2r ablate ablation=residual algo.total_timesteps=50000 ablate_dir={LOO_DIR}")
+ZOO_EVAL = (f"for k in nominal step; do r2r eval case=$k 'controllers=[sac,lqr,mpc,pi,feedforward]' "
+            f"checkpoint=zoo:three_phase_s43 figures=false hydra.run.dir={RES}/zoo_$k; done")
 REPORT = f"r2r report runs=[{SAC_RUN},{RES}/eval_nominal,{RES}/eval_step,{RES}/bound_nominal,{RES}/bound_step] out={RES}/report"
 BENCH = f"python benchmarks/run_all.py --out {RES}/bench"
 
@@ -223,6 +240,88 @@ def last_models_table(r, prefix: str) -> str:
     return "\n".join(rows)
 
 
+def seed_rows(r, prefix: str, seeds, label: str) -> str:
+    """One row per seed (numpy actor vs LQR in the same evaluation), then the mean ± std row."""
+    head = ("| run | nominal tension MAE (N) | LQR, same run | nominal reward | step section-2 MAE (N) | LQR, same run "
+            "| step rise time (s) | step settling time (s) |")
+    rows = [head, "|" + "---|" * 8]
+    agg: dict[str, list[float]] = {}
+    for s in seeds:
+        fn, fs = r(f"{RES}/{prefix}_s{s}_nominal") / "metrics.json", r(f"{RES}/{prefix}_s{s}_step") / "metrics.json"
+        if not (fn.is_file() and fs.is_file()):
+            continue
+        n, st = json.loads(fn.read_text()), json.loads(fs.read_text())
+        vals = [n["numpy_policy"]["tension_mae"]["mean"], n["lqr"]["tension_mae"]["mean"],
+                n["numpy_policy"]["episode_reward"]["mean"], st["numpy_policy"]["step_mae"]["mean"],
+                st["lqr"]["step_mae"]["mean"], st["numpy_policy"]["rise_time"]["mean"],
+                st["numpy_policy"]["settling_time"]["mean"]]
+        for k, v in enumerate(vals):
+            agg.setdefault(str(k), []).append(v)
+        rows.append(f"| {label} seed {s} | " + " | ".join(fmt(v) for v in vals) + " |")
+    if agg:
+        cells = []
+        for k in range(7):
+            a = np.asarray([v for v in agg[str(k)] if v is not None and v == v], dtype=float)
+            cells.append(f"{fmt(a.mean())} ± {fmt(a.std())}" if a.size else "—")
+        rows.append("| mean ± std over seeds | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def issue16_sections(r, previous: dict[str, str]) -> list[str]:
+    """The learner that works, the paper's recipe at 500k steps, the leave-one-out ablation, the zoo."""
+    import pandas as pd
+
+    parts: list[str] = []
+    title = "residual_sac: three-phase curriculum, seeds 42-44, 300k steps (lockstep)"
+    if (r(RESID_RUN) / "summary.json").is_file():
+        summ = json.loads((r(RESID_RUN) / "summary.json").read_text())
+        body = ("Best model of each run (by the evaluation reward during training, as the paper selects), "
+                "scored on both test cases, 10 episodes, beside the tuned LQR in the same evaluation:\n\n")
+        body += seed_rows(r, "residual", (42, 43, 44), "residual_sac")
+        walls = {x["run"]: x["wall_time_s"] for x in summ["runs"]}
+        bf16 = {x.get("bf16") for x in summ["runs"]}
+        body += (f"\n\nWall time of the whole lockstep job (3 runs, one process, one torch thread): "
+                 f"{fmt(max(walls.values()) / 60)} min; bf16 {sorted(bf16)}; best models at steps "
+                 + ", ".join(f"{x['run']} {x['best_timesteps']}" for x in summ["runs"]) + ".")
+        parts.append(section(title, [RESID, RESID_EVAL], body))
+    else:
+        parts += kept(previous, title)
+    title = "The paper's SAC recipe at the paper's budget: 500k steps, three-phase, seed 43 (fast SAC bf16)"
+    if (r(PAPER500_RUN) / "summary.json").is_file():
+        body = "Best and last model on both cases, 10 episodes, beside the LQR in the same evaluation:\n\n"
+        rows = ["| model | nominal tension MAE (N) | LQR | nominal reward | step section-2 MAE (N) | LQR |",
+                "|---|---|---|---|---|---|"]
+        for m in ("best", "last"):
+            fn, fs = r(f"{RES}/paper500_{m}_nominal") / "metrics.json", r(f"{RES}/paper500_{m}_step") / "metrics.json"
+            if fn.is_file() and fs.is_file():
+                n, st = json.loads(fn.read_text()), json.loads(fs.read_text())
+                rows.append(f"| {m} | {fmt(n['numpy_policy']['tension_mae']['mean'])} | "
+                            f"{fmt(n['lqr']['tension_mae']['mean'])} | {fmt(n['numpy_policy']['episode_reward']['mean'])} "
+                            f"| {fmt(st['numpy_policy']['step_mae']['mean'])} | {fmt(st['lqr']['step_mae']['mean'])} |")
+        summ = json.loads((r(PAPER500_RUN) / "summary.json").read_text())["runs"][0]
+        body += "\n".join(rows) + (f"\n\nWall time {fmt(summ['wall_time_s'] / 60)} min, best model at step "
+                                   f"{summ['best_timesteps']}.")
+        parts.append(section(title, [PAPER500, PAPER500_EVAL], body))
+    else:
+        parts += kept(previous, title)
+    title = "Leave one out: residual_sac with one aid reverted, 50k steps, seeds 42-44"
+    if (r(LOO_DIR) / "ablation_residual.md").is_file():
+        parts.append(section(title, [LOO], (r(LOO_DIR) / "ablation_residual.md").read_text()))
+    else:
+        parts += kept(previous, title)
+    title = "The zoo policy zoo:three_phase_s43 beside the baselines, 10 episodes"
+    if (r(f"{RES}/zoo_step") / "metrics.json").is_file():
+        body = ""
+        for k in ("nominal", "step"):
+            body += f"Case `{k}`:\n\n" + metrics_table(r(f"{RES}/zoo_{k}"), METRICS_NOMINAL if k == "nominal"
+                                                        else METRICS_STEP) + "\n\n"
+        parts.append(section(title, [ZOO_EVAL], body))
+    else:
+        parts += kept(previous, title)
+    del pd
+    return parts
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rerun", action="store_true")
@@ -234,8 +333,10 @@ def main() -> None:
             run(cmd)
         if not args.skip_training:
             run(TRAIN)
-            for cmd in (ABLATE, LAST, ABLATE3, LAST3, ABLATE100, LAST100):
+            for cmd in (ABLATE, LAST, ABLATE3, LAST3, ABLATE100, LAST100, RESID, PAPER500, LOO):
                 run(cmd)
+        for cmd in (RESID_EVAL, PAPER500_EVAL, ZOO_EVAL):
+            run(cmd)
         run(REPORT)
         run(BENCH)
     r = lambda p: ROOT / p  # noqa: E731
@@ -335,6 +436,7 @@ def main() -> None:
         parts.append(section(t4, [ABLATE3, LAST3], body))
     else:
         parts += kept(previous, t4)
+    parts += issue16_sections(r, previous)
     tp = "PPO on the batched torch line (rsl-rl), CPU"
     if any((r(d) / "summary.json").is_file() for d in PPO_RUNS):
         parts.append(section(tp, [*PPO_RUNS.values(), PPO_EVAL], ppo_section(r)))

@@ -10,7 +10,7 @@ import numpy as np
 from r2r_toolkit.reporting.runs import TrainingRun
 from r2r_toolkit.reporting.tables import group_by_learner_and_curriculum
 
-COLORS = {"sac": "tab:blue", "mpc": "tab:purple", "lqr": "tab:orange", "pi": "tab:green", "feedforward": "tab:gray",
+COLORS = {"sac": "tab:blue", "zoo": "tab:cyan", "mpc": "tab:purple", "lqr": "tab:orange", "pi": "tab:green", "feedforward": "tab:gray",
           "ppo": "tab:red"}
 
 

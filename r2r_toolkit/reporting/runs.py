@@ -33,6 +33,7 @@ class TrainingRun:
     variant: Optional[str] = None  # the ablation variant that made it (r2r ablate), if any
     learner: str = "sac"  # algo.label of its config
     diagnostics: object = None  # pandas.DataFrame of diagnostics.csv, where the run has one
+    preset: Optional[str] = None  # preset_label of its config (quick: a pipeline check, not a result)
 
     @property
     def paper_recipe(self) -> bool:
@@ -45,7 +46,8 @@ class TrainingRun:
         from r2r_toolkit.reporting.tables import CURRICULUM_LABELS
 
         cur = CURRICULUM_LABELS.get(self.curriculum, self.curriculum)
-        return cur if self.paper_recipe else f"{cur}, {self.learner}"
+        label = cur if self.paper_recipe else f"{cur}, {self.learner}"
+        return label + (" [pipeline check]" if self.preset == "quick" else "")
 
     @property
     def finished(self) -> bool:
@@ -100,7 +102,8 @@ def load_training_run(path: Path) -> Optional[TrainingRun]:
     learner = str(cfg.algo.get("label") or cfg.algo.get("name") or "sac")
     diag = pd.read_csv(path / "diagnostics.csv") if (path / "diagnostics.csv").is_file() else None
     return TrainingRun(path, str(cfg.curriculum.name), int(cfg.seed), int(cfg.algo.total_timesteps), ends, curve,
-                       summary, scores, None if variant is None else str(variant), learner, diag)
+                       summary, scores, None if variant is None else str(variant), learner, diag,
+                       None if cfg.get("preset_label") is None else str(cfg.preset_label))
 
 
 def load_eval_run(path: Path) -> Optional[EvalRun]:

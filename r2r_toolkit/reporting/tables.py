@@ -154,7 +154,8 @@ def comparison_table(title: str, case: str, metrics: list[str], sac_runs: Sequen
     t = Table(title, list(metrics), cols)
     by_learner: dict[str, list[TrainingRun]] = {}
     for r in sac_runs:
-        by_learner.setdefault("SAC" if r.paper_recipe else r.learner, []).append(r)
+        name = "SAC" if r.paper_recipe else r.learner
+        by_learner.setdefault(name + (" [pipeline check, quick preset]" if r.preset == "quick" else ""), []).append(r)
     for name, rs in by_learner.items():
         col = f"{name} (ours, {len(rs)} seed{'s' if len(rs) > 1 else ''})"
         cols.append(col)
