@@ -267,6 +267,23 @@ def seed_rows(r, prefix: str, seeds, label: str) -> str:
     return "\n".join(rows)
 
 
+DIAG_COLS = ["timesteps", "ent_coef", "entropy", "policy_std", "critic_loss", "q_mean", "mc_return", "q_bias",
+             "ep_tension", "ep_success", "ep_reward", "hard_limit_fraction"]
+
+
+def diag_excerpt(path: Path, what: str = "") -> str:
+    """Rows of a run's diagnostics.csv at a few points of training (docs/sac_diagnosis.md reads them)."""
+    import pandas as pd
+
+    if not path.is_file():
+        return ""
+    d = pd.read_csv(path)
+    pick = sorted({0, 1, 2, 3, len(d) // 4, len(d) // 2, 3 * len(d) // 4, len(d) - 1} & set(range(len(d))))
+    return (f"\n\nInstruments of the run{' (' + what + ')' if what else ''} (`diagnostics.csv`; columns in "
+            "docs/sac_diagnosis.md; Q, the return and the ep_ sums in the task's reward units):\n\n"
+            + frame_markdown(d.iloc[pick][[c for c in DIAG_COLS if c in d]]))
+
+
 def issue16_sections(r, previous: dict[str, str]) -> list[str]:
     """The learner that works, the paper's recipe at 500k steps, the leave-one-out ablation, the zoo."""
     import pandas as pd
@@ -283,6 +300,7 @@ def issue16_sections(r, previous: dict[str, str]) -> list[str]:
         body += (f"\n\nWall time of the whole lockstep job (3 runs, one process, one torch thread): "
                  f"{fmt(max(walls.values()) / 60)} min; bf16 {sorted(bf16)}; best models at steps "
                  + ", ".join(f"{x['run']} {x['best_timesteps']}" for x in summ["runs"]) + ".")
+        body += diag_excerpt(r(RESID_RUN) / "three_phase_s43" / "diagnostics.csv", "seed 43")
         parts.append(section(title, [RESID, RESID_EVAL], body))
     else:
         parts += kept(previous, title)
@@ -301,6 +319,7 @@ def issue16_sections(r, previous: dict[str, str]) -> list[str]:
         summ = json.loads((r(PAPER500_RUN) / "summary.json").read_text())["runs"][0]
         body += "\n".join(rows) + (f"\n\nWall time {fmt(summ['wall_time_s'] / 60)} min, best model at step "
                                    f"{summ['best_timesteps']}.")
+        body += diag_excerpt(r(PAPER500_RUN) / "three_phase_s43" / "diagnostics.csv")
         parts.append(section(title, [PAPER500, PAPER500_EVAL], body))
     else:
         parts += kept(previous, title)
