@@ -70,14 +70,6 @@ def ablate_job(cfg: Any) -> str:
 ABLATION_SEEDS = [42, 43, 44]
 
 
-def _curriculum_node(name: str) -> Any:
-    from r2r_toolkit.config import config_dir
-
-    node = OmegaConf.load(config_dir() / "curriculum" / f"{name}.yaml")
-    node.pop("defaults", None)
-    return node
-
-
 def ablate_fast_job(cfg: Any) -> list[str]:
     """``r2r ablate algo=fast_sac``: every curriculum x seed trained in lockstep in one process,
     then each run's best actor scored on the test cases like every other controller.
@@ -87,9 +79,7 @@ def ablate_fast_job(cfg: Any) -> list[str]:
     """
     from hydra.core.hydra_config import HydraConfig
 
-    from r2r_toolkit.training.checkpoint import atomic_write_json, atomic_write_text
-    from r2r_toolkit.training.fast_sac.run import train_fast_sac
-    from r2r_toolkit.training.scoring import score_checkpoint
+    from r2r_toolkit.training.fast_sac.run import finalize_runs, train_fast_sac
 
     out = Path(HydraConfig.get().runtime.output_dir)
     seeds = [int(s) for s in (cfg.algo.get("seeds") or ABLATION_SEEDS)]
@@ -99,32 +89,10 @@ def ablate_fast_job(cfg: Any) -> list[str]:
     if (lock / "summary.json").is_file():
         print(f"[skip] lockstep training finished in {lock}", flush=True)
     elif (lock / "checkpoints" / "latest.json").is_file():
-        train_fast_sac(OmegaConf.merge(cfg, {"resume": str(lock)}))
+        train_fast_sac(OmegaConf.merge(cfg, {"resume": str(lock)}), finalize=False)
     else:
-        train_fast_sac(cfg, run_dir=str(lock))
-    status = []
-    n = cfg.final_eval.get("n_episodes")
-    for cur in curricula:
-        for seed in seeds:
-            run = lock / f"{cur}_s{seed}"
-            label = f"{cur} seed {seed}"
-            run_cfg = OmegaConf.merge(cfg, {"seed": seed, "algo": {"seeds": [seed], "curricula": [cur]}})
-            run_cfg.curriculum = _curriculum_node(cur)
-            if run_cfg.get("ablation_variant") is None and len(curricula) > 1:
-                run_cfg.ablation_variant = cur  # the curricula of one lockstep job are the variants
-            atomic_write_text(run / "config.yaml", OmegaConf.to_yaml(run_cfg, resolve=True))
-            if (run / "final_scores.json").is_file():
-                status.append(f"[skip] {label}: scored")
-                continue
-            try:
-                scores = score_checkpoint(run, run_cfg, list(cfg.final_eval.cases), None if n is None else int(n),
-                                          controller="numpy_policy")
-                atomic_write_json(run / "final_scores.json", scores)
-                status.append(f"[done] {label}")
-            except Exception as err:  # one run's failure does not sink the others
-                _atomic_json(run / "failed.json", {"run": label, "error": f"{type(err).__name__}: {err}",
-                                                   "traceback": traceback.format_exc()})
-                status.append(f"[failed] {label}: {type(err).__name__}: {err}")
+        train_fast_sac(cfg, run_dir=str(lock), finalize=False)
+    status = finalize_runs(cfg, lock)
     print("\n".join(status), flush=True)
     return status
 

@@ -15,6 +15,7 @@ defaults:
 name: fast_sac
 label: residual_sac
 net_arch: [64, 64]
+bf16: false               # fp32: a bf16 Q of ~10 has a 0.06 ulp, coarser than the differences fine control is worth
 learning_starts: 5000
 init_ent_coef: 0.01
 init_log_std: -2.0

@@ -158,8 +158,68 @@ def trainer_from_cfg(cfg: Any, out_dir: Optional[Path]) -> FastSACTrainer:
                           net_arch=tuple(int(h) for h in a.net_arch), **kw)
 
 
-def train_fast_sac(cfg: Any, run_dir: Optional[str] = None) -> dict:
-    """Train (or, given ``resume=<run dir>``, continue) the lockstep runs; return the summary."""
+def _curriculum_node(name: str) -> Any:
+    from omegaconf import OmegaConf
+
+    from r2r_toolkit.config import config_dir
+
+    node = OmegaConf.load(config_dir() / "curriculum" / f"{name}.yaml")
+    node.pop("defaults", None)
+    return node
+
+
+def finalize_runs(cfg: Any, out: Path) -> list[str]:
+    """Give each run of a lockstep folder its own ``config.yaml`` (its seed and curriculum, so
+    ``r2r report`` and ``r2r eval`` read it like any run) and, where ``final_eval.enabled`` and it
+    has none yet, ``final_scores.json``: its best actor scored on ``final_eval.cases`` by the
+    evaluation harness. Returns one status line per run; a run that cannot be scored gets a
+    ``failed.json`` and the others go on."""
+    import json
+    import traceback
+
+    from omegaconf import OmegaConf
+
+    from r2r_toolkit.training.checkpoint import atomic_write_json, atomic_write_text
+    from r2r_toolkit.training.scoring import score_checkpoint
+
+    a = cfg.algo
+    seeds = [int(s) for s in (a.get("seeds") or [cfg.seed])]
+    curricula = [str(c) for c in (a.get("curricula") or [cfg.curriculum.name])]
+    n = cfg.final_eval.get("n_episodes")
+    status = []
+    for cur in curricula:
+        for seed in seeds:
+            run = out / f"{cur}_s{seed}"
+            label = f"{cur} seed {seed}"
+            run_cfg = OmegaConf.merge(cfg, {"seed": seed, "algo": {"seeds": [seed], "curricula": [cur]}})
+            if cur != cfg.curriculum.name:
+                run_cfg.curriculum = _curriculum_node(cur)
+            if "ablation_variant" in run_cfg and run_cfg.get("ablation_variant") is None and len(curricula) > 1:
+                run_cfg.ablation_variant = cur  # the curricula of one lockstep job are the variants
+            atomic_write_text(run / "config.yaml", OmegaConf.to_yaml(run_cfg, resolve=True))
+            if not bool(cfg.final_eval.get("enabled", True)):
+                continue
+            if (run / "final_scores.json").is_file():
+                status.append(f"[skip] {label}: scored")
+                continue
+            try:
+                scores = score_checkpoint(run, run_cfg, list(cfg.final_eval.cases), None if n is None else int(n),
+                                          controller="numpy_policy")
+                atomic_write_json(run / "final_scores.json", scores)
+                status.append(f"[done] {label}")
+            except Exception as err:  # one run's failure does not sink the others
+                atomic_write_text(run / "failed.json", json.dumps(
+                    {"run": label, "error": f"{type(err).__name__}: {err}", "traceback": traceback.format_exc()}))
+                status.append(f"[failed] {label}: {type(err).__name__}: {err}")
+    print("\n".join(status), flush=True)
+    return status
+
+
+def train_fast_sac(cfg: Any, run_dir: Optional[str] = None, finalize: bool = True) -> dict:
+    """Train (or, given ``resume=<run dir>``, continue) the lockstep runs; return the summary.
+
+    With ``finalize`` each run then gets its ``config.yaml`` and final scores (:func:`finalize_runs`).
+    """
     import json
 
     import torch
@@ -185,4 +245,6 @@ def train_fast_sac(cfg: Any, run_dir: Optional[str] = None) -> dict:
     runs = tr.train()
     summary = {"run_dir": str(out), "runs": runs}
     print(json.dumps(summary), flush=True)
+    if finalize:
+        summary["final"] = finalize_runs(cfg, out)
     return summary
