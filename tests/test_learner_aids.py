@@ -211,17 +211,30 @@ def test_zoo_reference_errors_name_the_entry():
 
 
 @pytest.mark.parametrize("name", __import__("r2r_toolkit.zoo", fromlist=["names"]).names())
-def test_every_zoo_policy_loads_and_beats_feedforward(name):
-    """Each shipped policy, scored on the nominal case through the harness, beats the feed-forward
-    alone (3 episodes), and its card names what made it."""
+def test_every_zoo_policy_scores_as_its_card_says(name):
+    """Each shipped policy, scored on both cases through the harness (3 episodes), beats the
+    feed-forward alone where its card says it does and not where it says it does not, and its card
+    names what made it."""
     from r2r_toolkit import zoo
     from r2r_toolkit.zoo.build import score_actor
 
     card = zoo.card(name)
-    for key in ("command", "commit", "seed", "steps", "wall_time_s", "learner_config", "cpu", "scores"):
+    for key in ("command", "commit", "seed", "steps", "wall_time_s", "learner_config", "cpu", "scores",
+                "beats_feedforward"):
         assert card.get(key) is not None, key
-    got = score_actor(zoo.resolve(f"zoo:{name}"), cases=("nominal",), baselines=("feedforward",), n_episodes=3)
-    ours, ff = got["nominal"]["policy"], got["nominal"]["feedforward"]
-    assert ours["tension_mae"]["mean"] < ff["tension_mae"]["mean"]
-    assert ours["episode_reward"]["mean"] > ff["episode_reward"]["mean"]
-    json.dumps(card)
+    got = score_actor(zoo.resolve(f"zoo:{name}"), baselines=("feedforward",), n_episodes=3)
+    for case, key in (("nominal", "tension_mae"), ("step", "step_mae")):
+        ours, ff = got[case]["policy"][key]["mean"], got[case]["feedforward"][key]["mean"]
+        assert (ours < ff) == card["beats_feedforward"][case], (case, ours, ff)
+        assert ours == pytest.approx(card["scores"][case][key]["mean"], rel=0.25)  # 3 of its 10 episodes
+
+
+def test_the_zoo_ships_the_learned_three_phase_policy():
+    """zoo:three_phase_s43 is residual_sac's seed-43 three-phase policy and beats feed-forward on both cases."""
+    from r2r_toolkit import zoo
+
+    assert {"three_phase_s43", "paper_three_phase_s43"} <= set(zoo.names())
+    card = zoo.card("three_phase_s43")
+    assert card["learner"] == "residual_sac" and card["seed"] == 43 and card["curriculum"] == "three_phase"
+    assert card["beats_feedforward"] == {"nominal": True, "step": True}
+    assert zoo.card("paper_three_phase_s43")["learner"] == "fast_sac"

@@ -99,5 +99,25 @@ def add_entry(run_dir: Path, name: str, which: str, command: str, description: s
         "scores": {case: res["policy"] for case, res in scores.items()},
         "baselines_same_run": {case: {k: v for k, v in res.items() if k != "policy"} for case, res in scores.items()},
     }
+    key = {"nominal": "tension_mae", "step": "step_mae"}
+    card["beats_feedforward"] = {
+        case: bool(res["policy"][key[case]]["mean"] < res["feedforward"][key[case]]["mean"])
+        for case, res in scores.items() if "feedforward" in res and case in key}
+    card = _clean(card)
     atomic_write_json(zoo_dir / f"{name}.json", card)
+    dest.chmod(0o644)
+    (zoo_dir / f"{name}.json").chmod(0o644)
     return card
+
+
+def _clean(x):
+    """NaN and inf as null (strict JSON), recursively."""
+    import math
+
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
