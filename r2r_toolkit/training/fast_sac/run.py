@@ -44,6 +44,7 @@ def validate_fast_sac(cfg: Any) -> None:
         ("algo.warmup", a.get("warmup", "uniform"), a.get("warmup", "uniform") in WARMUPS, " or ".join(WARMUPS)),
         ("algo.anchor", a.get("anchor", "off"), str(a.get("anchor", "off")).lower() in ANCHORS,
          " or ".join(ANCHORS[:3])),
+        ("algo.eval_on", a.get("eval_on", "phase"), a.get("eval_on", "phase") in ("phase", "final"), "phase or final"),
         ("algo.bf16", a.get("bf16", False), a.get("bf16", False) in (True, False, "auto"), "true, false or auto"),
         ("algo.reward_transform", a.get("reward_transform", "linear"),
          a.get("reward_transform", "linear") in REWARD_TRANSFORMS, " or ".join(REWARD_TRANSFORMS)),
@@ -141,7 +142,7 @@ def trainer_from_cfg(cfg: Any, out_dir: Optional[Path]) -> FastSACTrainer:
     a = cfg.algo
     plant, spec = plant_from_cfg(cfg.plant), task_from_cfg(cfg.task)
     sched = Schedule(total_timesteps=int(a.total_timesteps), learning_starts=int(a.learning_starts),
-                     actor_starts=int(a.get("actor_starts", 0)),
+                     actor_starts=int(a.get("actor_starts", 0)), eval_on=str(a.get("eval_on", "phase")),
                      batch_size=int(a.batch_size), buffer_size=int(a.buffer_size), eval_freq=int(cfg.eval.freq),
                      n_eval_episodes=int(cfg.eval.n_episodes), eval_seed=int(cfg.eval.seed),
                      checkpoint_freq=int(cfg.checkpoint.freq), keep=int(cfg.checkpoint.keep))

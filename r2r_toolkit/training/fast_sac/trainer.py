@@ -81,6 +81,10 @@ class Schedule:
         Evaluate every ``eval_freq`` env steps on ``n_eval_episodes`` deterministic episodes.
     eval_seed : int
         Added to each run's seed for its evaluation generator.
+    eval_on : {"phase", "final"}
+        The evaluation episodes' reference distribution: the current phase's (SB3's callback,
+        the paper's model selection) or the curriculum's last phase throughout (the distribution
+        the policy is trained for, so evaluations, and the best model, compare like with like).
     checkpoint_freq, keep : int
         Env steps between checkpoints (0: none) and how many are kept.
     """
@@ -92,6 +96,7 @@ class Schedule:
     buffer_size: int = 1_000_000
     eval_freq: int = 5_000
     n_eval_episodes: int = 5
+    eval_on: str = "phase"
     eval_seed: int = 100_000
     checkpoint_freq: int = 10_000
     keep: int = 2
@@ -252,7 +257,8 @@ class FastSACTrainer:
             if i != self.phase[e] or self.t == 0:
                 ref = r.curriculum.phases[i].reference
                 self.lines[e].set_reference(ref)
-                self.eval_lines[e].set_reference(ref)
+                self.eval_lines[e].set_reference(ref if self.sched.eval_on == "phase"
+                                                 else r.curriculum.phases[-1].reference)
                 if i != self.phase[e] and self.verbose:
                     print(f"[fast_sac] {r.name} step {self.t}: phase {i + 1}/{len(r.curriculum.phases)}", flush=True)
                 self.phase[e] = i
