@@ -86,6 +86,7 @@ RESID = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac 'algo.seeds=[42,43,44]'
 RESID_EVAL = (f"for s in 42 43 44; do for k in nominal step; do r2r eval case=$k "
               f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={RESID_RUN}/three_phase_s$s/best_actor.npz "
               f"figures=false hydra.run.dir={RES}/residual_s${{s}}_$k; done; done")
+RESID_LAST_EVAL = RESID_EVAL.replace("best_actor", "last_actor").replace("residual_s", "residual_last_s")
 PAPER500_RUN = "runs/paper_recipe_500k"
 PAPER500 = (f"OMP_NUM_THREADS=1 r2r train algo=fast_sac algo.bf16=true seed=43 curriculum=three_phase "
             f"hydra.run.dir={PAPER500_RUN}")
@@ -300,8 +301,10 @@ def issue16_sections(r, previous: dict[str, str]) -> list[str]:
         body += (f"\n\nWall time of the whole lockstep job (3 runs, one process, one torch thread): "
                  f"{fmt(max(walls.values()) / 60)} min; bf16 {sorted(bf16)}; best models at steps "
                  + ", ".join(f"{x['run']} {x['best_timesteps']}" for x in summ["runs"]) + ".")
+        body += "\n\nThe last (300k-step) model of each run, the same evaluations:\n\n"
+        body += seed_rows(r, "residual_last", (42, 43, 44), "residual_sac last")
         body += diag_excerpt(r(RESID_RUN) / "three_phase_s43" / "diagnostics.csv", "seed 43")
-        parts.append(section(title, [RESID, RESID_EVAL], body))
+        parts.append(section(title, [RESID, RESID_EVAL, RESID_LAST_EVAL], body))
     else:
         parts += kept(previous, title)
     title = "The paper's SAC recipe at the paper's budget: 500k steps, three-phase, seed 43 (fast SAC bf16)"
@@ -354,7 +357,7 @@ def main() -> None:
             run(TRAIN)
             for cmd in (ABLATE, LAST, ABLATE3, LAST3, ABLATE100, LAST100, RESID, PAPER500, LOO):
                 run(cmd)
-        for cmd in (RESID_EVAL, PAPER500_EVAL, ZOO_EVAL):
+        for cmd in (RESID_EVAL, RESID_LAST_EVAL, PAPER500_EVAL, ZOO_EVAL):
             run(cmd)
         run(REPORT)
         run(BENCH)
