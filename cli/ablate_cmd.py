@@ -169,15 +169,21 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
     if not seeds:
         raise ConfigError("ablation.seeds=[]: give at least one seed")
     variants: dict[str, list[str]] = {}
+    variant_keys = {v.key_or_group for ovs in ab.variants.values() for v in _parse([str(o) for o in ovs])}
     for name, ovs in ab.variants.items():
         ovs = [str(o) for o in ovs]
         clash = False
         for v in _parse(ovs):
             u = user_keys.get(v.key_or_group)
-            if u is not None and _values(u) != _values(v):
+            if u is not None and not set(_values(v)) <= set(_values(u)):
                 clash = True
         if not clash:
             variants[str(name)] = ovs
+    # a command-line sweep over a variant key (curriculum=three_phase,vanilla) selects variants: consumed
+    swept = {k for k, o in user_keys.items() if o.is_sweep_override() and k in variant_keys}
+    rest = [o for o in rest if _parse([o])[0].key_or_group not in swept]
+    for k in swept:
+        user_keys.pop(k)
     only = cfg.get("only")
     if only is not None:
         only = [str(o) for o in (only if not isinstance(only, str) else [only])]

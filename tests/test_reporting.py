@@ -203,6 +203,9 @@ def test_ablation_plan_variants_seeds_and_lockstep_grouping():
     assert w.record()["variants"]["uniform"] == ["algo.warmup=uniform"]
     # a command-line setting keeps only the variants that agree with it
     assert list(ablation_plan(["curriculum=vanilla"]).variants) == ["vanilla"]
+    two = ablation_plan(["curriculum=three_phase,vanilla"])  # a sweep over a variant key selects variants
+    assert list(two.variants) == ["three_phase", "vanilla"]
+    assert not any("curriculum=three_phase,vanilla" in o for j in two.jobs for o in j.overrides)
     assert list(ablation_plan(["ablation=residual", "only=[no_anchor]"]).variants) == ["no_anchor"]
     with pytest.raises(ConfigError, match="unknown variant 'nope'"):
         ablation_plan(["ablation=residual", "only=[nope]"])
