@@ -12,4 +12,4 @@ variants:
   paper_obs_scaling: [algo.obs_transform.tension_error=null, algo.obs_transform.velocity_error=null]
   raw_reward: [algo.reward_transform=linear, algo.reward_scale=1.0]
   uniform_warmup: [algo.warmup=uniform]
-  sb3_entropy_start: [algo.init_ent_coef=1.0, algo.init_log_std=0.0]
+  narrow_start: [algo.init_ent_coef=0.01, algo.init_log_std=-2.0]

@@ -4,8 +4,8 @@
 #   - the networks see the tracking errors in mN-scale units (symlog(error / unit)), not /40 N;
 #   - the critic regresses on symlog(10 r): linear near the operating point, logarithmic for the
 #     quadratic penalties of far-off states, so these no longer dominate its loss;
-#   - warm-up and start of learning stay near the operating point: Gaussian residuals (std 0.1)
-#     around the feed-forward, a narrow initial policy (std 0.135), a small initial temperature.
+#   - the warm-up stays near the operating point: Gaussian residuals (std 0.1) around the
+#     feed-forward; the deployed policy is anchored (zero residual on the reference).
 # The plant, the task's observation and reward, the noise, the metrics and the cases are the task's.
 #   r2r train algo=residual_sac curriculum=three_phase seed=43
 defaults:
@@ -17,8 +17,8 @@ label: residual_sac
 net_arch: [64, 64]
 bf16: false               # fp32: a bf16 Q of ~10 has a 0.06 ulp, coarser than the differences fine control is worth
 learning_starts: 5000
-init_ent_coef: 0.01
-init_log_std: -2.0
+init_ent_coef: 1.0       # SB3's start (alpha_0 1, std 1): with the compressed critic reward it measured
+init_log_std: 0.0         # better than a narrow start (alpha_0 0.01, std 0.135): ablation=residual_v1
 warmup: gaussian
 warmup_std: 0.1
 reward_scale: 10.0
