@@ -92,9 +92,7 @@ def ablate_fast_job(cfg: Any) -> list[str]:
         train_fast_sac(OmegaConf.merge(cfg, {"resume": str(lock)}), finalize=False)
     else:
         train_fast_sac(cfg, run_dir=str(lock), finalize=False)
-    status = finalize_runs(cfg, lock)
-    print("\n".join(status), flush=True)
-    return status
+    return finalize_runs(cfg, lock)  # prints one status line per run
 
 
 @dataclass
@@ -203,8 +201,12 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
         return compose("ablate", plan.base + v_ovs + plain)
 
     def merged(ovs: list[str]) -> list[str]:
-        """``ovs`` without the keys the command line sets, then the command line (it wins)."""
-        return [o for o, p in zip(ovs, _parse(ovs), strict=True) if p.key_or_group not in user_keys] + rest
+        """``ovs`` without the keys the command line sets (and, of a key set twice, the last only),
+        then the command line (it wins)."""
+        keys = [p.key_or_group for p in _parse(ovs)]
+        keep = [o for i, (o, k) in enumerate(zip(ovs, keys, strict=True))
+                if k not in user_keys and k not in keys[i + 1:]]
+        return keep + rest
 
     fast = {name: composed(v).algo.get("name") == "fast_sac" for name, v in variants.items()}
     only_curricula = all(len(v) == 1 and v[0].startswith("curriculum=") for v in variants.values())

@@ -123,7 +123,9 @@ def test_ablate_quick_sweep_skips_and_resumes(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     for cur in ("three_phase", "domain_randomization", "vanilla"):
         assert (sweep / f"{cur}_s42" / "summary.json").is_file()
-    assert "Curriculum (ours, 1 seed)" in out.stdout and "Domain Rand. (ours, 1 seed)" in out.stdout
+    # quick-preset training is a pipeline check, and the tables say so
+    assert ("Curriculum [pipeline check] (ours, 1 seed)" in out.stdout
+            and "Domain Rand. [pipeline check] (ours, 1 seed)" in out.stdout)
     assert (sweep / "table4_ablation.md").is_file()
     # an interrupted run (summary missing, checkpoint present) resumes; finished ones are skipped
     (sweep / "vanilla_s42" / "summary.json").unlink()
@@ -161,7 +163,8 @@ def test_ablate_fast_sac_lockstep_scores_every_run(tmp_path):
     for cur in ("three_phase", "domain_randomization", "vanilla"):
         scores = json.loads((sweep / "fast_sac_lockstep" / f"{cur}_s42" / "final_scores.json").read_text())
         assert set(scores) == {"nominal", "step"} and "summary" in scores["step"]
-    assert out.stdout.index("Curriculum (ours") < out.stdout.index("Domain Rand. (ours") < out.stdout.index("Vanilla (ours")
+    assert (out.stdout.index("Curriculum [pipeline check] (ours") < out.stdout.index("Domain Rand. [pipeline check] (ours")
+            < out.stdout.index("Vanilla [pipeline check] (ours"))
     again = r2r(*args)
     assert again.returncode == 0 and "[skip] lockstep training finished" in again.stdout
     assert again.stdout.count(": scored") == 3
