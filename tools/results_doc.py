@@ -80,21 +80,28 @@ PPO_EVAL = ("for r in ppo_long400 ppo_long800 ppo_steps240 ppo_fix03 ppo_fix05 p
             f"'controllers=[ppo,lqr,feedforward]' checkpoint=runs/$r figures=false hydra.run.dir={RES}/$r-$k; "
             "done; done")
 # issue 16: the learner that works, the paper's recipe at the paper's budget, the leave-one-out ablation, the zoo
-RESID_RUN = "runs/residual_3s_300k"
-RESID = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac 'algo.seeds=[42,43,44]' algo.total_timesteps=300000 "
+RESID_RUN = "runs/residual_v2_200k"
+RESID = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac 'algo.seeds=[42,43,44]' algo.total_timesteps=200000 "
          f"curriculum=three_phase hydra.run.dir={RESID_RUN}")
 RESID_EVAL = (f"for s in 42 43 44; do for k in nominal step; do r2r eval case=$k "
               f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={RESID_RUN}/three_phase_s$s/best_actor.npz "
-              f"figures=false hydra.run.dir={RES}/residual_s${{s}}_$k; done; done")
-RESID_LAST_EVAL = RESID_EVAL.replace("best_actor", "last_actor").replace("residual_s", "residual_last_s")
+              f"figures=false hydra.run.dir={RES}/residual2_s${{s}}_$k; done; done")
+RESID_LAST_EVAL = RESID_EVAL.replace("best_actor", "last_actor").replace("residual2_s", "residual2_last_s")
+V1_RUN = "runs/residual_3s_300k"
+V1 = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.init_ent_coef=0.01 algo.init_log_std=-2.0 "
+      f"'algo.seeds=[42,43,44]' algo.total_timesteps=300000 curriculum=three_phase hydra.run.dir={V1_RUN}")
+V1_EVAL = (f"for s in 42 43 44; do for k in nominal step; do r2r eval case=$k "
+           f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={V1_RUN}/three_phase_s$s/best_actor.npz "
+           f"figures=false hydra.run.dir={RES}/residual_s${{s}}_$k; done; done")
+V1_LAST_EVAL = V1_EVAL.replace("best_actor", "last_actor").replace("residual_s", "residual_last_s")
 PAPER500_RUN = "runs/paper_recipe_500k"
 PAPER500 = (f"OMP_NUM_THREADS=1 r2r train algo=fast_sac algo.bf16=true seed=43 curriculum=three_phase "
             f"hydra.run.dir={PAPER500_RUN}")
 PAPER500_EVAL = (f"for m in best last; do for k in nominal step; do r2r eval case=$k "
                  f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={PAPER500_RUN}/three_phase_s43/${{m}}_actor.npz "
                  f"figures=false hydra.run.dir={RES}/paper500_${{m}}_$k; done; done")
-LOO_DIR = "runs/ablate_residual_50k"
-LOO = (f"OMP_NUM_THREADS=1 r2r ablate ablation=residual algo.total_timesteps=50000 ablate_dir={LOO_DIR}")
+LOO_DIR = "runs/ablate_residual_v1_50k"
+LOO = (f"OMP_NUM_THREADS=1 r2r ablate ablation=residual_v1 algo.total_timesteps=50000 ablate_dir={LOO_DIR}")
 ZOO_EVAL = (f"for k in nominal step; do r2r eval case=$k 'controllers=[sac,lqr,mpc,pi,feedforward]' "
             f"checkpoint=zoo:three_phase_s43 figures=false hydra.run.dir={RES}/zoo_$k; done")
 REPORT = f"r2r report runs=[{SAC_RUN},{RES}/eval_nominal,{RES}/eval_step,{RES}/bound_nominal,{RES}/bound_step] out={RES}/report"
@@ -290,23 +297,27 @@ def issue16_sections(r, previous: dict[str, str]) -> list[str]:
     import pandas as pd
 
     parts: list[str] = []
-    title = "residual_sac: three-phase curriculum, seeds 42-44, 300k steps (lockstep)"
-    if (r(RESID_RUN) / "summary.json").is_file():
-        summ = json.loads((r(RESID_RUN) / "summary.json").read_text())
+    for title, run_dir, cmds, prefix in (
+            ("residual_sac: three-phase curriculum, seeds 42-44, 200k steps (lockstep)", RESID_RUN,
+             [RESID, RESID_EVAL, RESID_LAST_EVAL], "residual2"),
+            ("residual_sac v1 (narrow start: alpha_0 0.01, std 0.135): three-phase, seeds 42-44, 300k steps", V1_RUN,
+             [V1, V1_EVAL, V1_LAST_EVAL], "residual")):
+        if not (r(run_dir) / "summary.json").is_file():
+            parts += kept(previous, title)
+            continue
+        summ = json.loads((r(run_dir) / "summary.json").read_text())
         body = ("Best model of each run (by the evaluation reward during training, as the paper selects), "
                 "scored on both test cases, 10 episodes, beside the tuned LQR in the same evaluation:\n\n")
-        body += seed_rows(r, "residual", (42, 43, 44), "residual_sac")
+        body += seed_rows(r, prefix, (42, 43, 44), "residual_sac")
         walls = {x["run"]: x["wall_time_s"] for x in summ["runs"]}
         bf16 = {x.get("bf16") for x in summ["runs"]}
-        body += (f"\n\nWall time of the whole lockstep job (3 runs, one process, one torch thread): "
-                 f"{fmt(max(walls.values()) / 60)} min; bf16 {sorted(bf16)}; best models at steps "
-                 + ", ".join(f"{x['run']} {x['best_timesteps']}" for x in summ["runs"]) + ".")
-        body += "\n\nThe last (300k-step) model of each run, the same evaluations:\n\n"
-        body += seed_rows(r, "residual_last", (42, 43, 44), "residual_sac last")
-        body += diag_excerpt(r(RESID_RUN) / "three_phase_s43" / "diagnostics.csv", "seed 43")
-        parts.append(section(title, [RESID, RESID_EVAL, RESID_LAST_EVAL], body))
-    else:
-        parts += kept(previous, title)
+        body += (f"\n\nWall time of the whole lockstep job (3 runs, one process, one torch thread, sharing the "
+                 f"2 cores with other jobs): {fmt(max(walls.values()) / 60)} min; bf16 {sorted(bf16)}; best models at "
+                 "steps " + ", ".join(f"{x['run']} {x['best_timesteps']}" for x in summ["runs"]) + ".")
+        body += "\n\nThe last model of each run, the same evaluations:\n\n"
+        body += seed_rows(r, f"{prefix}_last", (42, 43, 44), "residual_sac last")
+        body += diag_excerpt(r(run_dir) / "three_phase_s43" / "diagnostics.csv", "seed 43")
+        parts.append(section(title, cmds, body))
     title = "The paper's SAC recipe at the paper's budget: 500k steps, three-phase, seed 43 (fast SAC bf16)"
     if (r(PAPER500_RUN) / "summary.json").is_file():
         body = "Best and last model on both cases, 10 episodes, beside the LQR in the same evaluation:\n\n"
@@ -326,9 +337,9 @@ def issue16_sections(r, previous: dict[str, str]) -> list[str]:
         parts.append(section(title, [PAPER500, PAPER500_EVAL], body))
     else:
         parts += kept(previous, title)
-    title = "Leave one out: residual_sac with one aid reverted, 50k steps, seeds 42-44"
-    if (r(LOO_DIR) / "ablation_residual.md").is_file():
-        parts.append(section(title, [LOO], (r(LOO_DIR) / "ablation_residual.md").read_text()))
+    title = "Leave one out (residual_sac v1, narrow start), 50k steps, seeds 42-44"
+    if (r(LOO_DIR) / "ablation_residual_v1.md").is_file():
+        parts.append(section(title, [LOO], (r(LOO_DIR) / "ablation_residual_v1.md").read_text()))
     else:
         parts += kept(previous, title)
     title = "The zoo policy zoo:three_phase_s43 beside the baselines, 10 episodes"
@@ -355,9 +366,9 @@ def main() -> None:
             run(cmd)
         if not args.skip_training:
             run(TRAIN)
-            for cmd in (ABLATE, LAST, ABLATE3, LAST3, ABLATE100, LAST100, RESID, PAPER500, LOO):
+            for cmd in (ABLATE, LAST, ABLATE3, LAST3, ABLATE100, LAST100, RESID, V1, PAPER500, LOO):
                 run(cmd)
-        for cmd in (RESID_EVAL, RESID_LAST_EVAL, PAPER500_EVAL, ZOO_EVAL):
+        for cmd in (RESID_EVAL, RESID_LAST_EVAL, V1_EVAL, V1_LAST_EVAL, PAPER500_EVAL, ZOO_EVAL):
             run(cmd)
         run(REPORT)
         run(BENCH)
