@@ -83,16 +83,19 @@ PPO_EVAL = ("for r in ppo_long400 ppo_long800 ppo_steps240 ppo_fix03 ppo_fix05 p
 RESID_RUN = "runs/residual_v2_200k"
 RESID = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac 'algo.seeds=[42,43,44]' algo.total_timesteps=200000 "
          f"curriculum=three_phase hydra.run.dir={RESID_RUN}")
-RESID_EVAL = (f"for s in 42 43 44; do for k in nominal step; do r2r eval case=$k "
-              f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={RESID_RUN}/three_phase_s$s/best_actor.npz "
-              f"figures=false hydra.run.dir={RES}/residual2_s${{s}}_$k; done; done")
+def seed_eval_loop(run_dir: str, prefix: str) -> str:
+    """Score each seed's best actor of a lockstep folder on both cases beside LQR and feed-forward."""
+    return (f"for s in 42 43 44; do for k in nominal step; do r2r eval case=$k "
+            f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={run_dir}/three_phase_s$s/best_actor.npz "
+            f"figures=false hydra.run.dir={RES}/{prefix}_s${{s}}_$k; done; done")
+
+
+RESID_EVAL = seed_eval_loop(RESID_RUN, "residual2")
 RESID_LAST_EVAL = RESID_EVAL.replace("best_actor", "last_actor").replace("residual2_s", "residual2_last_s")
 V1_RUN = "runs/residual_3s_300k"
 V1 = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.init_ent_coef=0.01 algo.init_log_std=-2.0 "
       f"'algo.seeds=[42,43,44]' algo.total_timesteps=300000 curriculum=three_phase hydra.run.dir={V1_RUN}")
-V1_EVAL = (f"for s in 42 43 44; do for k in nominal step; do r2r eval case=$k "
-           f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={V1_RUN}/three_phase_s$s/best_actor.npz "
-           f"figures=false hydra.run.dir={RES}/residual_s${{s}}_$k; done; done")
+V1_EVAL = seed_eval_loop(V1_RUN, "residual")
 V1_LAST_EVAL = V1_EVAL.replace("best_actor", "last_actor").replace("residual_s", "residual_last_s")
 PAPER500_RUN = "runs/paper_recipe_500k"
 PAPER500 = (f"OMP_NUM_THREADS=1 r2r train algo=fast_sac algo.bf16=true seed=43 curriculum=three_phase "

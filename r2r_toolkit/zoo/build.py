@@ -103,21 +103,11 @@ def add_entry(run_dir: Path, name: str, which: str, command: str, description: s
     card["beats_feedforward"] = {
         case: bool(res["policy"][key[case]]["mean"] < res["feedforward"][key[case]]["mean"])
         for case, res in scores.items() if "feedforward" in res and case in key}
-    card = _clean(card)
+    from r2r_toolkit.evaluation.results import _clean
+
+    card = _clean(card)  # NaN and inf as null: strict JSON
     atomic_write_json(zoo_dir / f"{name}.json", card)
     dest.chmod(0o644)
     (zoo_dir / f"{name}.json").chmod(0o644)
     return card
 
-
-def _clean(x):
-    """NaN and inf as null (strict JSON), recursively."""
-    import math
-
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
