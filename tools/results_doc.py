@@ -92,6 +92,11 @@ def seed_eval_loop(run_dir: str, prefix: str) -> str:
 
 RESID_EVAL = seed_eval_loop(RESID_RUN, "residual2")
 RESID_LAST_EVAL = RESID_EVAL.replace("best_actor", "last_actor").replace("residual2_s", "residual2_last_s")
+EVF_RUN = "runs/residual_v2_evalfinal_200k"
+EVF = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.eval_on=final 'algo.seeds=[42,43,44]' "
+       f"algo.total_timesteps=200000 curriculum=three_phase hydra.run.dir={EVF_RUN}")
+EVF_EVAL = seed_eval_loop(EVF_RUN, "residual2_evf")
+EVF_LAST_EVAL = EVF_EVAL.replace("best_actor", "last_actor").replace("residual2_evf_s", "residual2_evf_last_s")
 V1_RUN = "runs/residual_3s_300k"
 V1 = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.init_ent_coef=0.01 algo.init_log_std=-2.0 "
       f"'algo.seeds=[42,43,44]' algo.total_timesteps=300000 curriculum=three_phase hydra.run.dir={V1_RUN}")
@@ -303,6 +308,8 @@ def issue16_sections(r, previous: dict[str, str]) -> list[str]:
     for title, run_dir, cmds, prefix in (
             ("residual_sac: three-phase curriculum, seeds 42-44, 200k steps (lockstep)", RESID_RUN,
              [RESID, RESID_EVAL, RESID_LAST_EVAL], "residual2"),
+            ("residual_sac with algo.eval_on=final (best model chosen on the last phase's distribution), "
+             "200k steps", EVF_RUN, [EVF, EVF_EVAL, EVF_LAST_EVAL], "residual2_evf"),
             ("residual_sac v1 (narrow start: alpha_0 0.01, std 0.135): three-phase, seeds 42-44, 300k steps", V1_RUN,
              [V1, V1_EVAL, V1_LAST_EVAL], "residual")):
         if not (r(run_dir) / "summary.json").is_file():
@@ -369,9 +376,9 @@ def main() -> None:
             run(cmd)
         if not args.skip_training:
             run(TRAIN)
-            for cmd in (ABLATE, LAST, ABLATE3, LAST3, ABLATE100, LAST100, RESID, V1, PAPER500, LOO):
+            for cmd in (ABLATE, LAST, ABLATE3, LAST3, ABLATE100, LAST100, RESID, EVF, V1, PAPER500, LOO):
                 run(cmd)
-        for cmd in (RESID_EVAL, RESID_LAST_EVAL, V1_EVAL, V1_LAST_EVAL, PAPER500_EVAL, ZOO_EVAL):
+        for cmd in (RESID_EVAL, RESID_LAST_EVAL, EVF_EVAL, EVF_LAST_EVAL, V1_EVAL, V1_LAST_EVAL, PAPER500_EVAL, ZOO_EVAL):
             run(cmd)
         run(REPORT)
         run(BENCH)
