@@ -228,11 +228,6 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
     return plan
 
 
-def ablate_dir(overrides: Sequence[str]) -> Path:
-    """The folder an ``r2r ablate`` command line writes to."""
-    return ablation_plan(overrides).folder
-
-
 def summarise_variants(folder: Path) -> Optional[str]:
     """The table of every variant of an ablation folder (Markdown; also .tex and .csv), or None
     where the folder holds no ``ablation.json``."""

@@ -104,7 +104,7 @@ def test_discounted_returns_and_q_check():
     G = discounted_returns(r, alive, 0.5)
     np.testing.assert_allclose(G[:, 0], [1 + 0.5 + 0.25, 1 + 0.5, 1])
     np.testing.assert_allclose(G[:, 1], [2 + 1, 2, 0])
-    chk = q_against_return(G + 1.0, G, alive, tail=0)
+    chk = q_against_return(G + 1.0, G, alive)
     assert chk["q_bias"] == pytest.approx(1.0)
 
 

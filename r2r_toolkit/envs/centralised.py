@@ -10,7 +10,6 @@ from gymnasium import spaces
 
 from r2r_toolkit.envs.parallel import R2RParallelEnv
 from r2r_toolkit.task import TERMINATION_REASONS
-from r2r_toolkit.task.reward import reward_contributions
 
 
 class CentralisedR2REnv(gym.Env):
@@ -44,6 +43,11 @@ class CentralisedR2REnv(gym.Env):
     **Episode end**: termination on a non-finite state or one outside the hard limits
     (``info["termination"]`` says which); truncation after 500 steps (5 s).
 
+    **Info**: ``success`` (every span within the success band), ``torque`` [N m] applied,
+    ``reward_terms`` (the fields of the step's :class:`~r2r_toolkit.task.reward.RewardTerms` as a
+    dict of (1, N) arrays; ``reward_contributions(spec, RewardTerms(**d))`` gives each term's
+    share of the reward).
+
     Parameters
     ----------
     parallel_env : R2RParallelEnv, optional
@@ -72,7 +76,7 @@ class CentralisedR2REnv(gym.Env):
         res = self.par.step_line(np.asarray(action, dtype=np.float64).reshape(1, -1))
         term, trunc = bool(res.terminated[0]), bool(res.truncated[0])
         info = {"success": bool(res.terms.success[0].all()), "torque": res.torque[0],
-                "reward_terms": reward_contributions(self.line.spec.reward, res.terms)[0]}
+                "reward_terms": vars(res.terms)}  # the arrays already computed: nothing added to the step
         if term:
             info["termination"] = TERMINATION_REASONS[int(res.termination[0])]
         return res.obs[0], float(res.reward[0]), term, trunc, info

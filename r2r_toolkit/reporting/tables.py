@@ -137,15 +137,6 @@ def group_by_learner_and_curriculum(runs: Sequence[TrainingRun]) -> dict[str, li
     return groups
 
 
-def group_by_curriculum(runs: Sequence[TrainingRun]) -> dict[str, list[TrainingRun]]:
-    """Runs per curriculum, the paper's three first in the paper's order, then any others."""
-    order = {c: i for i, c in enumerate(CURRICULUM_LABELS)}
-    out: dict[str, list[TrainingRun]] = {}
-    for r in sorted(runs, key=lambda r: (order.get(r.curriculum, len(order)), r.curriculum, r.seed)):
-        out.setdefault(r.curriculum, []).append(r)
-    return out
-
-
 def comparison_table(title: str, case: str, metrics: list[str], sac_runs: Sequence[TrainingRun],
                      evals: Sequence[EvalRun], baselines: Sequence[str], paper: Optional[dict],
                      bounds: Optional[dict] = None) -> Table:

@@ -23,11 +23,12 @@ column                    meaning
 ========================  ==================================================================
 
 Q and the returns are in the task's reward units (the learner's ``reward_scale`` divided
-out); the losses and gradient norms are the learner's own (with its reward scale). Q is the *soft* value (its target includes the entropy bonus) of the stochastic policy,
-the return is that of the deterministic evaluation policy: with a small temperature the two
-agree, and a gap much larger than the returns themselves is the critic's error. Only states
-at least ``MC_TAIL`` steps before the episode's end are compared, so the truncated tail weighs
-at most ``gamma^MC_TAIL`` (0.05 at gamma = 0.99).
+out); the losses and gradient norms are the learner's own (with its reward scale). Q is the
+*soft* value (its target includes the entropy bonus) of the stochastic policy, the return is
+that of the deterministic evaluation policy: with a small temperature the two agree, and a gap
+much larger than the returns themselves is the critic's error. Only states at least ``MC_TAIL``
+steps before the episode's end are compared, so the truncated tail weighs at most
+``gamma^MC_TAIL`` (0.05 at gamma = 0.99).
 """
 
 from __future__ import annotations
@@ -44,16 +45,10 @@ from r2r_toolkit.task.reward import REWARD_TERM_NAMES, RewardTerms, reward_contr
 from r2r_toolkit.task.spec import RewardSpec
 from r2r_toolkit.training.checkpoint import atomic_write_text
 
-TERM_NAMES = REWARD_TERM_NAMES
 DIAG_COLUMNS = ("timesteps", "ent_coef", "entropy", "policy_std", "critic_loss", "actor_loss",
                 "critic_grad_norm", "actor_grad_norm", "q_mean", "mc_return", "q_bias",
-                *(f"ep_{t}" for t in TERM_NAMES), "ep_reward", "episodes", "hard_limit_fraction")
+                *(f"ep_{t}" for t in REWARD_TERM_NAMES), "ep_reward", "episodes", "hard_limit_fraction")
 MC_TAIL = 300
-
-
-def weighted_terms(spec: RewardSpec, t: RewardTerms) -> np.ndarray:
-    """The signed reward contribution of each term of Eq. 4, shape (B, 6); rows sum to the reward."""
-    return reward_contributions(spec, t)
 
 
 class EpisodeTerms:
@@ -69,18 +64,14 @@ class EpisodeTerms:
 
     def __init__(self, spec: RewardSpec, n_runs: int, keep: int = 10) -> None:
         self.spec, self.E = spec, int(n_runs)
-        self.current = np.zeros((self.E, len(TERM_NAMES)))
+        self.current = np.zeros((self.E, len(REWARD_TERM_NAMES)))
         self.done: list[deque] = [deque(maxlen=keep) for _ in range(self.E)]
         self.ended = np.zeros(self.E, dtype=np.int64)
         self.at_limit = np.zeros(self.E, dtype=np.int64)
 
     def add(self, run: int, terms: RewardTerms, terminated: bool, finished: bool) -> None:
         """Add one step of run ``run`` (terms of a batch of one line)."""
-        self.add_contributions(run, weighted_terms(self.spec, terms)[0], terminated, finished)
-
-    def add_contributions(self, run: int, w: np.ndarray, terminated: bool, finished: bool) -> None:
-        """Add one step of run ``run`` given its signed term contributions (6,)."""
-        w = np.asarray(w, dtype=np.float64)
+        w = reward_contributions(self.spec, terms)[0]
         self.current[run] += np.where(np.isfinite(w), w, 0.0)
         if finished:
             self.done[run].append(self.current[run].copy())
@@ -93,10 +84,10 @@ class EpisodeTerms:
         out: dict[str, float] = {}
         if self.done[run]:
             m = np.mean(np.stack(self.done[run]), axis=0)
-            out.update({f"ep_{t}": float(v) for t, v in zip(TERM_NAMES, m, strict=True)})
+            out.update({f"ep_{t}": float(v) for t, v in zip(REWARD_TERM_NAMES, m, strict=True)})
             out["ep_reward"] = float(m.sum())
         else:
-            out.update({f"ep_{t}": float("nan") for t in TERM_NAMES})
+            out.update({f"ep_{t}": float("nan") for t in REWARD_TERM_NAMES})
             out["ep_reward"] = float("nan")
         n = int(self.ended[run])
         out["episodes"] = n
@@ -133,12 +124,12 @@ def discounted_returns(rewards: np.ndarray, alive: np.ndarray, gamma: float) -> 
     return G
 
 
-def q_against_return(q: np.ndarray, G: np.ndarray, alive: np.ndarray, tail: int = MC_TAIL) -> dict[str, float]:
-    """Mean Q and mean return over the states at least ``tail`` steps before the horizon."""
-    K = q.shape[0]
-    use = alive[:max(K - tail, 1)]
-    qm = float(q[:use.shape[0]][use].mean()) if use.any() else float("nan")
-    gm = float(G[:use.shape[0]][use].mean()) if use.any() else float("nan")
+def q_against_return(q: np.ndarray, G: np.ndarray, alive: np.ndarray) -> dict[str, float]:
+    """Mean Q and mean return over the states where ``alive`` (arrays of one shape; the caller
+    passes the first ``max_steps - MC_TAIL`` steps)."""
+    if not alive.any():
+        return {"q_mean": float("nan"), "mc_return": float("nan"), "q_bias": float("nan")}
+    qm, gm = float(q[alive].mean()), float(G[alive].mean())
     return {"q_mean": qm, "mc_return": gm, "q_bias": qm - gm}
 
 
@@ -275,7 +266,7 @@ def sb3_q_check(model, env, seed: int, n_episodes: int, max_steps: int) -> dict[
         a = torch.as_tensor(np.stack(act_q), dtype=torch.float32, device=model.device)
         q = torch.min(torch.cat(model.critic(o, a), dim=1), dim=1)[0]
     q = q.cpu().numpy().reshape(n_episodes, n_q).T
-    return q_against_return(q, G[:n_q], alive[:n_q], tail=0)
+    return q_against_return(q, G[:n_q], alive[:n_q])
 
 
 def make_sb3_diagnostics_callback(run_dir: Path, spec: RewardSpec, eval_env, eval_freq: int, n_episodes: int,
@@ -293,7 +284,7 @@ def make_sb3_diagnostics_callback(run_dir: Path, spec: RewardSpec, eval_env, eva
         def _on_step(self) -> bool:
             for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
                 if "reward_terms" in info:
-                    self.terms.add_contributions(0, info["reward_terms"], "termination" in info, bool(done))
+                    self.terms.add(0, RewardTerms(**info["reward_terms"]), "termination" in info, bool(done))
             if self.num_timesteps - self.last >= eval_freq:
                 self.record()
             return True

@@ -15,18 +15,13 @@ CPU_FEATURES = ("avx2", "avx512f", "avx512_bf16", "amx_bf16", "amx_tile")
 
 def cpu_description() -> dict[str, Any]:
     """Model name and the SIMD / matrix features that decide the fast SAC's speed."""
-    model, flags = platform.processor() or platform.machine(), set()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name") and ":" in line:
-                model = line.split(":", 1)[1].strip()
-            elif line.startswith("flags") and ":" in line:
-                flags = set(line.split(":", 1)[1].split())
-    except OSError:
-        pass
     import os
 
-    return {"model": model, "features": [f for f in CPU_FEATURES if f in flags], "cores": os.cpu_count()}
+    from r2r_toolkit.training.fast_sac.kernels import cpu_info
+
+    model, flags = cpu_info()
+    return {"model": model or platform.processor() or platform.machine(),
+            "features": [f for f in CPU_FEATURES if f in flags], "cores": os.cpu_count()}
 
 
 def git_commit(root: Optional[Path] = None) -> Optional[str]:

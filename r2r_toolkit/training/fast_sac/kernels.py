@@ -146,17 +146,27 @@ def load(required: bool = False) -> Optional[ctypes.CDLL]:
     return _lib
 
 
+def cpu_info() -> tuple[str, set[str]]:
+    """The CPU's model name and feature flags from /proc/cpuinfo (``("", set())`` where there is none)."""
+    model, flags = "", set()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name") and ":" in line and not model:
+                model = line.split(":", 1)[1].strip()
+            elif line.startswith("flags") and ":" in line and not flags:
+                flags = set(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    return model, flags
+
+
 def cpu_has_amx_bf16() -> bool:
     """Whether the CPU advertises AMX-BF16 tiles (``amx_bf16`` in /proc/cpuinfo; False elsewhere).
 
     ``algo.bf16=auto`` trains in bf16 only there: measured on a 2-core Xeon with AVX-512 and no
     AMX, bf16 ran at 0.64x SB3 against 2.16x in fp32; with AMX it is the faster one (docs/fast_sac.md).
     """
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return False
-    return any(line.startswith("flags") and "amx_bf16" in line.split() for line in text.splitlines())
+    return "amx_bf16" in cpu_info()[1]
 
 
 def load_amx(required: bool = False) -> Optional[ctypes.CDLL]:

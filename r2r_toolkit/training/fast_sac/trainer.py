@@ -35,6 +35,7 @@ from r2r_toolkit.training.callbacks import CURVE_COLUMNS, write_curve
 from r2r_toolkit.training.checkpoint import atomic_write_bytes, atomic_write_json
 from r2r_toolkit.training.curriculum import Curriculum
 from r2r_toolkit.training.diagnostics import (
+    MC_TAIL,
     EpisodeTerms,
     ScalarLog,
     discounted_returns,
@@ -333,7 +334,7 @@ class FastSACTrainer:
         obs = np.stack([self.eval_lines[e].reset(self.eval_rng[e]) for e in range(E)])
         ret, alive = np.zeros((E, m)), np.ones((E, m), bool)
         rews, alives = np.zeros((K, E, m)), np.zeros((K, E, m), bool)
-        n_q = max(K - 300, 1)
+        n_q = max(K - MC_TAIL, 1)
         q_in = np.zeros((n_q, E, m, self.obs_dim), np.float32)
         q_act = np.zeros((n_q, E, m, self.n), np.float32)
         for k in range(K):
@@ -355,7 +356,7 @@ class FastSACTrainer:
             q = self.sac._q(self.sac.critic, torch.from_numpy(q_in.transpose(1, 0, 2, 3).reshape(E, -1, self.obs_dim)),
                             torch.from_numpy(q_act.transpose(1, 0, 2, 3).reshape(E, -1, self.n))).amin(1)
         q = q.numpy().reshape(E, n_q, m).transpose(1, 0, 2) / self.aids.reward_scale
-        self.last_q_check = [q_against_return(q[:, e], G[:n_q, e], alives[:n_q, e], tail=0) for e in range(E)]
+        self.last_q_check = [q_against_return(q[:, e], G[:n_q, e], alives[:n_q, e]) for e in range(E)]
         return ret.mean(1), ret.std(1)
 
     def batch_stats(self) -> list[dict]:
