@@ -136,26 +136,18 @@ def q_against_return(q: np.ndarray, G: np.ndarray, alive: np.ndarray) -> dict[st
 def sac_batch_stats(sac, obs, action, reward, next_obs, done, eps) -> list[dict[str, float]]:
     """Losses, gradient norms, temperature, entropy and std of a :class:`BatchedSAC` on a batch.
 
-    The same losses as the update (fp32 masters through autograd), computed without stepping
-    any optimiser. Shapes as :meth:`BatchedSAC.update`; returns one dict per run.
+    The update's own losses (:meth:`BatchedSAC.critic_loss`, :meth:`BatchedSAC.actor_loss`, on
+    the fp32 masters through autograd), without stepping any optimiser. Shapes as :meth:`BatchedSAC.update`; returns one dict per run.
     """
     import torch
 
-    from r2r_toolkit.training.fast_sac.nets import LOG_STD_MAX, LOG_STD_MIN, squashed_gaussian
+    from r2r_toolkit.training.fast_sac.nets import LOG_STD_MAX, LOG_STD_MIN
 
-    hp, A, E = sac.hp, sac.hp.act_dim, sac.E
+    A, E = sac.hp.act_dim, sac.E
     alpha = sac.log_alpha.detach().exp()
-    out = sac.actor_out(obs)
-    act_pi, log_prob = squashed_gaussian(out, eps[0], A)
-    with torch.no_grad():
-        next_act, next_lp = squashed_gaussian(sac.actor_out(next_obs), eps[1], A)
-        next_q = sac._q(sac.critic_target, next_obs, next_act).amin(1) - alpha[:, None] * next_lp
-        target = reward + (1.0 - done) * hp.gamma * next_q
-    q = sac._q(sac.critic, obs, action)
-    critic_loss = 0.5 * (q - target[:, None]).square().mean(2).sum(1)
+    critic_loss, out, act_pi, log_prob = sac.critic_loss(obs, action, reward, next_obs, done, eps)
     g_c = torch.autograd.grad(critic_loss.sum(), sac.critic.parameters())
-    q_pi = sac._q(sac.critic, obs, act_pi).amin(1)
-    actor_loss = (alpha[:, None] * log_prob - q_pi).mean(1)
+    actor_loss = sac.actor_loss(obs, act_pi, log_prob)
     g_a = torch.autograd.grad(actor_loss.sum(), sac.actor.parameters())
     critic_loss, actor_loss = critic_loss.detach(), actor_loss.detach()
     c_norm = torch.stack([g.reshape(E, -1).square().sum(1) for g in g_c]).sum(0).sqrt()

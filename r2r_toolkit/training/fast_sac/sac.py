@@ -392,26 +392,17 @@ class BatchedSAC:
         if self.hp.engine == "manual":
             with torch.no_grad():
                 return self._update_manual(obs, action, reward, next_obs, done, eps, update_actor)
-        hp, A = self.hp, self.hp.act_dim
+        hp = self.hp
         alpha = self.log_alpha.detach().exp()  # (E,)
         # One autocast region up to the critic step, so each weight is cast to bf16 once.
         with self._autocast():
-            act_pi, log_prob = squashed_gaussian(self.actor_out(obs), eps[0], A)
-            with torch.no_grad():
-                next_act, next_log_prob = squashed_gaussian(self.actor_out(next_obs), eps[1], A)
-                next_q = self._q(self.critic_target, next_obs, next_act).amin(1)
-            q = self._q(self.critic, obs, action)
+            critic_loss, _, act_pi, log_prob = self.critic_loss(obs, action, reward, next_obs, done, eps)
         ent_loss = -(self.log_alpha[:, None] * (log_prob.detach() + self.target_entropy)).mean(1)
-        with torch.no_grad():
-            next_q = next_q - alpha[:, None] * next_log_prob
-            target = reward + (1.0 - done) * hp.gamma * next_q
-        critic_loss = 0.5 * (q - target[:, None]).square().mean(2).sum(1)  # (E,)
         self._set_grads(self._critic_params, torch.autograd.grad(critic_loss.sum(), self._critic_params))
         self.critic_opt.step()
 
         with self._autocast():
-            q_pi = self._q(self.critic, obs, act_pi).amin(1)
-        actor_loss = (alpha[:, None] * log_prob - q_pi).mean(1)
+            actor_loss = self.actor_loss(obs, act_pi, log_prob)
         if update_actor:
             params = [*self._actor_params, self.log_alpha]
             self._set_grads(params, torch.autograd.grad(actor_loss.sum() + ent_loss.sum(), params))
@@ -422,6 +413,30 @@ class BatchedSAC:
             torch._foreach_add_(self._target_params, self._critic_params, alpha=hp.tau)
         return {"ent_coef": alpha, "ent_coef_loss": ent_loss.detach(), "critic_loss": critic_loss.detach(),
                 "actor_loss": actor_loss.detach()}
+
+    def critic_loss(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_obs: torch.Tensor,
+                    done: torch.Tensor, eps: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """The update's critic loss through autograd (step 2-3 of the module docstring).
+
+        Returns ``critic_loss`` (E,), the actor's output on ``obs`` (E, B, 2N) and the
+        reparameterised actions and log-probabilities on ``obs`` (noise ``eps[0]``), which
+        :meth:`actor_loss` and the temperature loss use. Shapes as :meth:`update`.
+        """
+        hp, A = self.hp, self.hp.act_dim
+        alpha = self.log_alpha.detach().exp()
+        out = self.actor_out(obs)
+        act_pi, log_prob = squashed_gaussian(out, eps[0], A)
+        with torch.no_grad():
+            next_act, next_log_prob = squashed_gaussian(self.actor_out(next_obs), eps[1], A)
+            next_q = self._q(self.critic_target, next_obs, next_act).amin(1) - alpha[:, None] * next_log_prob
+            target = reward + (1.0 - done) * hp.gamma * next_q
+        q = self._q(self.critic, obs, action)
+        return 0.5 * (q - target[:, None]).square().mean(2).sum(1), out, act_pi, log_prob
+
+    def actor_loss(self, obs: torch.Tensor, act_pi: torch.Tensor, log_prob: torch.Tensor) -> torch.Tensor:
+        """``mean(alpha log_prob - min_c Q_c(s, a_pi))`` per run (E,), through the current critics."""
+        alpha = self.log_alpha.detach().exp()
+        return (alpha[:, None] * log_prob - self._q(self.critic, obs, act_pi).amin(1)).mean(1)
 
     def _update_manual(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
                        next_obs: torch.Tensor, done: torch.Tensor, eps: torch.Tensor,
