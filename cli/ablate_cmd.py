@@ -153,6 +153,12 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
     except Exception as err:  # Hydra's parser errors are multi-line
         raise ConfigError(f"bad override: {str(err).splitlines()[0]}") from None
     plain = [o.input_line for o in parsed if not o.is_sweep_override() and not o.key_or_group.startswith("hydra")]
+    from r2r_toolkit.config import group_options
+
+    for o in parsed:
+        if o.key_or_group == "ablation" and o.get_value_element_as_str() not in group_options("ablation"):
+            raise ConfigError(f"ablation={o.get_value_element_as_str()}: unknown choice; valid: "
+                              f"{', '.join(group_options('ablation'))}")
     cfg = compose("ablate", plain)
     ab = cfg.ablation
     user_keys = {o.key_or_group: o for o in parsed}
@@ -187,7 +193,7 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
         only = [str(o) for o in (only if not isinstance(only, str) else [only])]
         unknown = [o for o in only if o not in ab.variants]
         if unknown:
-            raise ConfigError(f"only={only}: unknown variant {unknown[0]!r}; variants of ablation={ab.name}: "
+            raise ConfigError(f"only=[{','.join(only)}]: unknown variant {unknown[0]!r}; variants of ablation={ab.name}: "
                               f"{', '.join(ab.variants)}")
         variants = {k: v for k, v in variants.items() if k in only}
     if not variants:

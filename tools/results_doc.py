@@ -283,6 +283,14 @@ def seed_rows(r, prefix: str, seeds, label: str) -> str:
     return "\n".join(rows)
 
 
+def cpu_label() -> str:
+    """The CPU features a wall time was measured with (the machine rendering is the one that ran them)."""
+    from r2r_toolkit.zoo.build import cpu_description
+
+    d = cpu_description()
+    return f"{d['model']}, {d['cores']} cores, features: {', '.join(d['features']) or 'no AVX2'}"
+
+
 DIAG_COLS = ["timesteps", "ent_coef", "entropy", "policy_std", "critic_loss", "q_mean", "mc_return", "q_bias",
              "ep_tension", "ep_success", "ep_reward", "hard_limit_fraction"]
 
@@ -322,7 +330,7 @@ def issue16_sections(r, previous: dict[str, str]) -> list[str]:
         walls = {x["run"]: x["wall_time_s"] for x in summ["runs"]}
         bf16 = {x.get("bf16") for x in summ["runs"]}
         body += (f"\n\nWall time of the whole lockstep job (3 runs, one process, one torch thread, sharing the "
-                 f"2 cores with other jobs): {fmt(max(walls.values()) / 60)} min; bf16 {sorted(bf16)}; best models at "
+                 f"2 cores with other jobs; {cpu_label()}): {fmt(max(walls.values()) / 60)} min; bf16 {sorted(bf16)}; best models at "
                  "steps " + ", ".join(f"{x['run']} {x['best_timesteps']}" for x in summ["runs"]) + ".")
         body += "\n\nThe last model of each run, the same evaluations:\n\n"
         body += seed_rows(r, f"{prefix}_last", (42, 43, 44), "residual_sac last")
@@ -341,7 +349,8 @@ def issue16_sections(r, previous: dict[str, str]) -> list[str]:
                             f"{fmt(n['lqr']['tension_mae']['mean'])} | {fmt(n['numpy_policy']['episode_reward']['mean'])} "
                             f"| {fmt(st['numpy_policy']['step_mae']['mean'])} | {fmt(st['lqr']['step_mae']['mean'])} |")
         summ = json.loads((r(PAPER500_RUN) / "summary.json").read_text())["runs"][0]
-        body += "\n".join(rows) + (f"\n\nWall time {fmt(summ['wall_time_s'] / 60)} min, best model at step "
+        body += "\n".join(rows) + (f"\n\nWall time {fmt(summ['wall_time_s'] / 60)} min ({cpu_label()}, "
+                                   f"sharing the 2 cores), best model at step "
                                    f"{summ['best_timesteps']}.")
         body += diag_excerpt(r(PAPER500_RUN) / "three_phase_s43" / "diagnostics.csv")
         parts.append(section(title, [PAPER500, PAPER500_EVAL], body))

@@ -19,8 +19,9 @@ from r2r_toolkit.training.fast_sac.trainer import (
 )
 from r2r_toolkit.training.obs_transform import ObservationTransform, reference_anchor
 
-HYPER_KEYS = ("learning_rate", "actor_learning_rate", "init_log_std", "gamma", "tau", "target_entropy", "activation", "hidden_gain", "actor_out_gain",
-              "critic_out_gain", "optimizer_impl", "engine", "elu_kernel", "amx")
+HYPER_KEYS = ("learning_rate", "actor_learning_rate", "init_log_std", "gamma", "tau", "target_entropy",
+              "activation", "hidden_gain", "actor_out_gain", "critic_out_gain", "optimizer_impl", "engine",
+              "elu_kernel", "amx")
 
 
 def validate_fast_sac(cfg: Any) -> None:
