@@ -9,3 +9,6 @@ augment_ema: true
 integral: false
 q_integral: 0.0
 q_filter: 0.0
+design_point: reference   # reference (linearise at the reference in force) | nominal (at design_tension, design_v0)
+design_tension: 30.0      # N, the nominal design point
+design_v0: 0.01           # m/s

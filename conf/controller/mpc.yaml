@@ -1,4 +1,6 @@
-# 10-step linear MPC (cvxpy + Clarabel), terminal cost from the Riccati solution, EMA modelled.
+# 10-step linear MPC, terminal cost from the Riccati solution, EMA modelled: the QP condensed,
+# its unconstrained optimum taken whenever it meets every bound, else Clarabel's own API
+# (r2r_toolkit/controllers/mpc.py). controller=mpc_cvxpy states the same QP in cvxpy.
 # Tuned defaults from `r2r tune controller=mpc` (grid of conf/tune.yaml, 3 nominal episodes per point):
 # best q_tension 1e4, r 0.1, mean episode reward 4.9881 (docs/evaluation.md, "Tuning").
 _target_: r2r_toolkit.controllers.mpc.MPCController
@@ -12,4 +14,7 @@ augment_ema: true
 integral: false
 q_integral: 0.0
 q_filter: 0.0
-solver: CLARABEL
+design_point: reference   # reference (linearise at the reference in force) | nominal (at design_tension, design_v0)
+design_tension: 30.0      # N, the nominal design point
+design_v0: 0.01           # m/s
+preview: false            # true: the known reference schedule over the horizon (controller=mpc_preview)

@@ -8,7 +8,9 @@ from r2r_toolkit.controllers.base import (
 )
 from r2r_toolkit.controllers.lqr import LQRController
 from r2r_toolkit.controllers.mpc import MPCController
+from r2r_toolkit.controllers.mpc_cvxpy import CvxpyMPCController
+from r2r_toolkit.controllers.mpc_qp import KnownSchedule
 from r2r_toolkit.controllers.pi import PIController
 
-__all__ = ["Controller", "DecodedObservation", "FeedforwardController", "LQRController", "MPCController",
+__all__ = ["Controller", "CvxpyMPCController", "KnownSchedule", "DecodedObservation", "FeedforwardController", "LQRController", "MPCController",
            "PIController", "decode_observation"]

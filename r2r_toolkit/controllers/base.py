@@ -57,6 +57,8 @@ class Controller(ABC):
 
     #: short name used in result files and tables
     name: str = "controller"
+    #: whether the controller reads the episode's known reference schedule (see :meth:`set_schedule`)
+    uses_schedule: bool = False
 
     def __init__(self, plant: PlantParams, spec: TaskSpec) -> None:
         self.plant = plant
@@ -69,6 +71,10 @@ class Controller(ABC):
     @abstractmethod
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Return the action of shape (N,) in [-1, 1] for one observation of shape (7N+1,)."""
+
+    def set_schedule(self, schedule) -> None:  # noqa: B027  (optional hook)
+        """Receive the episode's :class:`~r2r_toolkit.controllers.mpc_qp.KnownSchedule` (called at each reset
+        when ``uses_schedule``)."""
 
     def decode(self, obs: np.ndarray) -> DecodedObservation:
         return decode_observation(obs, self.spec, self.n)

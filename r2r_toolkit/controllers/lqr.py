@@ -2,8 +2,11 @@
 
 Design model
 ------------
-The plant is linearised at the nominal point (``design_tension`` on every span, inlet
-``design_v0``) and discretised with explicit Euler, as the simulator integrates. The state is
+The plant is linearised at an operating point and discretised with explicit Euler, as the
+simulator integrates. ``design_point="reference"`` (the default) linearises at the equilibrium of
+the reference in force (read from the observation; one design per distinct reference, cached, so
+a reference change re-designs once); ``design_point="nominal"`` keeps one design at
+``design_tension`` on every span and inlet ``design_v0`` whatever the reference. The state is
 scaled like the observation, ``x = [(T - T_ref) / T_range, (v - v_ref) / v_range]``, so the
 weights are dimensionless. The input is the normalised residual a (the env adds the feed-forward
 torque of the current reference): torque = u_ff + u_scale * a~ with the EMA filter
@@ -29,7 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from r2r_toolkit.controllers.base import Controller
-from r2r_toolkit.plant import PlantParams, discretize, linearize_at_reference
+from r2r_toolkit.plant import PlantParams, discretize, linearize
+from r2r_toolkit.plant.steady_state import steady_state_velocity
 from r2r_toolkit.task import TaskSpec
 
 
@@ -47,6 +51,11 @@ class DesignModel:
         Riccati solution (terminal cost of the MPC).
     K : (N, nz)
         LQR gain, a = -K z.
+    B_torque : (2N, N), E_inlet : (2N,)
+        Scaled effect on the physical block of z of one step with 1 N m more torque per roller,
+        and with 1 m/s more inlet speed (for a known reference schedule, see the MPC's preview).
+    T_op, v_op : (N,)
+        The linearisation point [N], [m/s].
     """
 
     A: np.ndarray
@@ -58,6 +67,10 @@ class DesignModel:
     n: int
     integral: bool
     augment_ema: bool
+    B_torque: np.ndarray
+    E_inlet: np.ndarray
+    T_op: np.ndarray
+    v_op: np.ndarray
 
 
 def _check_weight(name: str, value: float, positive: bool = False) -> float:
@@ -69,7 +82,8 @@ def _check_weight(name: str, value: float, positive: bool = False) -> float:
 
 def design(plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocity: float = 1.0,
            r: float = 1.0, augment_ema: bool = False, integral: bool = False, q_integral: float = 0.0,
-           q_filter: float = 0.0, design_tension: float = 30.0, design_v0: float = 0.01) -> DesignModel:
+           q_filter: float = 0.0, design_tension: float = 30.0, design_v0: float = 0.01,
+           T_op: np.ndarray | None = None, v_op: np.ndarray | None = None) -> DesignModel:
     """Build the design model and solve the discrete algebraic Riccati equation.
 
     Parameters
@@ -84,7 +98,10 @@ def design(plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocit
     augment_ema, integral : bool
         Model the EMA filter; add integral action.
     design_tension, design_v0 : float
-        Linearisation point [N], [m/s].
+        Linearisation point [N], [m/s] when ``T_op`` is None: that tension on every span at the
+        equilibrium of inlet speed ``design_v0``.
+    T_op, v_op : array (N,), optional
+        Linearisation point given per span [N] and per roller [m/s] (an equilibrium).
     """
     from scipy.linalg import solve_discrete_are
 
@@ -92,11 +109,16 @@ def design(plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocit
     r = _check_weight("r", r, positive=True)
     q_integral, q_filter = _check_weight("q_integral", q_integral), _check_weight("q_filter", q_filter)
     n = plant.n_sections
-    lin = discretize(linearize_at_reference(plant, np.full(n, float(design_tension)), float(design_v0)),
-                     plant.dt, "euler")
+    if T_op is None:
+        T_op = np.full(n, float(design_tension))
+        v_op = steady_state_velocity(plant, T_op, float(design_v0))
+    T_op, v_op = np.asarray(T_op, dtype=np.float64).reshape(n), np.asarray(v_op, dtype=np.float64).reshape(n)
+    v0_op = float(v_op[0] * (plant.EA - T_op[0]) / (plant.EA - plant.T_in))  # mass continuity
+    lin = discretize(linearize(plant, T_op, v_op, v0_op), plant.dt, "euler")
     S = np.diag(np.r_[np.full(n, 1.0 / spec.T_range), np.full(n, 1.0 / spec.v_range)])
     A = S @ lin.A @ np.linalg.inv(S)
-    B = S @ lin.B * spec.u_scale
+    B_torque, E_inlet = S @ lin.B, (S @ lin.E).reshape(-1)
+    B = B_torque * spec.u_scale
     q_diag = [np.full(n, q_tension), np.full(n, q_velocity)]
     if integral:
         nz = 3 * n
@@ -120,11 +142,14 @@ def design(plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocit
     R = r * np.eye(n)
     P = solve_discrete_are(A, B, Q, R)
     K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
-    return DesignModel(A, B, Q, R, P, K, n, bool(integral), bool(augment_ema))
+    return DesignModel(A, B, Q, R, P, K, n, bool(integral), bool(augment_ema), B_torque, E_inlet, T_op, v_op)
+
+
+DESIGN_POINTS = ("reference", "nominal")
 
 
 class LQRController(Controller):
-    """Discrete LQR on the nominal linearisation (see the module docstring for the model).
+    """Discrete LQR on the linearisation at its design point (see the module docstring).
 
     Parameters
     ----------
@@ -132,18 +157,58 @@ class LQRController(Controller):
         As for every :class:`Controller`.
     q_tension, q_velocity, r, augment_ema, integral, q_integral, q_filter
         See :func:`design`.
+    design_point : {"reference", "nominal"}
+        Linearise at the reference in force (re-designed when it changes) or once at
+        ``design_tension`` / ``design_v0``.
+    design_tension, design_v0 : float
+        The nominal design point [N], [m/s].
     """
 
     name = "lqr"
+    #: designs kept per controller (one per distinct reference met)
+    MAX_DESIGNS = 256
 
     def __init__(self, plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocity: float = 1.0,
                  r: float = 1.0, augment_ema: bool = False, integral: bool = False,
-                 q_integral: float = 0.0, q_filter: float = 0.0, name: str | None = None) -> None:
+                 q_integral: float = 0.0, q_filter: float = 0.0, design_point: str = "reference",
+                 design_tension: float = 30.0, design_v0: float = 0.01, name: str | None = None) -> None:
         super().__init__(plant, spec)
-        self.model = design(plant, spec, q_tension, q_velocity, r, augment_ema, integral, q_integral, q_filter)
+        if design_point not in DESIGN_POINTS:
+            raise ValueError(f"controller.design_point={design_point!r}: must be one of {', '.join(DESIGN_POINTS)}")
+        for key, val, lo in (("design_tension", design_tension, spec.tension_hard_limits[0]),
+                             ("design_v0", design_v0, 0.0)):
+            if not np.isfinite(float(val)) or float(val) <= lo:
+                raise ValueError(f"controller.{key}={val}: must be a finite number > {lo:g}")
+        self.design_point = design_point
+        self._weights = dict(q_tension=q_tension, q_velocity=q_velocity, r=r, augment_ema=augment_ema,
+                             integral=integral, q_integral=q_integral, q_filter=q_filter)
+        self.nominal_model = design(plant, spec, **self._weights, design_tension=design_tension,
+                                    design_v0=design_v0)
+        self.model = self.nominal_model
+        self._designs: dict[bytes, DesignModel] = {}
+        self.redesigns = 0
         if name:
             self.name = name
         self.reset()
+
+    def model_for(self, d) -> DesignModel:
+        """The design model for decoded observation ``d`` (sets ``self.model``)."""
+        if self.design_point == "nominal":
+            return self.model
+        key = np.round(np.r_[d.T_ref, d.v_ref * 1e3], 9).tobytes()
+        m = self._designs.get(key)
+        if m is None:
+            if len(self._designs) >= self.MAX_DESIGNS:
+                self._designs.pop(next(iter(self._designs)))
+            m = design(self.plant, self.spec, **self._weights, T_op=d.T_ref, v_op=d.v_ref)
+            self._designs[key] = m
+            self.redesigns += 1
+            self.on_new_design(key, m)
+        self.model = m
+        return m
+
+    def on_new_design(self, key: bytes, model: DesignModel) -> None:  # noqa: B027  (hook for the MPC)
+        """Called once per new design model."""
 
     def reset(self) -> None:
         self._s = np.zeros(self.n)
@@ -166,4 +231,5 @@ class LQRController(Controller):
         return np.concatenate(parts)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return np.clip(-self.model.K @ self.state(obs), -1.0, 1.0)
+        m = self.model_for(self.decode(obs))
+        return np.clip(-m.K @ self.state(obs), -1.0, 1.0)

@@ -86,6 +86,11 @@ def rollout(env, controller: Controller, n_episodes: int, case_seed: int) -> Tra
     for e in range(E):
         obs, _ = env.reset(seed=int(seeds[e]))
         controller.reset()
+        if controller.uses_schedule:  # a known recipe: the episode's whole reference, as the line holds it
+            from r2r_toolkit.controllers.mpc_qp import KnownSchedule
+
+            controller.set_schedule(KnownSchedule(line.T_ref[0].copy(), line.v_ref[0].copy(), line.u_ff[0].copy(),
+                                                  line.v0[0].copy()))
         T[e, 0], v[e, 0] = line.T[0], line.v[0]
         for k in range(K):
             T_ref[e, k], v_ref[e, k] = line.T_ref[0, k], line.v_ref[0, k]
