@@ -44,7 +44,7 @@ def run_eval(cfg: Any) -> dict:
                   f"p95 {1e3 * st['solve_time_p95_s']:.2f} ms (last episode), fallbacks {fb}")
     figs = plot_evaluation(ev, out / "figures", int(cfg.get("figure_episode", 0))) if cfg.get("figures", True) else []
     print(f"wrote {paths['metrics']}, {paths['episodes'].name}, {paths['trajectories'].name}, "
-          f"{paths['run'].name}, {paths['table'].name}" + (f" and {len(figs)} figures in {out / 'figures'}" if figs else ""))
+          f"{paths['run'].name}, {paths['table'].name}, {paths['sections'].name}" + (f" and {len(figs)} figures in {out / 'figures'}" if figs else ""))
     return ev.summary
 
 

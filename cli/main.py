@@ -27,15 +27,19 @@ def _root() -> None:
 def plant(ctx: typer.Context) -> None:
     """Print a plant's nominal equilibrium, feed-forward torques, poles and controllability.
 
-    Example: r2r plant plant=six_section tension=25
+    Examples: r2r plant plant=six_section tension=25;
+    r2r plant plant=six_section "tension=\\[28,36,20,40,24,32]"
     """
-    from r2r_cli.hydra_app import check_overrides
+    from r2r_cli.hydra_app import check_overrides, fail
     from r2r_cli.plant_cmd import print_plant
 
-    from r2r_toolkit.config import compose
+    from r2r_toolkit.config import ConfigError, compose
 
     check_overrides("inspect_plant", ctx.args, multirun=False)
-    print_plant(compose("inspect_plant", ctx.args))
+    try:
+        print_plant(compose("inspect_plant", ctx.args))
+    except ConfigError as err:
+        fail(str(err))
 
 
 def _split_multirun(args: list[str]) -> tuple[list[str], bool]:
@@ -48,7 +52,7 @@ def eval_(ctx: typer.Context) -> None:
     """Score controllers on a seeded test case; write metrics.json, CSV, npz and figures.
 
     Examples: r2r eval case=nominal controller=lqr;  r2r eval controller=lqr,mpc,pi -m;
-    r2r eval case=step controllers=[lqr,mpc,pi,feedforward]
+    r2r eval case=step "controllers=\\[lqr,mpc,pi,feedforward]"
     """
     from r2r_cli.eval_cmd import run_eval
     from r2r_cli.hydra_app import run_hydra

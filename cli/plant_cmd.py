@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from r2r_toolkit.config import plant_from_cfg, task_from_cfg
+from r2r_toolkit.config import ConfigError, plant_from_cfg, task_from_cfg
 from r2r_toolkit.plant import (
     controllability_rank,
     discretize,
@@ -13,14 +13,35 @@ from r2r_toolkit.plant import (
 )
 
 
+def operating_tension(value, n: int, EA: float) -> np.ndarray:
+    """``tension=`` as N values [N]: a scalar for every span or one value per span."""
+    from omegaconf import OmegaConf
+
+    raw = OmegaConf.to_container(value) if OmegaConf.is_config(value) else value
+    try:
+        arr = np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ConfigError(f"tension={raw!r}: expected a number or {n} numbers [N]") from None
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ConfigError(f"tension={[float(x) for x in np.ravel(arr)]}: expected a scalar or {n} values (one per span)")
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0) or np.any(arr >= EA):
+        raise ConfigError(f"tension={[float(x) for x in arr]}: every value must be in (0, EA={EA:g}) N")
+    return arr
+
+
 def describe_plant(cfg) -> dict:
     """Numbers that characterise the plant at the operating point of ``cfg``."""
     plant = plant_from_cfg(cfg.plant)
     task = task_from_cfg(cfg.task)
     n = plant.n_sections
-    T_ref = np.full(n, float(cfg.tension))
-    T, v, u = equilibrium(plant, T_ref, float(cfg.v0))
-    cont = linearize_at_reference(plant, T_ref, float(cfg.v0))
+    T_ref = operating_tension(cfg.tension, n, plant.EA)
+    v0 = float(cfg.v0)
+    if not np.isfinite(v0) or v0 <= 0:
+        raise ConfigError(f"v0={cfg.v0}: must be a finite inlet speed > 0 m/s")
+    T, v, u = equilibrium(plant, T_ref, v0)
+    cont = linearize_at_reference(plant, T_ref, v0)
     disc = discretize(cont, plant.dt, "euler")
     poles_c = np.linalg.eigvals(cont.A)
     poles_d = np.linalg.eigvals(disc.A)

@@ -91,6 +91,39 @@ def validate(cfg: Any) -> None:
         sec = cfg.case.get("stepped_section")
         if sec is not None and not 1 <= int(sec) <= plant.n_sections:
             raise ConfigError(f"case.stepped_section={sec}: must be in 1..{plant.n_sections}")
+        validate_metric_windows(cfg.case.get("metrics") or {})
+        from r2r_toolkit.task.mismatch import CaseLineError, disturbance_torque, simulated_line
+
+        try:
+            line = to_plain(cfg.case.get("line")) or {}
+            unknown = set(line) - {"scale"}
+            if unknown:
+                raise CaseLineError(f"case.line.{sorted(unknown)[0]}: unknown key; allowed: scale")
+            true_plant = simulated_line(plant, line.get("scale"))
+            disturbance_torque(to_plain(cfg.case.get("disturbance")), plant.n_sections, task.max_steps, plant.dt)
+        except CaseLineError as err:
+            raise ConfigError(str(err)) from None
+        except PlantConfigError as err:
+            raise ConfigError(f"case.line.scale: the simulated line is not valid: {err}") from None
+        if true_plant.EA <= limit:
+            raise ConfigError(f"case.line.scale.E: the simulated web stiffness {true_plant.EA:g} N must exceed {limit:g} N")
+
+
+def validate_metric_windows(m: Any) -> None:
+    """Raise ConfigError for a bad ``case.metrics`` entry (one line naming it)."""
+    from r2r_toolkit.evaluation.metrics import SETTLING_BANDS
+
+    band = m.get("settling_band", "step")
+    if band not in SETTLING_BANDS:
+        raise ConfigError(f"case.metrics.settling_band={band!r}: must be one of {', '.join(SETTLING_BANDS)}")
+    for key, lo, hi in (("settling_band_pct", 0.0, 100.0), ("rise_low_pct", 0.0, 100.0), ("rise_high_pct", 0.0, 100.0),
+                        ("adjacent_band", 0.0, float("inf")), ("steady_state_fraction", 0.0, 1.0)):
+        if key in m:
+            val = float(m[key])
+            if not (lo < val <= hi):
+                raise ConfigError(f"case.metrics.{key}={val}: must be in ({lo:g}, {hi:g}]")
+    if "rise_low_pct" in m and "rise_high_pct" in m and not float(m["rise_low_pct"]) < float(m["rise_high_pct"]):
+        raise ConfigError(f"case.metrics.rise_low_pct={m['rise_low_pct']}: must be below rise_high_pct={m['rise_high_pct']}")
 
 
 def env_kwargs(cfg: Any) -> dict:

@@ -97,10 +97,12 @@ class ScheduleSchema:
 class MetricWindowSchema:
     """Windows and bands of the step metrics (the paper does not define them)."""
 
-    settling_band_pct: float = 2.0  # settling band, % of the step size
+    settling_band_pct: float = 2.0  # settling band, % of the step size (or of the final value)
+    settling_band: str = "step"     # step: % of the step size | final: % of the final reference
     rise_low_pct: float = 10.0
     rise_high_pct: float = 90.0
     adjacent_band: float = 0.1  # band [N] for the adjacent sections' disturbance settling
+    steady_state_fraction: float = 0.2  # the tail of the episode the steady-state error averages over
 
 
 @dataclass
@@ -116,6 +118,8 @@ class CaseSchema:
     noise: bool = True
     metrics: MetricWindowSchema = field(default_factory=MetricWindowSchema)
     paper: Any = None  # the paper's numbers for this case, keyed by controller then metric
+    line: Any = None  # {scale: {E|A|R|J|f_b|L: factor}}: the simulated line differs from the design line
+    disturbance: Any = None  # [{roller, torque [N m], time [s], duration [s] | null}]: unmeasured load torques
 
 
 @dataclass

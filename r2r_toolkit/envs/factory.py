@@ -60,9 +60,13 @@ def build_line_task(n_envs: int = 1, **kwargs: Any) -> LineTask:
         ``L``, ``dt``, ``T_in``, ``T_out``, ``integrator``, ``substeps``) or a whole
         ``plant=PlantParams(...)``; any :class:`TaskSpec` field or ``task=TaskSpec(...)``;
         ``reward`` (a :class:`RewardSpec` or a mapping of its fields); ``reference`` (a
-        schedule, a distribution or a mapping, default: the nominal 30 N / 0.01 m/s case).
+        schedule, a distribution or a mapping, default: the nominal 30 N / 0.01 m/s case);
+        ``design_plant`` (the line the feed-forward is computed for, when the simulated line
+        differs from it) and ``disturbance`` (a (max_steps, N) load torque [N m] added to the
+        rollers' torque): see :class:`~r2r_toolkit.task.LineTask`.
     """
-    allowed = set(PLANT_FIELDS) | set(TASK_FIELDS) | {"plant", "task", "reward", "reference"}
+    allowed = set(PLANT_FIELDS) | set(TASK_FIELDS) | {"plant", "task", "reward", "reference", "design_plant",
+                                                      "disturbance"}
     _refuse_unknown("env", kwargs, allowed)
     plant = kwargs.pop("plant", None)
     plant_kw = {k: kwargs.pop(k) for k in PLANT_FIELDS if k in kwargs}
@@ -83,4 +87,5 @@ def build_line_task(n_envs: int = 1, **kwargs: Any) -> LineTask:
     reference = kwargs.pop("reference", None) or NOMINAL_REFERENCE
     if isinstance(reference, Mapping):
         reference = reference_from_dict(reference)
-    return LineTask(plant, task, reference, n_envs=n_envs)
+    return LineTask(plant, task, reference, n_envs=n_envs, design_plant=kwargs.pop("design_plant", None),
+                    disturbance=kwargs.pop("disturbance", None))

@@ -22,18 +22,30 @@ class Evaluation:
     summary: dict[str, dict[str, dict[str, float]]]
     paper: dict | None
     stepped_section: int | None
+    paper_omitted: str | None = None  # why the case's paper columns are not shown
 
 
 def case_env(cfg: Any):
-    """The centralised env, plant and task of ``cfg`` (plant, task and case nodes)."""
+    """The centralised env, the design plant and the task of ``cfg`` (plant, task and case nodes).
+
+    The env simulates the case's line (``case.line.scale``, see :mod:`r2r_toolkit.task.mismatch`)
+    with its disturbances; the returned plant is the design line the controllers are built for.
+    """
     from r2r_toolkit.config import plant_from_cfg, reference_from_cfg, task_from_cfg
+    from r2r_toolkit.config.build import to_plain
     from r2r_toolkit.envs.centralised import CentralisedR2REnv
+    from r2r_toolkit.task.mismatch import disturbance_torque, simulated_line
 
     plant, task = plant_from_cfg(cfg.plant), task_from_cfg(cfg.task)
     if not bool(cfg.case.noise):
         task = dataclasses.replace(task, noise_std=0.0)
     ref = reference_from_cfg(cfg.case.reference, plant, task)
-    return CentralisedR2REnv(plant=plant, task=task, reference=ref), plant, task
+    line = to_plain(cfg.case.get("line")) or {}
+    true_plant = simulated_line(plant, line.get("scale"))
+    dist = disturbance_torque(to_plain(cfg.case.get("disturbance")), plant.n_sections, task.max_steps, plant.dt)
+    extra = {} if true_plant is plant else {"design_plant": plant}
+    env = CentralisedR2REnv(plant=true_plant, task=task, reference=ref, disturbance=dist, **extra)
+    return env, plant, task
 
 
 def controller_names(cfg: Any) -> list[str]:
@@ -68,7 +80,35 @@ def evaluate(cfg: Any, names: list[str] | None = None) -> Evaluation:
     from omegaconf import OmegaConf
 
     paper = OmegaConf.to_container(paper, resolve=True) if paper is not None and OmegaConf.is_config(paper) else paper
-    return Evaluation(str(cfg.case.name), trajs, per_ep, summ, paper, None if sec is None else int(sec))
+    omitted = None
+    if paper:
+        omitted = paper_mismatch(cfg)
+        paper = None if omitted else paper
+    return Evaluation(str(cfg.case.name), trajs, per_ep, summ, paper, None if sec is None else int(sec), omitted)
+
+
+def paper_mismatch(cfg: Any) -> str | None:
+    """Why the paper's numbers of ``cfg.case`` do not apply (None when they do).
+
+    They apply only to the case as the paper defines it: the case file's reference, noise and
+    line, on the paper's plant and task (the defaults of the ``eval`` config).
+    """
+    from omegaconf import OmegaConf
+
+    from r2r_toolkit.config import compose
+
+    try:
+        base = compose("eval", [f"case={cfg.case.name}"])
+    except Exception:
+        return f"case {cfg.case.name} is not one of conf/case"
+    plain = lambda node: OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node  # noqa: E731
+    for key, a, b in (("case.reference", cfg.case.reference, base.case.reference),
+                      ("case.noise", cfg.case.get("noise", True), base.case.get("noise", True)),
+                      ("case.line", cfg.case.get("line"), base.case.get("line")),
+                      ("plant", cfg.get("plant"), base.plant), ("task", cfg.get("task"), base.task)):
+        if plain(a) != plain(b):
+            return f"{key} differs from the paper's case"
+    return None
 
 
 def act_time_stats(tr: Trajectories) -> dict[str, float]:

@@ -16,6 +16,11 @@ POOLED_KEYS = ("tension_mae", "tension_rmse", "velocity_mae", "velocity_rmse", "
                "control_smoothness")
 STEP_KEYS = ("step_mae", "step_rmse", "rise_time", "settling_time", "overshoot_pct",
              "adjacent_max_deviation", "adjacent_settling_time")
+#: per-section metrics, one column each as ``<key>_s<i>`` (1-based section i)
+SECTION_KEYS = ("tension_mae", "steady_state_error", "settling_time", "min_tension", "max_tension")
+SETTLING_BANDS = ("step", "final")
+DEFAULT_WINDOWS = {"settling_band_pct": 2.0, "settling_band": "step", "rise_low_pct": 10.0, "rise_high_pct": 90.0,
+                   "adjacent_band": 0.1, "steady_state_fraction": 0.2}
 
 
 def mae(e: np.ndarray) -> float:
@@ -111,10 +116,14 @@ def episode_metrics(tr: Trajectories, e: int, stepped_section: int | None = None
     stepped_section : int, optional
         1-based section of a tension step (adds the step metrics).
     windows : dict
-        ``settling_band_pct``, ``rise_low_pct``, ``rise_high_pct``, ``adjacent_band`` [N].
+        ``settling_band_pct`` (% of the step, or of the final value with ``settling_band="final"``),
+        ``rise_low_pct``, ``rise_high_pct``, ``adjacent_band`` [N], ``steady_state_fraction`` (the
+        tail of the episode the steady-state error averages over).
     """
-    w = {"settling_band_pct": 2.0, "rise_low_pct": 10.0, "rise_high_pct": 90.0, "adjacent_band": 0.1}
+    w = dict(DEFAULT_WINDOWS)
     w.update(windows or {})
+    if w["settling_band"] not in SETTLING_BANDS:
+        raise ValueError(f"case.metrics.settling_band={w['settling_band']!r}: must be one of {', '.join(SETTLING_BANDS)}")
     K = int(tr.length[e])
     eT = tr.T[e, 1:K + 1] - tr.T_ref[e, :K]
     ev = tr.v[e, 1:K + 1] - tr.v_ref[e, :K]
@@ -130,8 +139,47 @@ def episode_metrics(tr: Trajectories, e: int, stepped_section: int | None = None
         out[f"tension_rmse_s{i + 1}"] = rmse(eT[:, i])
         out[f"velocity_mae_s{i + 1}"] = mae(ev[:, i])
         out[f"velocity_rmse_s{i + 1}"] = rmse(ev[:, i])
+    out.update(section_metrics(tr, e, w))
     if stepped_section is not None:
         out.update(step_metrics(tr, e, int(stepped_section) - 1, w))
+    return out
+
+
+def section_metrics(tr: Trajectories, e: int, w: dict) -> dict[str, float]:
+    """Settling time, steady-state error and tension extremes of every section of episode ``e``.
+
+    * ``steady_state_error_s<i>``: mean |T - T_ref| [N] over the last ``steady_state_fraction``
+      of the steps the episode ran.
+    * ``settling_time_s<i>`` [s]: from the first reference change of the episode (any section,
+      t = 0 if none) until the section stays within its band of its final reference. The band
+      is ``settling_band_pct`` % of the size of that section's own reference step (or, for a
+      section that does not step, of the largest step of the episode) with
+      ``settling_band="step"``, or of the section's final reference with ``"final"``. NaN when a
+      "step" band has no step to size it, or the section ends outside its band.
+    * ``min_tension_s<i>``, ``max_tension_s<i>`` [N]: extremes over the episode.
+    """
+    K = int(tr.length[e])
+    T, ref = tr.T[e, 1:K + 1], tr.T_ref[e, :K]
+    n = T.shape[1]
+    tail = max(1, int(round(float(w["steady_state_fraction"]) * K)))
+    change = np.abs(np.diff(tr.T_ref[e, :K], axis=0)) > 1e-9  # (K-1, N): changes between steps k and k+1
+    steps_at = np.flatnonzero(change.any(axis=1))
+    k_first = int(steps_at[0]) + 1 if steps_at.size else 0
+    step_size = np.abs(ref[-1] - ref[k_first - 1]) if steps_at.size else np.zeros(n)
+    t = np.arange(K + 1) * tr.dt
+    target = np.vstack([tr.T_ref[e, :1], ref])  # reference of sample t_k: the one of the step that led to it
+    out = {}
+    for i in range(n):
+        if w["settling_band"] == "final":
+            band = w["settling_band_pct"] / 100 * abs(ref[-1, i])
+        else:
+            size = step_size[i] if step_size[i] > 1e-9 else float(step_size.max(initial=0.0))
+            band = w["settling_band_pct"] / 100 * size if size > 1e-9 else float("nan")
+        out[f"steady_state_error_s{i + 1}"] = mae(T[-tail:, i] - ref[-tail:, i])
+        out[f"settling_time_s{i + 1}"] = (float("nan") if not np.isfinite(band) else
+                                         settling_time(t, tr.T[e, :K + 1, i], target[:, i], band, k_first * tr.dt))
+        out[f"min_tension_s{i + 1}"] = float(np.nanmin(tr.T[e, :K + 1, i]))
+        out[f"max_tension_s{i + 1}"] = float(np.nanmax(tr.T[e, :K + 1, i]))
     return out
 
 
@@ -151,7 +199,8 @@ def step_metrics(tr: Trajectories, e: int, j: int, w: dict) -> dict[str, float]:
     out = {
         "step_mae": mae(eT[:, j]), "step_rmse": rmse(eT[:, j]),
         "rise_time": rise_time(t, y, y0, y1, t_step, w["rise_low_pct"] / 100, w["rise_high_pct"] / 100),
-        "settling_time": settling_time(t, y, y1, w["settling_band_pct"] / 100 * abs(y1 - y0), t_step),
+        "settling_time": settling_time(t, y, y1, w["settling_band_pct"] / 100 * (
+            abs(y1 - y0) if w["settling_band"] == "step" else abs(y1)), t_step),
         "overshoot_pct": overshoot_pct(y[k_s:], y0, y1),
     }
     others = [i for i in range(eT.shape[1]) if i != j]

@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 
 from r2r_toolkit.evaluation.harness import Evaluation, act_time_stats
-from r2r_toolkit.evaluation.metrics import POOLED_KEYS, STEP_KEYS
+from r2r_toolkit.evaluation.metrics import POOLED_KEYS, SECTION_KEYS, STEP_KEYS
 
 UNITS = {"tension_mae": "N", "tension_rmse": "N", "velocity_mae": "m/s", "velocity_rmse": "m/s",
          "episode_reward": "-", "control_smoothness": "-", "step_mae": "N", "step_rmse": "N",
          "rise_time": "s", "settling_time": "s", "overshoot_pct": "%", "adjacent_max_deviation": "N",
-         "adjacent_settling_time": "s"}
+         "adjacent_settling_time": "s", "steady_state_error": "N", "min_tension": "N", "max_tension": "N"}
 
 
 def _atomic(path: Path, write) -> None:
@@ -74,14 +74,36 @@ def table_rows(ev: Evaluation) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
-def format_table(ev: Evaluation) -> str:
-    header, rows = table_rows(ev)
+def section_rows(ev: Evaluation) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the per-section table: one row per controller and section (means)."""
+    n = next(iter(ev.trajectories.values())).T.shape[2]
+    header = ["controller", "section"] + [f"{k} ({UNITS.get(k, '') or UNITS.get('tension_mae')})" for k in SECTION_KEYS]
+    rows = []
+    for name, summ in ev.summary.items():
+        for i in range(1, n + 1):
+            rows.append([name, str(i)] + [f"{summ.get(f'{k}_s{i}', {}).get('mean', float('nan')):.4g}"
+                                          for k in SECTION_KEYS])
+    return header, rows
+
+
+def _aligned(header: list[str], rows: list[list[str]]) -> list[str]:
     widths = [max(len(str(r[i])) for r in [header] + rows) for i in range(len(header))]
     line = lambda r: "  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True))  # noqa: E731
-    title = f"case {ev.case}: mean ± std over {next(iter(ev.trajectories.values())).n_episodes} episodes"
+    return [line(header), line(["-" * w for w in widths])] + [line(r) for r in rows]
+
+
+def format_table(ev: Evaluation) -> str:
+    """The comparison table, then the per-section one."""
+    n_ep = next(iter(ev.trajectories.values())).n_episodes
+    title = f"case {ev.case}: mean ± std over {n_ep} episodes"
     if ev.paper:
         title += " (paper columns: the paper's reported means)"
-    return "\n".join([title, line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])
+    elif ev.paper_omitted:
+        title += f" (no paper columns: {ev.paper_omitted})"
+    out = [title] + _aligned(*table_rows(ev))
+    out += ["", f"per section (means over {n_ep} episodes; settling from the first reference change, "
+                "steady-state error over the episode's last steps):"] + _aligned(*section_rows(ev))
+    return "\n".join(out)
 
 
 def write_results(ev: Evaluation, out_dir: Path, config_yaml: str | None = None) -> dict[str, Path]:
@@ -91,7 +113,7 @@ def write_results(ev: Evaluation, out_dir: Path, config_yaml: str | None = None)
     out_dir = Path(out_dir)
     paths = {"metrics": out_dir / "metrics.json", "episodes": out_dir / "episodes.csv",
              "trajectories": out_dir / "trajectories.npz", "run": out_dir / "run.json",
-             "table": out_dir / "table.csv"}
+             "table": out_dir / "table.csv", "sections": out_dir / "sections.csv"}
     write_json(paths["metrics"], {n: {k: {"mean": v["mean"], "std": v["std"]} for k, v in s.items()}
                                   for n, s in ev.summary.items()})
     rows = []
@@ -102,6 +124,8 @@ def write_results(ev: Evaluation, out_dir: Path, config_yaml: str | None = None)
     _atomic(paths["episodes"], lambda tmp: pd.DataFrame(rows).to_csv(tmp, index=False))
     header, trows = table_rows(ev)
     _atomic(paths["table"], lambda tmp: pd.DataFrame(trows, columns=header).to_csv(tmp, index=False))
+    sheader, srows = section_rows(ev)
+    _atomic(paths["sections"], lambda tmp: pd.DataFrame(srows, columns=sheader).to_csv(tmp, index=False))
 
     def wz(tmp):
         arrays = {f"{n}__{k}": v for n, tr in ev.trajectories.items() for k, v in tr.arrays().items()}

@@ -28,7 +28,7 @@ def _as_array(name: str, value: PerElement, n: int) -> np.ndarray:
         return np.full(n, float(arr))
     if arr.shape != (n,):
         raise PlantConfigError(
-            f"{name}={list(np.atleast_1d(arr))}: expected a scalar or {n} values (one per "
+            f"{name}={np.atleast_1d(arr).tolist()}: expected a scalar or {n} values (one per "
             f"{'span' if name == 'L' else 'roller'})"
         )
     return arr.copy()

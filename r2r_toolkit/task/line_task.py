@@ -58,12 +58,26 @@ class LineTask:
 
     ACTION_TOLERANCE = 1e-6
 
-    def __init__(self, plant: PlantParams, spec: TaskSpec, reference: Reference, n_envs: int = 1):
+    def __init__(self, plant: PlantParams, spec: TaskSpec, reference: Reference, n_envs: int = 1,
+                 design_plant: Optional[PlantParams] = None, disturbance: Optional[np.ndarray] = None):
         self.params = plant
+        #: the line the feed-forward torque is computed for (the design line; ``plant`` unless a case
+        #: simulates a line that differs from it)
+        self.design_params = plant if design_plant is None else design_plant
+        if self.design_params.n_sections != plant.n_sections:
+            raise ValueError(f"design_plant.n_sections={self.design_params.n_sections}: must equal the "
+                             f"simulated line's {plant.n_sections}")
         self.plant = Plant(plant)
         self.spec = spec
         self.n = plant.n_sections
         self.n_envs = n_envs
+        self.disturbance = None
+        if disturbance is not None:
+            d = np.asarray(disturbance, dtype=np.float64)
+            if d.shape != (spec.max_steps, plant.n_sections) or not np.all(np.isfinite(d)):
+                raise ValueError(f"disturbance: expected finite torques of shape {(spec.max_steps, plant.n_sections)}, "
+                                 f"got shape {d.shape}")
+            self.disturbance = d
         if plant.EA <= spec.tension_hard_limits[1]:
             raise ValueError(f"EA={plant.EA:g} N: must exceed tension_hard_limits upper "
                              f"{spec.tension_hard_limits[1]:g} N (steady state needs T < EA)")
@@ -110,7 +124,11 @@ class LineTask:
                 T_ref, v0 = self.reference.sample(rng, m, N, K)
             v_ref = steady_state_velocity(self.params, T_ref, v0)
             self.T_ref[idx], self.v0[idx], self.v_ref[idx] = T_ref, v0, v_ref
-            self.u_ff[idx] = feedforward_torque(self.params, T_ref, v_ref)
+            if self.design_params is self.params:
+                self.u_ff[idx] = feedforward_torque(self.params, T_ref, v_ref)
+            else:  # the feed-forward of the line as designed, not of the one simulated
+                d = self.design_params
+                self.u_ff[idx] = feedforward_torque(d, T_ref, steady_state_velocity(d, T_ref, v0))
             self.noise[idx] = s.noise_std * rng.standard_normal((m, K, N)) if s.noise_std > 0 else 0.0
             T0, vv0 = T_ref[:, 0].copy(), v_ref[:, 0].copy()
             if s.init_tension_std > 0:
@@ -152,6 +170,8 @@ class LineTask:
         s, r = self.spec, self._rows
         k = np.minimum(self.k, s.max_steps - 1)
         a_filt, torque, u, u_prev = apply_action(s, a, self.a_filt, self.a_prev_raw, self.noise[r, k], self.u_ff[r, k])
+        if self.disturbance is not None:  # unmeasured load torque on the rollers [N m]
+            torque = torque + self.disturbance[k]
         T, v = self.plant.step(self.T, self.v, self.v0[r, k], torque)
         terms = reward_terms(s.reward, T, v, self.T_ref[r, k], self.v_ref[r, k], u, u_prev)
         reward = line_reward(s.reward, terms)

@@ -62,7 +62,7 @@ class ReferenceSchedule:
         if arr.ndim == 0:
             return np.full(n, float(arr))
         if arr.shape != (n,):
-            raise ReferenceConfigError(f"tension={list(arr)}: expected a scalar or {n} values")
+            raise ReferenceConfigError(f"tension={np.ravel(arr).tolist()}: expected a scalar or {n} values (one per span)")
         return arr.copy()
 
     def validate(self, n: int, bounds: tuple[float, float]) -> None:
