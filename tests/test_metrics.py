@@ -93,3 +93,48 @@ def test_episode_metrics_on_a_step_rollout():
     e = tr.T[0, 1:, 1] - tr.T_ref[0, :, 1]
     assert m["step_mae"] == pytest.approx(np.abs(e).mean())
     assert m["episode_reward"] == pytest.approx(tr.reward[0].sum())
+
+
+def _synthetic(T: np.ndarray, T_ref: np.ndarray, dt: float = 0.01):
+    """A Trajectories with the given tensions (K+1, N) and references (K, N), one episode."""
+    from r2r_toolkit.evaluation.rollout import Trajectories
+
+    K, N = T_ref.shape
+    z = np.zeros((1, K, N))
+    return Trajectories("x", dt, T[None], np.zeros((1, K + 1, N)), T_ref[None], z, z, z, z, np.zeros((1, K)),
+                        np.array([K]), np.array([False]), np.zeros((1, K)), np.array([0]))
+
+
+def test_section_metrics_by_hand():
+    K = 100
+    T_ref = np.full((K, 2), 30.0)
+    T_ref[50:, 0] = 40.0  # section 1 steps 30 -> 40 N at t = 0.5 s
+    T = np.full((K + 1, 2), 30.0)
+    T[51:61, 0] = 35.0    # halfway for 0.1 s, then on target
+    T[61:, 0] = 40.0
+    T[51:56, 1] = 29.0    # section 2 disturbed by 1 N for 0.05 s
+    T[80:, 1] = 30.1      # and left 0.1 N off at the end
+    m = episode_metrics(_synthetic(T, T_ref), 0, None, {"settling_band_pct": 2.0})
+    # band 2 % of the 10 N step = 0.2 N for both sections; the last sample outside it is t = 0.60 s
+    # (5 N off, section 1) and 0.55 s (1 N off, section 2), the entry interpolated to the next one
+    assert m["settling_time_s1"] == pytest.approx(0.10 + 0.01 * (5 - 0.2) / 5, abs=1e-9)
+    assert m["settling_time_s2"] == pytest.approx(0.05 + 0.01 * (1 - 0.2) / 1, abs=1e-9)
+    assert m["steady_state_error_s1"] == pytest.approx(0.0)
+    assert m["steady_state_error_s2"] == pytest.approx(0.1)  # last 20 steps, all 0.1 N off
+    assert m["min_tension_s1"] == 30.0 and m["max_tension_s1"] == 40.0 and m["min_tension_s2"] == 29.0
+    # band 2 % of the final value: 0.8 N (section 1) and 0.6 N (section 2: 1 N outside, 0.1 N inside)
+    f = episode_metrics(_synthetic(T, T_ref), 0, None, {"settling_band": "final"})
+    assert f["settling_time_s1"] == pytest.approx(0.10 + 0.01 * (5 - 0.8) / 5, abs=1e-9)
+    assert f["settling_time_s2"] == pytest.approx(0.05 + 0.01 * (1 - 0.6) / 1, abs=1e-9)
+    # a 0.05 % band (5 mN) leaves section 2's final 0.1 N offset outside: not settled
+    assert np.isnan(episode_metrics(_synthetic(T, T_ref), 0, None, {"settling_band_pct": 0.05})["settling_time_s2"])
+
+
+def test_section_settling_nan_without_a_step_and_bad_band_refused():
+    T_ref = np.full((50, 2), 30.0)
+    T = np.full((51, 2), 30.0)
+    m = episode_metrics(_synthetic(T, T_ref), 0)
+    assert np.isnan(m["settling_time_s1"])  # a "step" band needs a step to size it
+    assert episode_metrics(_synthetic(T, T_ref), 0, None, {"settling_band": "final"})["settling_time_s1"] == 0.0
+    with pytest.raises(ValueError, match="settling_band='x'"):
+        episode_metrics(_synthetic(T, T_ref), 0, None, {"settling_band": "x"})
