@@ -81,5 +81,9 @@ def run_export(cfg: Any) -> dict:
     """The ``@hydra.main`` task of ``r2r export``."""
     from r2r_toolkit.training.export import export_policy
 
-    return export_policy(cfg.checkpoint, out_dir=cfg.out_dir, onnx=bool(cfg.onnx),
-                         n_verify=int(cfg.n_verify), atol=float(cfg.atol), seed=int(cfg.seed))
+    from r2r_toolkit.config import ConfigError
+
+    if not isinstance(cfg.onnx, bool):
+        raise ConfigError(f"onnx={cfg.onnx!r}: must be true or false")
+    return export_policy(cfg.checkpoint, out_dir=cfg.out_dir, onnx=cfg.onnx, n_verify=cfg.n_verify,
+                         atol=cfg.atol, seed=cfg.seed)

@@ -52,7 +52,7 @@ def test_run_writes_every_artefact(tiny_run):
         assert (out / name).is_file(), name
     assert list((out / "tb").glob("events.out.tfevents.*"))
     ckpt = out / "checkpoints" / json.loads((out / "checkpoints/latest.json").read_text())["path"]
-    assert {p.name for p in ckpt.iterdir()} == {"model.zip", "replay_buffer.npz", "state.pkl"}
+    assert {p.name for p in ckpt.iterdir()} == {"model.zip", "replay_buffer.npz", "state.npz"}
     assert len(list((out / "checkpoints").glob("step_*"))) == 2  # keep=2
     best = json.loads((out / "best_model.json").read_text())
     curve = pd.read_csv(out / "learning_curve.csv")

@@ -50,6 +50,11 @@ class SB3PolicyController(Controller):
         A run dir (scores ``best_model.zip``, else ``last_model.zip``) or a model ``.zip``.
     device : str
         Torch device for inference (``cpu`` by default).
+
+    Notes
+    -----
+    Only the weights are read (:func:`r2r_toolkit.training.sb3_weights.load_policy`): the zip's
+    pickled fields are ignored, so scoring a checkpoint from elsewhere runs none of its code.
     """
 
     name = "sac"
@@ -57,10 +62,10 @@ class SB3PolicyController(Controller):
     def __init__(self, plant: PlantParams, spec: TaskSpec, checkpoint: Optional[Union[str, Path]] = None,
                  device: str = "cpu") -> None:
         super().__init__(plant, spec)
-        from stable_baselines3 import SAC
+        from r2r_toolkit.training.sb3_weights import load_policy
 
         self.path = resolve_checkpoint(checkpoint)
-        self.model = SAC.load(self.path, device=device)
+        self.model = load_policy(self.path, device=device)
         expected = 7 * self.n + 1
         got = self.model.observation_space.shape
         if got != (expected,):

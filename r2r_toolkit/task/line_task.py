@@ -82,6 +82,21 @@ class LineTask:
         self.noise = np.zeros((B, K, N))
         self._rows = np.arange(B)
 
+    STATE_FIELDS = ("T", "v", "a_filt", "a_prev_raw", "k", "T_ref", "v0", "v_ref", "u_ff", "noise")
+
+    def state(self) -> dict[str, np.ndarray]:
+        """Copies of the batch's arrays (state, episode references and noise), for checkpoints."""
+        return {k: getattr(self, k).copy() for k in self.STATE_FIELDS}
+
+    def load_state(self, d: dict) -> None:
+        """Inverse of :meth:`state` (the reference itself is set apart, with :meth:`set_reference`)."""
+        for k in self.STATE_FIELDS:
+            cur = getattr(self, k)
+            arr = np.asarray(d[k])
+            if arr.shape != cur.shape:
+                raise ValueError(f"line state {k}: shape {arr.shape}, expected {cur.shape}")
+            setattr(self, k, arr.astype(cur.dtype, copy=True))
+
     # ------------------------------------------------------------------ references
     def set_reference(self, reference: Reference) -> None:
         """Validate ``reference`` and use it from the next reset on."""

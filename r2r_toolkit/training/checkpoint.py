@@ -4,12 +4,18 @@ A checkpoint is a folder ``<run dir>/checkpoints/step_<timesteps>/`` holding
 
 - ``model.zip``: the SB3 model (networks, optimisers, temperature, timestep counter);
 - ``replay_buffer.npz``: the filled part of the replay buffer (position and full flag too);
-- ``state.pkl``: curriculum phase and switches, best eval reward, learning curve so far, wall
-  time, and the RNG states (python, numpy, torch, every env, the action space).
+- ``state.npz``: curriculum phase and switches, best eval reward, learning curve so far, wall
+  time, and the RNG states (python, numpy, torch, every env, the action space), as JSON plus
+  arrays (:mod:`r2r_toolkit.training.safe_state`: loading it runs no code).
 
 Each file is written to a temporary name in the same folder and moved into place with
 ``os.replace``; the checkpoint counts only once ``checkpoints/latest.json`` (written the same way)
-names it, so a run killed at any moment leaves the previous checkpoint intact.
+names it, so a run killed at any moment leaves the previous checkpoint intact. The folder that
+``latest.json`` names must resolve inside ``checkpoints/``.
+
+``model.zip`` is read back only to resume the run (``SB3 SAC.load``, which unpickles parts of the
+zip): resuming trusts the run dir as one's own. Evaluation and export read only its weights
+(:mod:`r2r_toolkit.training.sb3_weights`).
 """
 
 from __future__ import annotations
@@ -17,7 +23,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import pickle
 import random
 import shutil
 import tempfile
@@ -26,7 +31,11 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
+from r2r_toolkit.training.safe_state import CheckpointError, dumps_state, inside, read_json
+from r2r_toolkit.training.safe_state import load_state as _load_tree
+
 PathLike = Union[str, os.PathLike]
+STATE_FILE = "state.npz"
 BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 
 
@@ -146,7 +155,7 @@ def save_checkpoint(run_dir: PathLike, model, state: dict[str, Any], keep: int =
     folder.mkdir(parents=True, exist_ok=True)
     atomic_save_model(model, folder / "model.zip")
     save_replay_buffer(model.replay_buffer, folder / "replay_buffer.npz")
-    atomic_write_bytes(folder / "state.pkl", pickle.dumps(state))
+    atomic_write_bytes(folder / STATE_FILE, dumps_state(state))
     atomic_write_json(root / "latest.json", {"timesteps": int(model.num_timesteps), "path": folder.name})
     old = sorted(p for p in root.glob("step_*") if p.is_dir() and p != folder)
     for p in old[:max(0, len(old) - max(keep, 1) + 1)]:
@@ -155,15 +164,32 @@ def save_checkpoint(run_dir: PathLike, model, state: dict[str, Any], keep: int =
 
 
 def latest_checkpoint(run_dir: PathLike) -> Optional[Path]:
-    """The folder of the newest complete checkpoint of a run, or None."""
-    marker = checkpoint_root(run_dir) / "latest.json"
+    """The folder of the newest complete checkpoint of a run, or None when there is none.
+
+    Raises
+    ------
+    CheckpointError
+        ``latest.json`` is not JSON, names no folder, or names one outside ``checkpoints/``.
+    """
+    root = checkpoint_root(run_dir)
+    marker = root / "latest.json"
     if not marker.is_file():
         return None
-    folder = checkpoint_root(run_dir) / json.loads(marker.read_text())["path"]
-    return folder if (folder / "state.pkl").is_file() else None
+    doc = read_json(marker, "checkpoints/latest.json")
+    if not isinstance(doc, dict):
+        raise CheckpointError(f"{marker}: expected a JSON object, got {type(doc).__name__}")
+    folder = inside(root, doc.get("path"), f"{marker}: path")
+    if (folder / STATE_FILE).is_file():
+        return folder
+    if (folder / "state.pkl").is_file():
+        raise CheckpointError(f"{folder}: holds a pickled state.pkl, which is not loaded (it could run code); "
+                              "the run can only restart")
+    return None
 
 
 def load_state(folder: PathLike) -> dict[str, Any]:
-    """The ``state.pkl`` of a checkpoint folder."""
-    with open(Path(folder) / "state.pkl", "rb") as fh:
-        return pickle.load(fh)
+    """The training state (``state.npz``) of a checkpoint folder; never unpickles."""
+    state = _load_tree(Path(folder) / STATE_FILE)
+    if not isinstance(state, dict):
+        raise CheckpointError(f"{Path(folder) / STATE_FILE}: expected a dict of training state")
+    return state

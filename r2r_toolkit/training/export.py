@@ -3,7 +3,9 @@
 The deterministic action of an SB3 SAC actor is ``tanh(mu(latent_pi(obs)))`` (the mean of the
 squashed Gaussian); both exports compute exactly that and are checked against SB3's
 ``predict(obs, deterministic=True)`` on a batch of observations before they are reported.
-``onnx``/``onnxruntime`` are optional (the ``export`` extra): without them only the ``.npz``
+The policy is rebuilt from the zip's weights alone (``policy.pth`` read with
+``torch.load(weights_only=True)``; see :mod:`r2r_toolkit.training.sb3_weights`), so exporting
+a zip from elsewhere runs none of its code. ``onnx``/``onnxruntime`` are optional (the ``export`` extra): without them only the ``.npz``
 is written.
 """
 
@@ -22,12 +24,14 @@ NUMPY_ACTIVATIONS = ("ELU", "ReLU", "Tanh")
 
 
 def load_sac(checkpoint: Union[str, Path], device: str = "cpu"):
-    """The SB3 SAC model of a run dir (best model, else last) or a ``.zip``."""
-    from stable_baselines3 import SAC
+    """The SB3 SAC policy of a run dir (best model, else last) or a ``.zip``, from its weights only.
 
+    Nothing in the zip is unpickled (:mod:`r2r_toolkit.training.sb3_weights`).
+    """
     from r2r_toolkit.controllers.learned import resolve_checkpoint
+    from r2r_toolkit.training.sb3_weights import load_policy
 
-    return SAC.load(resolve_checkpoint(checkpoint), device=device)
+    return load_policy(resolve_checkpoint(checkpoint), device=device)
 
 
 def torch_actor(model):
@@ -35,7 +39,7 @@ def torch_actor(model):
     import torch
     from torch import nn
 
-    actor = model.policy.actor
+    actor = model.actor
 
     class DeterministicActor(nn.Module):
         def __init__(self) -> None:
@@ -53,7 +57,7 @@ def numpy_weights(model) -> dict[str, np.ndarray]:
     """Arrays ``W0, b0, ..., Wk, bk`` (W as (in, out), float32) and the hidden activation name."""
     from torch import nn
 
-    actor = model.policy.actor
+    actor = model.actor
     layers = [m for m in actor.latent_pi.modules() if isinstance(m, nn.Linear)] + [actor.mu]
     acts = {type(m).__name__ for m in actor.latent_pi.modules() if not isinstance(m, (nn.Linear, nn.Sequential))}
     if len(acts) != 1 or next(iter(acts)) not in NUMPY_ACTIVATIONS:
@@ -188,6 +192,14 @@ def export_policy(checkpoint: Union[str, Path, None], out_dir: Optional[Union[st
     from r2r_toolkit.config import ConfigError
     from r2r_toolkit.controllers.learned import resolve_checkpoint
 
+    import math
+
+    if isinstance(n_verify, bool) or not isinstance(n_verify, int) or n_verify < 1:
+        raise ConfigError(f"n_verify={n_verify!r}: must be an integer >= 1 (observations to verify on)")
+    if isinstance(atol, bool) or not isinstance(atol, (int, float)) or not math.isfinite(atol) or atol < 0:
+        raise ConfigError(f"atol={atol!r}: must be a finite number >= 0")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed={seed!r}: must be an integer >= 0")
     src = resolve_checkpoint(checkpoint)
     model = load_sac(src)
     out = Path(out_dir) if out_dir else (src.parent / "export")

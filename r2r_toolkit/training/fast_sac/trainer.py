@@ -11,7 +11,7 @@ run's current phase; best and last models; checkpoints that resume to the same n
 Folder layout::
 
     <run dir>/config.json, summary.json
-    <run dir>/checkpoints/step_<t>/state.pt, checkpoints/latest.json
+    <run dir>/checkpoints/step_<t>/state.npz (JSON plus arrays, never pickle), checkpoints/latest.json
     <run dir>/<run name>/curve.csv, best_model.pt, last_model.pt, summary.json,
                          best_actor.npz, last_actor.npz (numpy export, see save_numpy_actor)
 """
@@ -19,7 +19,6 @@ Folder layout::
 from __future__ import annotations
 
 import io
-import json
 import shutil
 import time
 from dataclasses import dataclass
@@ -32,7 +31,7 @@ import torch
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import LineTask, TaskSpec
 from r2r_toolkit.training.callbacks import CURVE_COLUMNS, write_curve
-from r2r_toolkit.training.checkpoint import atomic_write_bytes, atomic_write_json
+from r2r_toolkit.training.checkpoint import STATE_FILE, atomic_write_bytes, atomic_write_json
 from r2r_toolkit.training.curriculum import Curriculum
 from r2r_toolkit.training.diagnostics import (
     MC_TAIL,
@@ -46,6 +45,7 @@ from r2r_toolkit.training.diagnostics import (
 from r2r_toolkit.training.fast_sac.buffer import ReplayBuffer
 from r2r_toolkit.training.fast_sac.sac import BatchedSAC, SACHyper
 from r2r_toolkit.training.obs_transform import ObservationTransform, symlog
+from r2r_toolkit.training.safe_state import CheckpointError, dumps_state, inside, load_state, read_json
 
 WARMUPS = ("uniform", "gaussian")
 REWARD_TRANSFORMS = ("linear", "symlog")
@@ -401,7 +401,8 @@ class FastSACTrainer:
     def state(self) -> dict:
         """Everything needed to continue with identical numbers."""
         return {"t": self.t, "sac": self.sac.state_dict(), "buffer": self.buffer.state_dict(),
-                "gen": [g.get_state() for g in self.gen], "lines": self.lines, "eval_lines": self.eval_lines,
+                "gen": [g.get_state() for g in self.gen], "lines": [x.state() for x in self.lines],
+                "eval_lines": [x.state() for x in self.eval_lines],
                 "env_rng": self.env_rng, "act_rng": self.act_rng, "eval_rng": self.eval_rng,
                 "obs": self.obs.copy(), "phase": list(self.phase), "curves": self.curves, "best": self.best,
                 "diags": self.diags, "terms": self.terms.state(), "diag_gen": [g.get_state() for g in self.diag_gen],
@@ -415,9 +416,14 @@ class FastSACTrainer:
         self.buffer.load_state_dict(d["buffer"])
         for g, s in zip(self.gen, d["gen"], strict=True):
             g.set_state(s)
-        self.lines, self.eval_lines = d["lines"], d["eval_lines"]
         self.env_rng, self.act_rng, self.eval_rng = d["env_rng"], d["act_rng"], d["eval_rng"]
         self.obs, self.phase, self.curves = d["obs"], list(d["phase"]), d["curves"]
+        for e, r in enumerate(self.runs):  # each line runs its phase's reference (as _set_phases set it)
+            ref = r.curriculum.phases[self.phase[e]].reference
+            self.lines[e].set_reference(ref)
+            self.eval_lines[e].set_reference(ref if self.sched.eval_on == "phase" else r.curriculum.phases[-1].reference)
+            self.lines[e].load_state(d["lines"][e])
+            self.eval_lines[e].load_state(d["eval_lines"][e])
         self.best, self.best_t, self.wall_offset = list(d["best"]), list(d["best_t"]), float(d["wall"])
         if "diags" in d:
             self.diags = d["diags"]
@@ -426,13 +432,11 @@ class FastSACTrainer:
                 g.set_state(st)
 
     def save_checkpoint(self) -> Path:
-        """Write ``checkpoints/step_<t>/state.pt``, then ``latest.json``; keep the newest ``keep``."""
+        """Write ``checkpoints/step_<t>/state.npz``, then ``latest.json``; keep the newest ``keep``."""
         assert self.out is not None
         root = self.out / "checkpoints"
         folder = root / f"step_{self.t}"
-        buf = io.BytesIO()
-        torch.save(self.state(), buf)
-        atomic_write_bytes(folder / "state.pt", buf.getvalue())
+        atomic_write_bytes(folder / STATE_FILE, dumps_state(self.state()))
         atomic_write_json(root / "latest.json", {"step": self.t, "folder": folder.name})
         old = sorted((p for p in root.glob("step_*") if p.is_dir()), key=lambda p: int(p.name[5:]))
         for p in old[:-max(1, self.sched.keep)]:
@@ -440,11 +444,22 @@ class FastSACTrainer:
         return folder
 
     def resume(self) -> bool:
-        """Load the latest complete checkpoint under ``out_dir``; False when there is none."""
+        """Load the latest complete checkpoint under ``out_dir``; False when there is none.
+
+        The state is JSON plus arrays (never unpickled); the folder ``latest.json`` names must
+        resolve inside ``checkpoints/`` (else :class:`CheckpointError`).
+        """
         if self.out is None or not (self.out / "checkpoints" / "latest.json").is_file():
             return False
-        latest = json.loads((self.out / "checkpoints" / "latest.json").read_text())
-        self.load_state(torch.load(self.out / "checkpoints" / latest["folder"] / "state.pt", weights_only=False))
+        root = self.out / "checkpoints"
+        latest = read_json(root / "latest.json", "checkpoints/latest.json")
+        folder = inside(root, latest.get("folder") if isinstance(latest, dict) else None,
+                        f"{root / 'latest.json'}: folder")
+        state = load_state(folder / STATE_FILE)
+        try:
+            self.load_state(state)
+        except (KeyError, TypeError, IndexError, AttributeError) as err:
+            raise CheckpointError(f"{folder / STATE_FILE}: not a fast SAC state ({type(err).__name__}: {err})") from None
         return True
 
     # ------------------------------------------------------------------ the loop
