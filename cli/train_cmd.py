@@ -79,9 +79,8 @@ def run_train(cfg: Any) -> dict:
 
 def run_export(cfg: Any) -> dict:
     """The ``@hydra.main`` task of ``r2r export``."""
-    from r2r_toolkit.training.export import export_policy
-
     from r2r_toolkit.config import ConfigError
+    from r2r_toolkit.training.export import export_policy
 
     if not isinstance(cfg.onnx, bool):
         raise ConfigError(f"onnx={cfg.onnx!r}: must be true or false")

@@ -187,12 +187,12 @@ def export_policy(checkpoint: Union[str, Path, None], out_dir: Optional[Union[st
     ValueError
         An export disagrees with SB3's deterministic predict by more than ``atol``.
     """
+    import math
+
     import torch
 
     from r2r_toolkit.config import ConfigError
     from r2r_toolkit.controllers.learned import resolve_checkpoint
-
-    import math
 
     if isinstance(n_verify, bool) or not isinstance(n_verify, int) or n_verify < 1:
         raise ConfigError(f"n_verify={n_verify!r}: must be an integer >= 1 (observations to verify on)")

@@ -43,6 +43,7 @@ from r2r_toolkit.config import ConfigError
 from r2r_toolkit.controllers.base import Controller
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import TaskSpec, local_observation
+from r2r_toolkit.training.safe_state import inside
 
 PathLike = Union[str, Path]
 VALIDATION_SEED_OFFSET = 100000  # seeds of the episodes that choose the kept policy (not the test ones)
@@ -156,7 +157,35 @@ def _runner_class():
             super().save(tmp, infos)
             os.replace(tmp, path)
 
+        def load(self, path: str, load_cfg: Optional[dict] = None, strict: bool = True,
+                 map_location: Optional[str] = None) -> dict:
+            """rsl-rl's ``load`` reading the checkpoint with ``weights_only=True`` (it runs no code)."""
+            loaded = load_weights_only(Path(path), map_location)
+            if self.alg.load(loaded, load_cfg, strict):
+                self.current_learning_iteration = loaded["iter"]
+            return loaded["infos"]
+
     return AtomicOnPolicyRunner
+
+
+def load_weights_only(path: Path, map_location: Optional[str] = "cpu") -> dict:
+    """A torch checkpoint read with ``weights_only=True``: tensors and plain containers, no code.
+
+    Raises
+    ------
+    PPOConfigError
+        The file is unreadable or holds anything ``weights_only`` refuses (a pickle payload).
+    """
+    import pickle
+
+    try:
+        d = torch.load(path, map_location=map_location, weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, AttributeError, TypeError) as err:
+        msg = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise PPOConfigError(f"checkpoint {path}: not a plain weights file ({msg[:160]})") from None
+    if not isinstance(d, dict):
+        raise PPOConfigError(f"checkpoint {path}: expected a dict, got {type(d).__name__}")
+    return d
 
 
 # ------------------------------------------------------------------------------ config
@@ -422,16 +451,23 @@ class _EvalTracker:
         return time.perf_counter() - self.t0 - self.eval_time
 
     def state(self) -> dict:
-        best = None if self.best is None else tuple(self.best)  # the actor module is pickled with it
+        """Rows, counters and the best policy as (score, iteration, state dict): tensors, no modules."""
+        best = None if self.best is None else (self.best[0], self.best[1], self.best[2].state_dict())
         return {"rows": list(self.rows), "eval_time": self.eval_time, "done": self.done, "wall": self.wall(),
                 "best": best}
 
-    def load_state(self, d: dict) -> None:
-        """Continue from :meth:`state`: rows, best policy, update count and wall-time clock."""
+    def load_state(self, d: dict, runner: Any = None) -> None:
+        """Continue from :meth:`state`: rows, best policy, update count and wall-time clock.
+
+        The best policy is rebuilt as ``runner``'s ``as_jit()`` actor with the saved weights.
+        """
         self.rows, self.eval_time, self.done = list(d["rows"]), float(d["eval_time"]), int(d["done"])
         self.t0 = time.perf_counter() - float(d["wall"]) - self.eval_time
         if d["best"] is not None:
-            self.best = tuple(d["best"])
+            val, it, weights = d["best"]
+            pol = runner.alg.get_policy().as_jit().to("cpu").eval()
+            pol.load_state_dict(weights)
+            self.best = (float(val), int(it), pol)
 
     def first_above(self, threshold: float) -> Optional[dict]:
         """The first row whose score exceeds ``threshold`` (None if none does)."""
@@ -537,7 +573,8 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
         ckpt = latest_rsl_rl_checkpoint(run_dir)
         if ckpt is None:
             raise PPOConfigError(f"resume={run_dir}: no checkpoint in {run_dir / 'checkpoints'}")
-        saved = torch.load(ckpt, weights_only=False, map_location="cpu")
+        ckpt = inside(run_dir, str(ckpt.relative_to(run_dir)), "PPO checkpoint")
+        saved = load_weights_only(ckpt)
         extra = (saved.get("infos") or {}).get("r2r")
         if extra is None:
             raise PPOConfigError(f"resume={run_dir}: {ckpt.name} holds no resume state")
@@ -586,7 +623,7 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
             runner.load(str(ckpt))
             if not starts_after:
                 runner.current_learning_iteration = resumed_it + 1
-            tracker.load_state(extra["tracker"])
+            tracker.load_state(extra["tracker"], runner)
             lr.done = int(extra["lr_done"])
             env.common_step_counter = int(extra["env_steps_per_line"])
             torch.set_rng_state(extra["torch_rng"])
