@@ -214,6 +214,18 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
                 if k not in user_keys and k not in keys[i + 1:]]
         return keep + rest
 
+    from r2r_cli.train_cmd import validate_any_train
+
+    from r2r_toolkit.config.build import check_name
+
+    check_name("ablation.name", ab.name)
+    for name, v in variants.items():  # every member checked now, not after the others trained
+        check_name(f"ablation.variants.{name}", name)
+        try:
+            validate_any_train(compose("ablate", plan.base + v + [o for o in plain if not o.startswith("seed=")]
+                                      + [f"seed={seeds[0]}"]))
+        except ConfigError as err:
+            raise ConfigError(f"variant {name}: {err}") from None
     fast = {name: composed(v).algo.get("name") == "fast_sac" for name, v in variants.items()}
     only_curricula = all(len(v) == 1 and v[0].startswith("curriculum=") for v in variants.values())
     seeds_list = "[" + ",".join(str(s) for s in seeds) + "]"
@@ -232,6 +244,17 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
             mine.append(f"hydra.sweep.subdir={name}_s${{seed}}")
             plan.jobs.append(AblationJob(name, merged(plan.base + v + mine), True, False))
     return plan
+
+
+def failed_members(folder: Path) -> list[str]:
+    """``"<run> (<folder>/failed.json)"`` for every member of a sweep folder that failed."""
+    out = []
+    for f in sorted(folder.glob("*/failed.json")) + sorted(folder.glob("*/*/failed.json")):
+        try:
+            out.append(f"{json.loads(f.read_text())['run']} ({f})")
+        except (OSError, ValueError, KeyError, TypeError):
+            out.append(str(f))
+    return out
 
 
 def summarise_variants(folder: Path) -> Optional[str]:

@@ -24,6 +24,24 @@ def fail(message: str) -> None:
     raise SystemExit(EXIT_USAGE)
 
 
+def locked(command: str, folder: Callable[[Any], Any], task: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    """``task`` run while holding the lock of the folder ``folder(cfg)`` (one writer per folder)."""
+    from r2r_toolkit.runlock import run_lock
+
+    def run(cfg: Any) -> Any:
+        with run_lock(folder(cfg), command):
+            return task(cfg)
+
+    return run
+
+
+def hydra_output_dir(_cfg: Any = None) -> str:
+    """The running Hydra job's output folder."""
+    from hydra.core.hydra_config import HydraConfig
+
+    return HydraConfig.get().runtime.output_dir
+
+
 def _groups() -> list[str]:
     return sorted(p.name for p in config_dir().iterdir() if p.is_dir() and not p.name.startswith("_"))
 

@@ -51,10 +51,10 @@ def eval_(ctx: typer.Context) -> None:
     r2r eval case=step controllers=[lqr,mpc,pi,feedforward]
     """
     from r2r_cli.eval_cmd import run_eval
-    from r2r_cli.hydra_app import run_hydra
+    from r2r_cli.hydra_app import hydra_output_dir, locked, run_hydra
 
     overrides, multirun = _split_multirun(list(ctx.args))
-    run_hydra("eval", run_eval, overrides, multirun=multirun)
+    run_hydra("eval", locked("eval", hydra_output_dir, run_eval), overrides, multirun=multirun)
 
 
 @app.command(context_settings=HYDRA_ARGS)
@@ -64,10 +64,10 @@ def tune(ctx: typer.Context) -> None:
     Example: r2r tune controller=lqr
     """
     from r2r_cli.eval_cmd import run_tune
-    from r2r_cli.hydra_app import run_hydra
+    from r2r_cli.hydra_app import hydra_output_dir, locked, run_hydra
 
     overrides, multirun = _split_multirun(list(ctx.args))
-    run_hydra("tune", run_tune, overrides, multirun=multirun)
+    run_hydra("tune", locked("tune", hydra_output_dir, run_tune), overrides, multirun=multirun)
 
 
 @app.command(context_settings=HYDRA_ARGS)
@@ -77,11 +77,12 @@ def train(ctx: typer.Context) -> None:
     Examples: r2r train curriculum=three_phase seed=43;  r2r train -m seed=42,43,44;
     r2r train algo.total_timesteps=20000 algo.net_arch=[64,64];  r2r train resume=<run dir>
     """
-    from r2r_cli.hydra_app import run_hydra
+    from r2r_cli.hydra_app import hydra_output_dir, locked, run_hydra
     from r2r_cli.train_cmd import prepare_train_overrides, run_train
 
     overrides, multirun = _split_multirun(list(ctx.args))
-    run_hydra("train", run_train, prepare_train_overrides(overrides, multirun), multirun=multirun)
+    task = locked("train", lambda cfg: cfg.get("resume") or hydra_output_dir(), run_train)
+    run_hydra("train", task, prepare_train_overrides(overrides, multirun), multirun=multirun)
 
 
 @app.command(context_settings=HYDRA_ARGS)
@@ -123,6 +124,7 @@ def ablate(ctx: typer.Context) -> None:
         ablate_fast_job,
         ablate_job,
         ablation_plan,
+        failed_members,
         summarise_sweep,
         summarise_variants,
     )
@@ -138,16 +140,25 @@ def ablate(ctx: typer.Context) -> None:
         fail(str(err))
     except Exception as err:  # composition errors (unknown group choice or key)
         fail(str(err).strip().splitlines()[0])
+    from r2r_toolkit.runlock import run_lock
+
     typer.echo(f"[ablate] {plan.name}: {', '.join(plan.variants)} x seeds {plan.seeds} -> {plan.folder}")
-    plan.folder.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(plan.folder / "ablation.json", plan.record())
-    for job in plan.jobs:
-        task = ablate_fast_job if job.fast else ablate_job
-        run_hydra("ablate", task, job.overrides, multirun=job.multirun)
-    if plan.name == "curriculum":
-        typer.echo(summarise_sweep(plan.folder))
-    typer.echo(summarise_variants(plan.folder) or "")
+    try:
+        with run_lock(plan.folder, "ablate"):
+            atomic_write_json(plan.folder / "ablation.json", plan.record())
+            for job in plan.jobs:
+                task = ablate_fast_job if job.fast else ablate_job
+                run_hydra("ablate", task, job.overrides, multirun=job.multirun)
+            if plan.name == "curriculum":
+                typer.echo(summarise_sweep(plan.folder))
+            typer.echo(summarise_variants(plan.folder) or "")
+    except ConfigError as err:
+        fail(str(err))
     typer.echo(f"sweep folder: {plan.folder}  (r2r report runs=[{plan.folder}] out={plan.folder}/report)")
+    failed = failed_members(plan.folder)
+    if failed:
+        typer.echo(f"error: ablation={plan.name}: {len(failed)} run(s) failed: {'; '.join(failed)}", err=True)
+        raise SystemExit(1)
 
 
 @app.command(context_settings=HYDRA_ARGS)
@@ -157,10 +168,10 @@ def report(ctx: typer.Context) -> None:
     Examples: r2r report runs=[runs/ablate/paper] out=reports/paper;  r2r report runs=[runs,outputs]
     """
     from r2r_cli.ablate_cmd import run_report
-    from r2r_cli.hydra_app import run_hydra
+    from r2r_cli.hydra_app import locked, run_hydra
 
     overrides, _ = _split_multirun(list(ctx.args))
-    run_hydra("report", run_report, overrides, multirun=False)
+    run_hydra("report", locked("report", lambda cfg: str(cfg.out), run_report), overrides, multirun=False)
 
 
 @app.command()

@@ -16,7 +16,6 @@ def prepare_train_overrides(overrides: Sequence[str], multirun: bool) -> list[st
     from r2r_cli.hydra_app import fail
 
     from r2r_toolkit.config import compose
-    from r2r_toolkit.training.sac import validate_train
 
     overrides = list(overrides)
     resume = next((o.split("=", 1)[1] for o in overrides if o.startswith("resume=")), None)
@@ -30,22 +29,30 @@ def prepare_train_overrides(overrides: Sequence[str], multirun: bool) -> list[st
         return overrides
     if not multirun:
         try:
-            cfg = compose("train", [o for o in overrides if not o.startswith(("hydra.", "-"))])
-            if cfg.algo.get("name") == "ppo":  # rsl-rl PPO on the batched torch line
-                from r2r_toolkit.training.ppo import validate_ppo
-
-                validate_ppo(cfg)
-            elif cfg.algo.get("name") == "fast_sac":  # the batched lockstep SAC
-                from r2r_toolkit.training.fast_sac.run import validate_fast_sac
-
-                validate_fast_sac(cfg)
-            else:
-                validate_train(cfg)
+            validate_any_train(compose("train", [o for o in overrides if not o.startswith(("hydra.", "-"))]))
         except ConfigError as err:
             fail(str(err))
         except Exception as err:  # composition errors (unknown key, wrong type)
             fail(str(err).strip().splitlines()[0])
     return overrides
+
+
+def validate_any_train(cfg: Any) -> None:
+    """Validate a composed ``train`` (or ``ablate``) config for its learner (one-line ConfigError)."""
+    from r2r_toolkit.config import validate
+    from r2r_toolkit.training.sac import validate_train
+
+    validate(cfg)
+    if cfg.algo.get("name") == "ppo":  # rsl-rl PPO on the batched torch line
+        from r2r_toolkit.training.ppo import validate_ppo
+
+        validate_ppo(cfg)
+    elif cfg.algo.get("name") == "fast_sac":  # the batched lockstep SAC
+        from r2r_toolkit.training.fast_sac.run import validate_fast_sac
+
+        validate_fast_sac(cfg)
+    else:
+        validate_train(cfg)
 
 
 def _algo_name(cfg: Any) -> str:

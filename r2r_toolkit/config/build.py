@@ -70,8 +70,29 @@ def reference_from_cfg(cfg: Any, plant: PlantParams, task: TaskSpec):
         raise ConfigError(f"reference.{err}" if "=" in str(err).split(":")[0] else f"reference: {err}") from None
 
 
+NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}"
+
+
+def check_name(field: str, value: Any) -> str:
+    """``value`` if it is a safe folder name (letters, digits, ``_ . + -``; no ``/``, no ``..``)."""
+    import re
+
+    text = str(value)
+    if re.fullmatch(NAME_PATTERN, text) is None or ".." in text:
+        raise ConfigError(f"{field}={text!r}: must be a plain name (letters, digits, '_', '.', '+', '-'; "
+                          "no '/' or '..'): it names a folder")
+    return text
+
+
 def validate(cfg: Any) -> None:
     """Build every part of a composed config that the toolkit knows, raising ConfigError."""
+    for key in ("curriculum", "ablation"):
+        node = cfg.get(key) if hasattr(cfg, "get") else None
+        if node is not None and hasattr(node, "get") and node.get("name") is not None:
+            check_name(f"{key}.name", node.get("name"))
+    for key in ("preset_label", "ablation_variant"):
+        if hasattr(cfg, "get") and cfg.get(key) is not None:
+            check_name(key, cfg.get(key))
     plant = plant_from_cfg(cfg.plant) if "plant" in cfg else PlantParams()
     task = task_from_cfg(cfg.task) if "task" in cfg else TaskSpec()
     limit = max(task.tension_hard_limits[1], task.reward.tension_bounds[1])
