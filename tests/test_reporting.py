@@ -145,7 +145,10 @@ def test_ablate_failed_run_does_not_sink_the_sweep(tmp_path):
     sweep = tmp_path / "sweep"
     out = r2r("ablate", *QUICK, "curriculum=vanilla", "algo.learning_rate=0.0003,-1.0", f"ablate_dir={sweep}",
               "hydra.sweep.subdir=run${hydra.job.num}")
-    assert out.returncode == 0, out.stderr[-2000:]
+    # the others go on; the command then exits 1 with one line naming the failed member
+    assert out.returncode == 1, out.stderr[-2000:]
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: ablation=curriculum: 1 run(s) failed: vanilla seed 42"), last
     assert (sweep / "run0" / "summary.json").is_file()
     failed = json.loads((sweep / "run1" / "failed.json").read_text())
     assert "learning rate" in failed["error"].lower() or "learning_rate" in failed["error"]
