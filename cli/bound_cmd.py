@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 
 from r2r_toolkit.config import ConfigError, plant_from_cfg, task_from_cfg, to_plain
@@ -17,19 +18,27 @@ def options_from_cfg(cfg):
     unknown = sorted(set(d) - set(OPTION_KEYS))
     if unknown:
         raise ConfigError(f"bound.{unknown[0]}: unknown option; allowed: {', '.join(OPTION_KEYS)}")
+    from r2r_toolkit.config.build import check_int
+
     for key in ("rise_horizon", "iterations"):
-        if key in d and int(d[key]) < 1:
-            raise ConfigError(f"bound.{key}={d[key]}: must be >= 1")
-    if "max_run_up" in d and int(d["max_run_up"]) < 0:
-        raise ConfigError(f"bound.max_run_up={d['max_run_up']}: must be >= 0")
-    if "torque_margin" in d and float(d["torque_margin"]) < 0:
-        raise ConfigError(f"bound.torque_margin={d['torque_margin']}: must be >= 0")
+        if key in d:
+            check_int(f"bound.{key}", d[key], 1)
+    if "max_run_up" in d:
+        check_int("bound.max_run_up", d["max_run_up"], 0)
+    m = d.get("torque_margin", 0.0)
+    if isinstance(m, bool) or not isinstance(m, (int, float)) or not math.isfinite(m) or m < 0:
+        raise ConfigError(f"bound.torque_margin={m!r}: must be a finite number >= 0")
+    if not isinstance(d.get("tracking", True), bool):
+        raise ConfigError(f"bound.tracking={d['tracking']!r}: must be true or false")
     lims = d.get("adjacent_limits")
     if lims is not None:
-        lims = tuple(None if x is None else float(x) for x in lims)
-        if any(x is not None and x <= 0 for x in lims):
-            raise ConfigError(f"bound.adjacent_limits={list(lims)}: each must be null or > 0 N")
-        d["adjacent_limits"] = lims
+        if isinstance(lims, (str, int, float)):
+            raise ConfigError(f"bound.adjacent_limits={lims!r}: must be a list of null or limits > 0 N")
+        ok = all(x is None or (not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x) and x > 0)
+                 for x in lims)
+        if not ok or not lims:
+            raise ConfigError(f"bound.adjacent_limits={list(lims)}: each must be null or a finite limit > 0 N")
+        d["adjacent_limits"] = tuple(None if x is None else float(x) for x in lims)
     return BoundOptions(**d)
 
 

@@ -12,6 +12,7 @@ import sys
 from typing import Any, Callable, Sequence
 
 import typer
+from r2r_cli.checks import check_command
 
 from r2r_toolkit.config import ConfigError, compose, config_dir, group_options, validate
 
@@ -73,8 +74,14 @@ def check_overrides(config_name: str, overrides: Sequence[str], multirun: bool) 
         fail(str(err).strip().splitlines()[0])
     try:
         validate(cfg)
+        check_command(config_name, cfg)
     except ConfigError as err:
         fail(str(err))
+
+
+def _one_line(err: BaseException) -> str:
+    text = str(err).strip()
+    return text.splitlines()[0] if text else type(err).__name__
 
 
 def run_hydra(config_name: str, task: Callable[[Any], Any], overrides: Sequence[str],
@@ -89,11 +96,19 @@ def run_hydra(config_name: str, task: Callable[[Any], Any], overrides: Sequence[
     def _app(cfg) -> Any:
         try:
             validate(cfg)
+            check_command(config_name, cfg)
             return task(cfg)
         except ConfigError as err:
             if os.environ.get("R2R_DEBUG"):
                 raise
             fail(str(err))
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as err:  # not a bad input: still one line, not Hydra's traceback
+            if os.environ.get("R2R_DEBUG"):
+                raise
+            typer.echo(f"error: {type(err).__name__}: {_one_line(err)} (R2R_DEBUG=1 shows the traceback)", err=True)
+            raise SystemExit(1) from None
 
     argv = sys.argv
     sys.argv = [prog] + (["--multirun"] if multirun else []) + overrides

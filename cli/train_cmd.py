@@ -24,6 +24,14 @@ def prepare_train_overrides(overrides: Sequence[str], multirun: bool) -> list[st
 
         if not (Path(resume) / "config.yaml").is_file():
             fail(f"resume={resume}: not a training run dir (no config.yaml)")
+        extra = [o for o in overrides if not o.startswith(("resume=", "hydra.", "-", "progress_bar=", "verbose="))]
+        if extra:
+            fail(f"resume={resume}: {extra[0]} not applied: a resumed run continues with its saved config.yaml "
+                 "to its own algo.total_timesteps (start a new run to change it)")
+        try:
+            check_resume_dir(Path(resume))
+        except ConfigError as err:
+            fail(str(err))
         if not any(o.startswith("hydra.run.dir=") for o in overrides):
             overrides += [f"hydra.run.dir={resume}", "hydra.output_subdir=.hydra_resume"]
         return overrides
@@ -37,12 +45,58 @@ def prepare_train_overrides(overrides: Sequence[str], multirun: bool) -> list[st
     return overrides
 
 
+DEVICE_PATTERN = r"cpu|cuda(:\d+)?|mps|auto"
+
+
+def _positive_number(text: str) -> bool:
+    import math
+
+    try:
+        x = float(text)
+    except (TypeError, ValueError):
+        return False
+    return math.isfinite(x) and x > 0
+
+
+def common_train_checks(cfg: Any) -> None:
+    """Options every learner shares: entropy coefficient, device, the final scoring's cases."""
+    import re
+
+    from r2r_toolkit.config import group_options
+    from r2r_toolkit.config.build import check_int
+
+    a = cfg.algo
+    if "ent_coef" in a:
+        ent = a.ent_coef
+        text = str(ent)
+        ok = (text == "auto" or (text.startswith("auto_") and _positive_number(text[5:]))
+              or (not isinstance(ent, bool) and _positive_number(text)))
+        if not ok:
+            raise ConfigError(f"algo.ent_coef={ent!r}: must be 'auto', 'auto_<initial value > 0>' or a number > 0")
+    if "device" in a and re.fullmatch(DEVICE_PATTERN, str(a.device)) is None:
+        raise ConfigError(f"algo.device={a.device!r}: must be cpu, cuda, cuda:<index>, mps or auto")
+    fe = cfg.get("final_eval")
+    if fe is not None:
+        if not isinstance(fe.get("enabled", True), bool):
+            raise ConfigError(f"final_eval.enabled={fe.enabled!r}: must be true or false")
+        cases = fe.get("cases") or []
+        if isinstance(cases, str):
+            raise ConfigError(f"final_eval.cases={cases!r}: must be a list of case names")
+        valid = group_options("case")
+        for c in cases:
+            if str(c) not in valid:
+                raise ConfigError(f"final_eval.cases: {c!r} is not a case; valid: {', '.join(valid)}")
+        if fe.get("n_episodes") is not None:
+            check_int("final_eval.n_episodes", fe.n_episodes, 1)
+
+
 def validate_any_train(cfg: Any) -> None:
     """Validate a composed ``train`` (or ``ablate``) config for its learner (one-line ConfigError)."""
     from r2r_toolkit.config import validate
     from r2r_toolkit.training.sac import validate_train
 
     validate(cfg)
+    common_train_checks(cfg)
     if cfg.algo.get("name") == "ppo":  # rsl-rl PPO on the batched torch line
         from r2r_toolkit.training.ppo import validate_ppo
 
@@ -53,6 +107,37 @@ def validate_any_train(cfg: Any) -> None:
         validate_fast_sac(cfg)
     else:
         validate_train(cfg)
+
+
+def check_resume_dir(run_dir: Any) -> None:
+    """Read what a resume will read (config.yaml, latest.json, the state) and refuse a broken one."""
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    run_dir = Path(run_dir)
+    try:
+        saved = OmegaConf.load(run_dir / "config.yaml")
+    except Exception as err:
+        raise ConfigError(f"resume={run_dir}: config.yaml unreadable ({str(err).splitlines()[0]})") from None
+    if not OmegaConf.is_dict(saved) or "algo" not in saved:
+        raise ConfigError(f"resume={run_dir}: config.yaml is not a training config (no algo)")
+    name = str(saved.algo.get("name", "sac"))
+    if name == "sac":
+        from r2r_toolkit.training.checkpoint import latest_checkpoint, load_state
+
+        ckpt = latest_checkpoint(run_dir)
+        if ckpt is None:
+            raise ConfigError(f"resume={run_dir}: no complete checkpoint in {run_dir / 'checkpoints'}")
+        load_state(ckpt)
+    elif name == "fast_sac":
+        from r2r_toolkit.training.safe_state import inside, load_state, read_json
+
+        root = run_dir / "checkpoints"
+        if (root / "latest.json").is_file():
+            doc = read_json(root / "latest.json", "checkpoints/latest.json")
+            folder = inside(root, doc.get("folder") if isinstance(doc, dict) else None, f"{root / 'latest.json'}: folder")
+            load_state(folder / "state.npz")
 
 
 def _algo_name(cfg: Any) -> str:

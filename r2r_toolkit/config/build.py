@@ -84,8 +84,42 @@ def check_name(field: str, value: Any) -> str:
     return text
 
 
+def check_finite(node: Any, path: str = "") -> None:
+    """Refuse any NaN or infinite float anywhere in a config tree (one line naming its key)."""
+    import math
+
+    if isinstance(node, dict):
+        for k, v in node.items():
+            check_finite(v, f"{path}.{k}" if path else str(k))
+    elif isinstance(node, (list, tuple)):
+        for i, v in enumerate(node):
+            check_finite(v, f"{path}.{i}")
+    elif isinstance(node, float) and not math.isfinite(node):
+        raise ConfigError(f"{path}={node}: must be a finite number")
+
+
+def check_int(field: str, value: Any, low: int) -> int:
+    """``value`` if it is an integer >= ``low`` (bools refused), else a one-line ConfigError."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ConfigError(f"{field}={value!r}: must be an integer >= {low}")
+    return value
+
+
 def validate(cfg: Any) -> None:
     """Build every part of a composed config that the toolkit knows, raising ConfigError."""
+    try:
+        tree = OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
+    except Exception as err:  # an interpolation that does not resolve
+        raise ConfigError(f"config: {str(err).splitlines()[0]}") from None
+    if isinstance(tree, dict):
+        check_finite({k: v for k, v in tree.items() if k != "hydra"})
+        if tree.get("seed") is not None:
+            check_int("seed", tree["seed"], 0)
+        if "torch_threads" in tree:
+            check_int("torch_threads", tree["torch_threads"], 1)
+        case = tree.get("case")
+        if isinstance(case, dict) and "seed" in case:
+            check_int("case.seed", case["seed"], 0)
     for key in ("curriculum", "ablation"):
         node = cfg.get(key) if hasattr(cfg, "get") else None
         if node is not None and hasattr(node, "get") and node.get("name") is not None:
@@ -106,9 +140,7 @@ def validate(cfg: Any) -> None:
             reference_from_cfg(cfg.case.reference, plant, task)
         except ConfigError as err:
             raise ConfigError(f"case.{err}") from None
-        n = int(cfg.case.n_episodes)
-        if n < 1:
-            raise ConfigError(f"case.n_episodes={n}: must be >= 1")
+        check_int("case.n_episodes", cfg.case.n_episodes, 1)
         sec = cfg.case.get("stepped_section")
         if sec is not None and not 1 <= int(sec) <= plant.n_sections:
             raise ConfigError(f"case.stepped_section={sec}: must be in 1..{plant.n_sections}")

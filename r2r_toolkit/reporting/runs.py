@@ -79,6 +79,33 @@ def _read_json(path: Path) -> Optional[dict]:
         return None
 
 
+def read_metrics(path: Path) -> dict:
+    """A ``metrics.json`` ({controller: {metric: {mean, std, ...}}}), or a one-line ConfigError.
+
+    A file that is not JSON or lacks a metric's ``mean``/``std`` is refused, not skipped: a
+    report must not silently leave out a result.
+    """
+    from r2r_toolkit.config import ConfigError
+
+    try:
+        d = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise ConfigError(f"runs: {path} is not valid JSON ({str(err).splitlines()[0]})") from None
+    if not isinstance(d, dict):
+        raise ConfigError(f"runs: {path} must map controllers to metrics, got {type(d).__name__}")
+    for ctrl, metrics in d.items():
+        if not isinstance(metrics, dict):
+            raise ConfigError(f"runs: {path}: {ctrl} must map metric names to summaries")
+        for name, m in metrics.items():
+            if not isinstance(m, dict) or "mean" not in m or "std" not in m:
+                raise ConfigError(f"runs: {path}: {ctrl}.{name} lacks a mean and std")
+            for key in ("mean", "std"):
+                v = m[key]
+                if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+                    raise ConfigError(f"runs: {path}: {ctrl}.{name}.{key}={v!r} is not a number")
+    return d
+
+
 def load_training_run(path: Path) -> Optional[TrainingRun]:
     """Load a training run folder, or ``None`` if ``path`` is not one."""
     import pandas as pd
@@ -109,8 +136,11 @@ def load_training_run(path: Path) -> Optional[TrainingRun]:
 def load_eval_run(path: Path) -> Optional[EvalRun]:
     """Load an evaluation folder, or ``None`` if ``path`` is not one."""
     path = Path(path)
-    metrics, run = _read_json(path / "metrics.json"), _read_json(path / "run.json")
-    if metrics is None or run is None:
+    if not (path / "metrics.json").is_file():
+        return None
+    metrics = read_metrics(path / "metrics.json")
+    run = _read_json(path / "run.json")
+    if run is None:
         return None
     return EvalRun(path, str(run.get("case")), metrics, run.get("paper"))
 

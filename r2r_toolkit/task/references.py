@@ -129,6 +129,17 @@ class ReferenceDistribution:
 
     def validate(self, bounds: tuple[float, float]) -> None:
         """Raise :class:`ReferenceConfigError` naming the bad field."""
+        import math
+
+        for name in ("tension_range", "velocity_range", "step_time_range"):
+            val = getattr(self, name)
+            ok = isinstance(val, (tuple, list)) and len(val) == 2 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in val)
+            if not ok:
+                shown = list(val) if isinstance(val, (tuple, list)) else val
+                raise ReferenceConfigError(f"{name}={shown}: must be two finite numbers [low, high]")
+        if isinstance(self.step_probability, bool) or not isinstance(self.step_probability, (int, float)):
+            raise ReferenceConfigError(f"step_probability={self.step_probability!r}: must be a number in [0, 1]")
         (tlo, thi), (vlo, vhi) = self.tension_range, self.velocity_range
         if not tlo <= thi:
             raise ReferenceConfigError(f"tension_range=[{tlo}, {thi}]: lower bound above upper")
