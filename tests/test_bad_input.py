@@ -1,0 +1,181 @@
+"""Every bad input ends in one ``error:`` line naming the field, exit code 2, no traceback.
+
+Commands run in-process (``r2r_cli.main.main`` with argv), so the table stays fast; each row
+must be refused before any training or evaluation starts.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import sys
+import zipfile
+
+import pytest
+
+
+def run_cli(args: list[str]) -> tuple[int, str]:
+    """(exit code, stderr) of ``r2r <args>`` run in this process."""
+    from r2r_cli.main import main
+
+    err, out = io.StringIO(), io.StringIO()
+    argv = sys.argv
+    sys.argv = ["r2r", *args]
+    code = 0
+    try:
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+            main()
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    finally:
+        sys.argv = argv
+    return code, err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """Broken inputs on disk: zips, run dirs, metrics files."""
+    d = tmp_path_factory.mktemp("bad")
+    (d / "random.zip").write_bytes(bytes(range(256)) * 16)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        z.writestr("data", "{}" * 500)
+        z.writestr("policy.pth", b"x" * 2000)
+    (d / "truncated.zip").write_bytes(buf.getvalue()[:700])
+    (d / "nopolicy.zip").write_bytes(buf.getvalue())
+    broken = d / "broken_latest"
+    (broken / "checkpoints").mkdir(parents=True)
+    (broken / "config.yaml").write_text("algo: {name: sac}\nseed: 1\n")
+    (broken / "checkpoints" / "latest.json").write_text("{broken")
+    outside = d / "outside_latest"
+    (outside / "checkpoints").mkdir(parents=True)
+    (outside / "config.yaml").write_text("algo: {name: sac}\n")
+    (outside / "checkpoints" / "latest.json").write_text('{"timesteps": 1, "path": "../../.."}')
+    corrupt = d / "corrupt_state"
+    (corrupt / "checkpoints" / "step_1").mkdir(parents=True)
+    (corrupt / "config.yaml").write_text("algo: {name: sac}\n")
+    (corrupt / "checkpoints" / "latest.json").write_text('{"timesteps": 1, "path": "step_1"}')
+    (corrupt / "checkpoints" / "step_1" / "state.npz").write_bytes(b"PK\x03\x04 not really")
+    (d / "noconfig").mkdir()
+    for name, content in (("nomean", '{"lqr": {"tension_mae": {"std": 0.1}}}'), ("notjson", "not json{"),
+                          ("notdict", "[1, 2]"), ("strmean", '{"lqr": {"tension_mae": {"mean": "x", "std": 1}}}')):
+        (d / name).mkdir()
+        (d / name / "metrics.json").write_text(content)
+        (d / name / "run.json").write_text(json.dumps({"case": "nominal"}))
+    return d
+
+
+# (command and overrides, the field the message must name); {d} is the files fixture's folder
+CASES = [
+    # export
+    ("export checkpoint={d}/random.zip", "checkpoint="),
+    ("export checkpoint={d}/truncated.zip", "checkpoint="),
+    ("export checkpoint={d}/nopolicy.zip", "checkpoint="),
+    ("export checkpoint={d}/missing.zip", "checkpoint="),
+    ("export checkpoint={d}/random.zip n_verify=0", "n_verify"),
+    ("export checkpoint={d}/random.zip n_verify=abc", "n_verify"),
+    ("export checkpoint={d}/random.zip atol=nan", "atol"),
+    ("export checkpoint={d}/random.zip atol=-1", "atol"),
+    ("export checkpoint={d}/random.zip seed=-3", "seed"),
+    ("export checkpoint={d}/random.zip onnx=maybe", "onnx"),
+    ("export", "checkpoint"),
+    # train
+    ("train resume={d}/broken_latest", "latest.json"),
+    ("train resume={d}/outside_latest", "outside"),
+    ("train resume={d}/corrupt_state", "state"),
+    ("train resume={d}/noconfig", "resume="),
+    ("train resume={d}/broken_latest algo.total_timesteps=9000", "algo.total_timesteps"),
+    ("train seed=-1", "seed"),
+    ("train seed=abc", "seed"),
+    ("train torch_threads=0", "torch_threads"),
+    ("train algo.ent_coef=auto_abc", "algo.ent_coef"),
+    ("train algo.ent_coef=-1", "algo.ent_coef"),
+    ("train algo.ent_coef=auto_-0.1", "algo.ent_coef"),
+    ("train algo.device=tpu", "algo.device"),
+    ("train algo.learning_rate=inf", "algo.learning_rate"),
+    ("train algo.learning_rate=0", "algo.learning_rate"),
+    ("train algo.gamma=nan", "algo.gamma"),
+    ("train algo.gamma=1.5", "algo.gamma"),
+    ("train algo.tau=0", "algo.tau"),
+    ("train algo.batch_size=0", "algo.batch_size"),
+    ("train algo.total_timesteps=0", "algo.total_timesteps"),
+    ("train algo.net_arch=[]", "algo.net_arch"),
+    ("train algo.activation=sigmoid", "algo.activation"),
+    ("train task.reward.scale=nan", "task.reward.scale"),
+    ("train final_eval.cases=[foo]", "final_eval.cases"),
+    ("train final_eval.n_episodes=0", "final_eval.n_episodes"),
+    ("train eval.freq=0", "eval.freq"),
+    ("train checkpoint.freq=0", "checkpoint.freq"),
+    ("train curriculum.name=../../outside", "curriculum.name"),
+    ("train curriculum.phases.0.tension_range=[30]", "tension_range"),
+    ("train curriculum.phases.0.tension_range=[33,27]", "tension_range"),
+    ("train curriculum=nope", "curriculum"),
+    ("train algo=nope", "algo"),
+    ("train algo=fast_sac algo.tau=0", "algo.tau"),
+    ("train algo=ppo algo.num_envs=0", "algo.num_envs"),
+    ("train notakey=1", "notakey"),
+    # eval
+    ("eval figure_episode=99", "figure_episode"),
+    ("eval figure_episode=-1", "figure_episode"),
+    ("eval case.reference.v0=nan", "case.reference.v0"),
+    ("eval case.reference.tension=inf", "case.reference.tension"),
+    ("eval case.seed=-1", "case.seed"),
+    ("eval case.n_episodes=0", "case.n_episodes"),
+    ("eval case=step case.stepped_section=9", "case.stepped_section"),
+    ("eval case=step case.reference.steps.0.time=nan", "time"),
+    ("eval controller=nope", "controller"),
+    ("eval controller=sac checkpoint={d}/random.zip", "checkpoint="),
+    ("eval controller=sac", "checkpoint"),
+    ("eval plant.E=nan", "plant.E"),
+    ("eval task.reward.scale=nan", "task.reward.scale"),
+    ("eval figures=maybe", "figures"),
+    # tune
+    ("tune objective=foo", "objective"),
+    ("tune episodes=0", "episodes"),
+    ("tune maximize=perhaps", "maximize"),
+    ("tune controller=feedforward", "controller"),
+    # bound
+    ("bound bound.rise_horizon=abc", "bound.rise_horizon"),
+    ("bound bound.rise_horizon=0", "bound.rise_horizon"),
+    ("bound bound.max_run_up=-1", "bound.max_run_up"),
+    ("bound bound.torque_margin=nan", "bound.torque_margin"),
+    ("bound bound.adjacent_limits=[0]", "bound.adjacent_limits"),
+    ("bound bound.iterations=0", "bound.iterations"),
+    ("bound bound.nope=1", "bound.nope"),
+    ("bound case=nominal case.reference.v0=nan", "case.reference.v0"),
+    # plant
+    ("plant tension=-5", "tension"),
+    ("plant tension=nan", "tension"),
+    ("plant tension=1e12", "tension"),
+    ("plant v0=0", "v0"),
+    ("plant plant=nope", "plant"),
+    # report
+    ("report runs=[{d}/nomean] out={d}/rep", "metrics.json"),
+    ("report runs=[{d}/notjson] out={d}/rep", "metrics.json"),
+    ("report runs=[{d}/notdict] out={d}/rep", "metrics.json"),
+    ("report runs=[{d}/strmean] out={d}/rep", "mean"),
+    ("report runs=[{d}/missing] out={d}/rep", "runs="),
+    ("report runs=[{d}/nomean] out={d}/rep episode=-1", "episode"),
+    # ablate
+    ("ablate preset=quick seed=42 algo.total_timesteps=0 ablate_dir={d}/abl", "algo.total_timesteps"),
+    ("ablate preset=quick seed=42 curriculum.name=../../outside ablate_dir={d}/abl", "curriculum.name"),
+    ("ablate ablation=nope", "ablation"),
+    ("ablate only=[nope]", "only"),
+]
+
+
+@pytest.mark.parametrize("line,field", CASES, ids=[c[0].replace("{d}/", "") for c in CASES])
+def test_bad_input_is_one_error_line(files, tmp_path, monkeypatch, line, field):
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    monkeypatch.delenv("R2R_DEBUG", raising=False)
+    args = line.format(d=files).split()
+    if args[0] in ("train", "eval", "tune", "bound", "export") and not any(a.startswith("hydra.") for a in args):
+        args.append(f"hydra.run.dir={tmp_path / 'out'}")
+    code, err = run_cli(args)
+    lines = err.strip().splitlines()
+    assert code == 2, (code, err[-800:])
+    assert len(lines) == 1 and lines[0].startswith("error:"), err[-800:]
+    assert field in lines[0], lines[0]
+    assert "Traceback" not in err
+    assert not (tmp_path / "out" / "summary.json").exists() and not (files.parent / "outside").exists()
