@@ -191,3 +191,46 @@ def test_centralised_matches_parallel_state():
         par.step({ag: a[i:i + 1] for i, ag in enumerate(par.possible_agents)})
         obs, *_ = cen.step(a)
     np.testing.assert_array_equal(par.state(), obs)
+
+
+@pytest.mark.parametrize("bad,match", [
+    (np.array([0.5, 9.0, np.nan]), "expected one"),   # three values for one agent: not its first
+    ("0.1", "must be a number"),
+    (np.array([]), "expected one"),
+    ([[0.1, 0.2]], "expected one"),
+    (True, "must be a number"),
+    (None, "must be a number"),
+    (np.nan, "NaN"),
+    (1.5, "outside the action space"),
+])
+def test_parallel_env_refuses_what_the_gymnasium_env_refuses(bad, match):
+    from r2r_toolkit.envs.parallel import R2RParallelEnv
+
+    env = R2RParallelEnv()
+    env.reset(seed=0)
+    actions = {a: np.zeros(1, np.float32) for a in env.agents}
+    actions["roller_2"] = bad
+    with pytest.raises(ValueError, match=match):
+        env.step(actions)
+
+
+def test_parallel_env_refuses_unknown_and_missing_agents_and_non_dicts():
+    from r2r_toolkit.envs.centralised import CentralisedR2REnv
+    from r2r_toolkit.envs.parallel import R2RParallelEnv
+
+    env = R2RParallelEnv()
+    env.reset(seed=0)
+    ok = {a: np.zeros(1, np.float32) for a in env.agents}
+    with pytest.raises(ActionError, match="unknown agent 'roller_9'"):
+        env.step({**ok, "roller_9": np.zeros(1)})
+    with pytest.raises(ActionError, match="missing an action for 'roller_3'"):
+        env.step({k: v for k, v in ok.items() if k != "roller_3"})
+    with pytest.raises(ActionError, match="expected a dict"):
+        env.step([0.0, 0.0, 0.0])
+    env.step({**ok, "roller_1": 0.25, "roller_2": np.int64(0)})  # plain scalars are one number each
+    cen = CentralisedR2REnv()
+    cen.reset(seed=0)
+    with pytest.raises(ActionError, match="must be numbers"):
+        cen.step(np.array(["0.1", "0", "0"]))
+    with pytest.raises(ActionError, match="shape"):
+        cen.step(np.array([]))

@@ -73,7 +73,7 @@ class CentralisedR2REnv(gym.Env):
         return self.par.state(), {}
 
     def step(self, action):
-        res = self.par.step_line(np.asarray(action, dtype=np.float64).reshape(1, -1))
+        res = self.par.step_line(np.asarray(action).reshape(1, -1))
         term, trunc = bool(res.terminated[0]), bool(res.truncated[0])
         info = {"success": bool(res.terms.success[0].all()), "torque": res.torque[0],
                 "reward_terms": vars(res.terms)}  # the arrays already computed: nothing added to the step

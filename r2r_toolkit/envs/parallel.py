@@ -105,13 +105,38 @@ class R2RParallelEnv(ParallelEnv):
         self.agents = self.possible_agents[:]
         return self._local(), {a: {} for a in self.agents}
 
-    def step(self, actions: dict[str, Any]):
+    def agent_actions(self, actions: Any) -> np.ndarray:
+        """The (1, N) action array of a ``{agent: action}`` dict, as strictly as the Gymnasium env.
+
+        Every live agent needs one number (a scalar or a one-element array of int/float dtype);
+        an unknown agent, a missing one, a string, an empty or a longer array is refused with
+        :class:`~r2r_toolkit.task.line_task.ActionError` (a ValueError); NaN, inf and values
+        outside [-1, 1] are refused by the line's own check.
+        """
+        from r2r_toolkit.task.line_task import ActionError
+
+        if not isinstance(actions, dict):
+            raise ActionError(f"actions: expected a dict {{agent: action}}, got {type(actions).__name__}")
+        unknown = [a for a in actions if a not in self.possible_agents]
+        if unknown:
+            raise ActionError(f"actions: unknown agent {unknown[0]!r}; agents: {', '.join(self.possible_agents)}")
         missing = [a for a in self.agents if a not in actions]
         if missing:
-            raise ValueError(f"actions: missing an action for {missing[0]!r}")
-        a = np.array([[np.asarray(actions[ag], dtype=np.float64).reshape(-1)[0]
-                       for ag in self.possible_agents]])
-        res = self.step_line(a)
+            raise ActionError(f"actions: missing an action for {missing[0]!r}")
+        row = []
+        for ag in self.possible_agents:
+            v = np.asarray(actions[ag])
+            if v.dtype.kind not in "iuf":
+                raise ActionError(f"actions[{ag!r}]={actions[ag]!r}: must be a number (dtype {v.dtype} given)")
+            if v.size != 1:
+                raise ActionError(f"actions[{ag!r}]: {v.size} values of shape {v.shape}; expected one (shape (1,))")
+            row.append(float(v.reshape(-1)[0]))
+        return np.array([row], dtype=np.float64)
+
+    def step(self, actions: dict[str, Any]):
+        if not self.agents:
+            raise RuntimeError("step() called after the episode ended: call reset() first")
+        res = self.step_line(self.agent_actions(actions))
         r_line = float(res.reward[0])
         mixed = (1.0 - self.local_ratio) * r_line + self.local_ratio * res.local_reward[0]
         term, trunc = bool(res.terminated[0]), bool(res.truncated[0])

@@ -152,7 +152,10 @@ class LineTask:
 
     def check_action(self, action) -> np.ndarray:
         """Return ``action`` as a (B, N) float array or raise :class:`ActionError`."""
-        a = np.asarray(action, dtype=np.float64)
+        raw = np.asarray(action)
+        if raw.dtype.kind not in "iuf":
+            raise ActionError(f"action dtype {raw.dtype}: must be numbers (int or float)")
+        a = raw.astype(np.float64)
         if a.shape != (self.n_envs, self.n):
             raise ActionError(f"action shape {a.shape}: expected {(self.n_envs, self.n)}")
         if not np.all(np.isfinite(a)):
