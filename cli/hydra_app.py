@@ -12,6 +12,7 @@ import sys
 from typing import Any, Callable, Sequence
 
 import typer
+from r2r_cli.checks import check_command
 
 from r2r_toolkit.config import ConfigError, compose, config_dir, group_options, validate
 
@@ -22,6 +23,24 @@ def fail(message: str) -> None:
     """Print ``error: <message>`` (one line) and exit with code 2."""
     typer.echo(f"error: {message}", err=True)
     raise SystemExit(EXIT_USAGE)
+
+
+def locked(command: str, folder: Callable[[Any], Any], task: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    """``task`` run while holding the lock of the folder ``folder(cfg)`` (one writer per folder)."""
+    from r2r_toolkit.runlock import run_lock
+
+    def run(cfg: Any) -> Any:
+        with run_lock(folder(cfg), command):
+            return task(cfg)
+
+    return run
+
+
+def hydra_output_dir(_cfg: Any = None) -> str:
+    """The running Hydra job's output folder."""
+    from hydra.core.hydra_config import HydraConfig
+
+    return HydraConfig.get().runtime.output_dir
 
 
 def _groups() -> list[str]:
@@ -55,8 +74,14 @@ def check_overrides(config_name: str, overrides: Sequence[str], multirun: bool) 
         fail(str(err).strip().splitlines()[0])
     try:
         validate(cfg)
+        check_command(config_name, cfg)
     except ConfigError as err:
         fail(str(err))
+
+
+def _one_line(err: BaseException) -> str:
+    text = str(err).strip()
+    return text.splitlines()[0] if text else type(err).__name__
 
 
 def run_hydra(config_name: str, task: Callable[[Any], Any], overrides: Sequence[str],
@@ -71,11 +96,19 @@ def run_hydra(config_name: str, task: Callable[[Any], Any], overrides: Sequence[
     def _app(cfg) -> Any:
         try:
             validate(cfg)
+            check_command(config_name, cfg)
             return task(cfg)
         except ConfigError as err:
             if os.environ.get("R2R_DEBUG"):
                 raise
             fail(str(err))
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as err:  # not a bad input: still one line, not Hydra's traceback
+            if os.environ.get("R2R_DEBUG"):
+                raise
+            typer.echo(f"error: {type(err).__name__}: {_one_line(err)} (R2R_DEBUG=1 shows the traceback)", err=True)
+            raise SystemExit(1) from None
 
     argv = sys.argv
     sys.argv = [prog] + (["--multirun"] if multirun else []) + overrides

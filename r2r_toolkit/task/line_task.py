@@ -96,6 +96,21 @@ class LineTask:
         self.noise = np.zeros((B, K, N))
         self._rows = np.arange(B)
 
+    STATE_FIELDS = ("T", "v", "a_filt", "a_prev_raw", "k", "T_ref", "v0", "v_ref", "u_ff", "noise")
+
+    def state(self) -> dict[str, np.ndarray]:
+        """Copies of the batch's arrays (state, episode references and noise), for checkpoints."""
+        return {k: getattr(self, k).copy() for k in self.STATE_FIELDS}
+
+    def load_state(self, d: dict) -> None:
+        """Inverse of :meth:`state` (the reference itself is set apart, with :meth:`set_reference`)."""
+        for k in self.STATE_FIELDS:
+            cur = getattr(self, k)
+            arr = np.asarray(d[k])
+            if arr.shape != cur.shape:
+                raise ValueError(f"line state {k}: shape {arr.shape}, expected {cur.shape}")
+            setattr(self, k, arr.astype(cur.dtype, copy=True))
+
     # ------------------------------------------------------------------ references
     def set_reference(self, reference: Reference) -> None:
         """Validate ``reference`` and use it from the next reset on."""
@@ -155,7 +170,10 @@ class LineTask:
 
     def check_action(self, action) -> np.ndarray:
         """Return ``action`` as a (B, N) float array or raise :class:`ActionError`."""
-        a = np.asarray(action, dtype=np.float64)
+        raw = np.asarray(action)
+        if raw.dtype.kind not in "iuf":
+            raise ActionError(f"action dtype {raw.dtype}: must be numbers (int or float)")
+        a = raw.astype(np.float64)
         if a.shape != (self.n_envs, self.n):
             raise ActionError(f"action shape {a.shape}: expected {(self.n_envs, self.n)}")
         if not np.all(np.isfinite(a)):
