@@ -53,13 +53,13 @@ def check_bound(cfg: Any) -> None:
 
 
 def check_plant(cfg: Any) -> None:
-    """An operating point the line can hold: 0 < tension < E*A, v0 > 0."""
+    """An operating point the line can hold: 0 < tension < E*A (one value or one per span), v0 > 0."""
+    from r2r_cli.plant_cmd import operating_tension
+
     from r2r_toolkit.config import plant_from_cfg
 
     plant = plant_from_cfg(cfg.plant)
-    t = _number("tension", cfg.tension, 0.0)
-    if t >= plant.EA:
-        raise ConfigError(f"tension={t:g}: must be below the web stiffness E*A = {plant.EA:g} N")
+    operating_tension(cfg.tension, plant.n_sections, plant.EA)
     _number("v0", cfg.v0, 0.0)
 
 

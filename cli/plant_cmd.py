@@ -22,12 +22,13 @@ def operating_tension(value, n: int, EA: float) -> np.ndarray:
         arr = np.asarray(raw, dtype=np.float64)
     except (TypeError, ValueError):
         raise ConfigError(f"tension={raw!r}: expected a number or {n} numbers [N]") from None
+    shown = float(arr) if arr.ndim == 0 else [float(x) for x in np.ravel(arr)]
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
         raise ConfigError(f"tension={[float(x) for x in np.ravel(arr)]}: expected a scalar or {n} values (one per span)")
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0) or np.any(arr >= EA):
-        raise ConfigError(f"tension={[float(x) for x in arr]}: every value must be in (0, EA={EA:g}) N")
+        raise ConfigError(f"tension={shown}: every value must be in (0, EA={EA:g}) N")
     return arr
 
 
