@@ -8,12 +8,7 @@ from gymnasium.utils import seeding
 from r2r_toolkit.envs.centralised import CentralisedR2REnv
 from r2r_toolkit.envs.parallel import R2RParallelEnv
 from r2r_toolkit.envs.rsl_rl_env import R2RVecEnv
-from r2r_toolkit.envs.torch_line import (
-    TorchLineTask,
-    torch_centralised_observation,
-    torch_local_observation,
-    torch_reward_terms,
-)
+from r2r_toolkit.envs.torch_line import TorchLineTask
 from r2r_toolkit.task import (
     ReferenceDistribution,
     ReferenceSchedule,
@@ -64,7 +59,10 @@ def test_trajectory_equals_gymnasium_env(n, dtype, tol):
     assert trunc and task.T_ref[0, -1, 1] == 38.0  # the reference step happened
 
 
-def test_torch_functions_equal_numpy():
+def test_task_functions_give_equal_answers_on_arrays_and_tensors():
+    # one implementation (r2r_toolkit.task over task.xp) for both cores: the same numbers either way
+    from r2r_toolkit.task.line_task import termination
+
     rng = np.random.default_rng(0)
     B, n = 5, 4
     spec = TaskSpec(reward=RewardSpec(violation="count"))
@@ -75,13 +73,22 @@ def test_torch_functions_equal_numpy():
     ph = rng.uniform(0, 1, B)
     o_np = centralised_observation(spec, T, v, Tr, vr, a, ph)
     t = lambda x: torch.as_tensor(x)  # noqa: E731
-    o_t = torch_centralised_observation(spec, t(T), t(v), t(Tr), t(vr), t(a), t(ph))
+    o_t = centralised_observation(spec, t(T), t(v), t(Tr), t(vr), t(a), t(ph))
+    assert isinstance(o_t, torch.Tensor) and o_t.dtype == torch.float32 and o_np.dtype == np.float32
     np.testing.assert_array_equal(o_t.numpy(), o_np)
-    np.testing.assert_array_equal(torch_local_observation(o_t, n).numpy(), local_observation(o_np, n))
+    np.testing.assert_array_equal(local_observation(o_t, n).numpy(), local_observation(o_np, n))
+    T3 = np.nan_to_num(T, nan=30.0)
+    T3[1, 2], v3 = 250.0, v.copy()
+    v3[3, 0] = 0.9
+    codes_np = termination(spec, T, v3)
+    assert codes_np.tolist() == [1, 0, 0, 3, 0]
+    np.testing.assert_array_equal(termination(spec, t(T), t(v3)).numpy(), codes_np)
+    assert termination(spec, t(T3), t(v)).tolist() == termination(spec, T3, v).tolist() == [0, 2, 0, 0, 0]
     for viol in ("hinge", "count"):
         rs = RewardSpec(violation=viol)
         T2 = np.nan_to_num(T, nan=30.0)
-        tn, tt = reward_terms(rs, T2, v, Tr, vr, a, a0), torch_reward_terms(rs, t(T2), t(v), t(Tr), t(vr), t(a), t(a0))
+        tn, tt = reward_terms(rs, T2, v, Tr, vr, a, a0), reward_terms(rs, t(T2), t(v), t(Tr), t(vr), t(a), t(a0))
+        assert isinstance(tt.violation, torch.Tensor) and tt.violation.dtype == torch.float64
         for f in ("sq_tension_error", "sq_velocity_error", "effort", "smoothness", "violation", "success"):
             np.testing.assert_allclose(getattr(tt, f).numpy(), getattr(tn, f), rtol=1e-12)
 

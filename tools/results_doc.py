@@ -112,6 +112,21 @@ LOO_DIR = "runs/ablate_residual_v1_50k"
 LOO = (f"OMP_NUM_THREADS=1 r2r ablate ablation=residual_v1 algo.total_timesteps=50000 ablate_dir={LOO_DIR}")
 ZOO_EVAL = (f"for k in nominal step; do r2r eval case=$k 'controllers=[sac,lqr,mpc,pi,feedforward]' "
             f"checkpoint=zoo:three_phase_s43 figures=false hydra.run.dir={RES}/zoo_$k; done")
+MPC_BENCH = f"mkdir -p {RES} && OMP_NUM_THREADS=1 python benchmarks/mpc_solve.py > {RES}/mpc_solve.txt"
+PREVIEW_EVAL = (f'r2r eval case=step "controllers=[mpc,mpc_preview,mpc_cvxpy,lqr]" figures=false '
+                f'hydra.run.dir={RES}/eval_preview')
+SIX_CASE = ('plant=six_section case=step "case.reference.tension=[28,36,20,40,24,32]" '
+            '"case.reference.steps=[{time:0.5,section:3,value:44.0}]" case.stepped_section=3')
+DESIGN_EVAL = (f"for dp in reference nominal; do for c in lqr mpc; do "
+               f"r2r eval case=step controller=$c controller.design_point=$dp figures=false "
+               f"hydra.run.dir={RES}/dp_step_${{c}}_$dp; "
+               f"r2r eval {SIX_CASE} controller=$c controller.design_point=$dp figures=false "
+               f"hydra.run.dir={RES}/dp_six_${{c}}_$dp; done; done")
+MISMATCH_CASES = ("mismatch_ea_low", "mismatch_ea_high", "mismatch_fb_low", "mismatch_fb_high", "mismatch_j_low",
+                  "mismatch_j_high", "mismatch_per_roller", "load_disturbance")
+MISMATCH_EVAL = (f"for k in step {' '.join(MISMATCH_CASES)}; do r2r eval case=$k "
+                 f"'controllers=[lqr,mpc,pi,sac,feedforward]' checkpoint=zoo:three_phase_s43 figures=false "
+                 f"hydra.run.dir={RES}/mismatch_$k; done")
 REPORT = f"r2r report runs=[{SAC_RUN},{RES}/eval_nominal,{RES}/eval_step,{RES}/bound_nominal,{RES}/bound_step] out={RES}/report"
 BENCH = f"python benchmarks/run_all.py --out {RES}/bench"
 
@@ -374,6 +389,75 @@ def issue16_sections(r, previous: dict[str, str]) -> list[str]:
     return parts
 
 
+def issue17_sections(r, previous: dict[str, str]) -> list[str]:
+    """The MPC's speed, its preview against the bounds, the design point, mismatch cases."""
+    parts = []
+    title = "MPC solve time: the condensed solver beside its cvxpy reference"
+    if r(f"{RES}/mpc_solve.txt").is_file():
+        body = ("One seeded episode per plant and case, each controller driving its own env; `mpc` is the "
+                "default (`controller=mpc`), `mpc_cvxpy` the same QP in cvxpy. The action difference is that "
+                "of two closed loops (round-off amplified by the loop gain); on identical observations the two "
+                "agree to 1e-6 or better at every step (`tests/test_controllers.py`).\n\n```\n"
+                + r(f"{RES}/mpc_solve.txt").read_text().strip() + "\n```\n")
+        parts.append(section(title, [MPC_BENCH], body))
+    else:
+        parts += kept(previous, title)
+    title = "MPC with preview of the recipe, against the causal and clairvoyant bounds (step case)"
+    fb = r(f"{RES}/bound_step") / "bounds.json"
+    if (r(f"{RES}/eval_preview") / "metrics.json").is_file():
+        body = metrics_table(r(f"{RES}/eval_preview"), METRICS_STEP)
+        if fb.is_file():
+            b = json.loads(fb.read_text())
+            rows = [f"| {k} | {fmt(v)} |" for k, v in b["metrics"].items() if "mae" in k]
+            body += ("\n\nThe bounds of the same case (`r2r bound case=step`, section above): no causal "
+                     "controller can beat the causal ones; `mpc_preview` knows the schedule, so only the "
+                     "clairvoyant ones bind it.\n\n| bound | value (N) |\n|---|---|\n" + "\n".join(rows))
+        parts.append(section(title, [PREVIEW_EVAL, BOUND["step"]], body))
+    else:
+        parts += kept(previous, title)
+    title = "Design point: linearised at the reference in force vs at 30 N"
+    if (r(f"{RES}/dp_six_mpc_nominal") / "metrics.json").is_file():
+        lines = ["| case | controller | design point | tension MAE (N) | stepped-section MAE (N) | rise time (s) "
+                 "| settling time (s) | adjacent max deviation (N) |", "|---|---|---|---|---|---|---|---|"]
+        for case, label in (("step", "paper step"), ("six", "six sections [28,36,20,40,24,32], s3 -> 44 N")):
+            for c in ("lqr", "mpc"):
+                for dp in ("reference", "nominal"):
+                    m = json.loads((r(f"{RES}/dp_{case}_{c}_{dp}") / "metrics.json").read_text())[c]
+                    lines.append(f"| {label} | {c} | {dp} | " + " | ".join(
+                        fmt(m[k]["mean"]) for k in ("tension_mae", "step_mae", "rise_time", "settling_time",
+                                                    "adjacent_max_deviation")) + " |")
+        body = ("10 episodes each. EA = 2400 N is large against these tensions, so the Jacobian moves "
+                "little with the operating point and so do the scores; the default is the reference "
+                "because it is the right linearisation, not because it wins here.\n\n" + "\n".join(lines))
+        parts.append(section(title, [DESIGN_EVAL], body))
+    else:
+        parts += kept(previous, title)
+    title = "Model mismatch and load disturbance"
+    if (r(f"{RES}/mismatch_load_disturbance") / "metrics.json").is_file():
+        ctrls = ("lqr", "mpc", "pi", "sac", "feedforward")
+        lines = ["| case | " + " | ".join(f"{c} tension MAE / section-2 MAE / s2 steady-state (N)" for c in ctrls)
+                 + " |", "|---|" + "---|" * len(ctrls)]
+        for k in ("step",) + MISMATCH_CASES:
+            f = r(f"{RES}/mismatch_{k}") / "metrics.json"
+            if not f.is_file():
+                continue
+            m = json.loads(f.read_text())
+            cells = []
+            for c in ctrls:
+                d = m[c]
+                cells.append(f"{fmt(d['tension_mae']['mean'])} / {fmt(d['tension_mae_s2']['mean'])} / "
+                             f"{fmt(d['steady_state_error_s2']['mean'])}")
+            lines.append(f"| {k} | " + " | ".join(cells) + " |")
+        body = ("10 episodes per case, the same seeds for every controller; `sac` is `zoo:three_phase_s43` "
+                "(trained on the design line only), the model-based controllers are designed on the design "
+                "line, and the feed-forward is the design line's. `step` is the paper's Test Case 2 on the "
+                "design line, for reference.\n\n" + "\n".join(lines))
+        parts.append(section(title, [MISMATCH_EVAL], body))
+    else:
+        parts += kept(previous, title)
+    return parts
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rerun", action="store_true")
@@ -387,7 +471,8 @@ def main() -> None:
             run(TRAIN)
             for cmd in (ABLATE, LAST, ABLATE3, LAST3, ABLATE100, LAST100, RESID, EVF, V1, PAPER500, LOO):
                 run(cmd)
-        for cmd in (RESID_EVAL, RESID_LAST_EVAL, EVF_EVAL, EVF_LAST_EVAL, V1_EVAL, V1_LAST_EVAL, PAPER500_EVAL, ZOO_EVAL):
+        for cmd in (RESID_EVAL, RESID_LAST_EVAL, EVF_EVAL, EVF_LAST_EVAL, V1_EVAL, V1_LAST_EVAL, PAPER500_EVAL, ZOO_EVAL,
+                    MPC_BENCH, PREVIEW_EVAL, DESIGN_EVAL, MISMATCH_EVAL):
             run(cmd)
         run(REPORT)
         run(BENCH)
@@ -489,6 +574,7 @@ def main() -> None:
     else:
         parts += kept(previous, t4)
     parts += issue16_sections(r, previous)
+    parts += issue17_sections(r, previous)
     tp = "PPO on the batched torch line (rsl-rl), CPU"
     if any((r(d) / "summary.json").is_file() for d in PPO_RUNS):
         parts.append(section(tp, [*PPO_RUNS.values(), PPO_EVAL], ppo_section(r)))

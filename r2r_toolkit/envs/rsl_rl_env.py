@@ -33,8 +33,8 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from r2r_toolkit.envs.factory import build_line_task
-from r2r_toolkit.envs.torch_line import TorchLineTask, torch_local_observation
-from r2r_toolkit.task import LOCAL_OBS_SIZE, Reference
+from r2r_toolkit.envs.torch_line import TorchLineTask
+from r2r_toolkit.task import LOCAL_OBS_SIZE, Reference, local_observation
 
 VIEWS = ("centralised", "per_roller")
 
@@ -167,7 +167,7 @@ class R2RVecEnv(VecEnv):
     def _groups(self, obs: torch.Tensor) -> TensorDict:
         if self.view == "centralised":
             return TensorDict({"policy": obs, "critic": obs}, batch_size=[self.num_envs], device=self.device)
-        local = torch_local_observation(obs, self.n).reshape(self.num_envs, LOCAL_OBS_SIZE)
+        local = local_observation(obs, self.n).reshape(self.num_envs, LOCAL_OBS_SIZE)
         glob = obs.repeat_interleave(self.n, dim=0)
         return TensorDict({"policy": local, "critic": torch.cat([local, glob], dim=-1)},
                           batch_size=[self.num_envs], device=self.device)

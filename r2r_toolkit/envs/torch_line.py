@@ -8,9 +8,10 @@ time-limit truncation) on a batch of shape ``(num_envs, N)``.
 Episodes are drawn exactly as the numpy core draws them: :meth:`TorchLineTask.reset` runs
 :meth:`LineTask.reset` on a scratch numpy task for the envs being reset (same generator, same
 draw order) and moves the episode (references, feed-forward torques, noise, start state) to the
-device. So for the same generator both cores see the same references and noise, and the only
-torch code of the task is the per-step part below: observation, reward terms and termination,
-kept in this module and tested against the numpy functions (``tests/test_torch_env.py``).
+device. So for the same generator both cores see the same references and noise. The per-step
+functions (observation, reward terms, termination) are the numpy core's own, written over
+:mod:`r2r_toolkit.task.xp` for arrays and tensors alike; ``tests/test_torch_env.py`` checks the
+two cores step for step.
 """
 
 from __future__ import annotations
@@ -26,76 +27,16 @@ from r2r_toolkit.plant.dynamics import step as plant_step
 from r2r_toolkit.task import (
     LineTask,
     Reference,
-    RewardSpec,
-    RewardTerms,
     StepResult,
     TaskSpec,
+    centralised_observation,
     line_reward,
     local_reward,
     observation_size,
+    reward_terms,
 )
 from r2r_toolkit.task.action import apply_action
-
-# ---------------------------------------------------------------------------------------------
-# torch versions of the per-step task functions (numpy originals in r2r_toolkit.task)
-# ---------------------------------------------------------------------------------------------
-
-
-def torch_centralised_observation(spec: TaskSpec, T, v, T_ref, v_ref, prev_action, progress
-                                  ) -> torch.Tensor:
-    """Torch twin of :func:`r2r_toolkit.task.centralised_observation`.
-
-    Parameters
-    ----------
-    T, v, T_ref, v_ref, prev_action : Tensor (B, N)
-        Tensions [N], velocities [m/s], their references and a~_{t-1}.
-    progress : Tensor (B,)
-        k / max_steps.
-
-    Returns
-    -------
-    Tensor (B, 7N + 1), float32, clipped to +-obs_clip and free of NaN.
-    """
-    s = spec
-    obs = torch.cat([
-        (T - s.T_nominal) / s.T_range,
-        (v - s.v_nominal) / s.v_range,
-        (T_ref - s.T_nominal) / s.T_range,
-        (v_ref - s.v_nominal) / s.v_range,
-        s.error_gain * (T_ref - T) / s.T_range,
-        s.error_gain * (v_ref - v) / s.v_range,
-        prev_action,
-        progress[..., None].to(T.dtype),
-    ], dim=-1)
-    obs = torch.nan_to_num(obs, nan=0.0, posinf=s.obs_clip, neginf=-s.obs_clip)
-    return obs.clamp(-s.obs_clip, s.obs_clip).to(torch.float32)
-
-
-def torch_local_observation(obs: torch.Tensor, n: int) -> torch.Tensor:
-    """Torch twin of :func:`r2r_toolkit.task.local_observation`: (B, 7N+1) -> (B, N, 12)."""
-    B = obs.shape[0]
-    blocks = obs[:, : 7 * n].reshape(B, 7, n)
-    T, v, Tr, vr, eT, ev, a = (blocks[:, j] for j in range(7))
-    pad = obs.new_zeros((B, 1))
-    Tp = torch.cat([pad, T, pad], dim=1)
-    ep = torch.cat([pad, eT, pad], dim=1)
-    feats = [Tp[:, :-2], T, Tp[:, 2:], ep[:, :-2], eT, ep[:, 2:], v, Tr, vr, ev, a,
-             obs[:, -1:].expand(B, n)]
-    return torch.stack(feats, dim=-1)
-
-
-def torch_reward_terms(spec: RewardSpec, T, v, T_ref, v_ref, u, u_prev) -> RewardTerms:
-    """Torch twin of :func:`r2r_toolkit.task.reward_terms` (each term of Eq. 4, shape (B, N)).
-
-    :func:`r2r_toolkit.task.line_reward` and :func:`r2r_toolkit.task.local_reward` then work on
-    the returned tensors unchanged.
-    """
-    eT, ev = T - T_ref, v - v_ref
-    lo, hi = spec.tension_bounds
-    outside = (lo - T).clamp(min=0.0) + (T - hi).clamp(min=0.0)
-    viol = outside if spec.violation == "hinge" else (outside > 0).to(T.dtype)
-    success = (eT.abs() < spec.success_tension) & (ev.abs() < spec.success_velocity)
-    return RewardTerms(eT**2, ev**2, u**2, (u - u_prev) ** 2, viol, success)
+from r2r_toolkit.task.line_task import termination
 
 
 class TorchLineTask:
@@ -186,7 +127,7 @@ class TorchLineTask:
     def observation(self) -> torch.Tensor:
         """Current centralised observations, shape (B, 7N + 1), float32."""
         r, k = self._at_k()
-        return torch_centralised_observation(
+        return centralised_observation(
             self.spec, self.T, self.v, self.T_ref[r, k], self.v_ref[r, k], self.a_filt,
             self.k.to(self.dtype) / self.spec.max_steps,
         )
@@ -209,7 +150,7 @@ class TorchLineTask:
         a_filt, torque, u, u_prev = apply_action(s, a, self.a_filt, self.a_prev_raw, self.noise[r, k], self.u_ff[r, k])
         p = self.params
         T, v = plant_step(self.T, self.v, self.v0[r, k], torque, self._c, p.dt, p.integrator, p.substeps)
-        terms = torch_reward_terms(s.reward, T, v, self.T_ref[r, k], self.v_ref[r, k], u, u_prev)
+        terms = reward_terms(s.reward, T, v, self.T_ref[r, k], self.v_ref[r, k], u, u_prev)
         penalty = -s.reward.scale * s.reward.w_viol * 1e3
         reward = line_reward(s.reward, terms)
         local = local_reward(s.reward, terms)
@@ -223,10 +164,4 @@ class TorchLineTask:
         return StepResult(self.observation(), reward, local, bad, truncated, termination, torque, terms)
 
     def _termination(self, T: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-        s = self.spec
-        (tlo, thi), (vlo, vhi) = s.tension_hard_limits, s.velocity_hard_limits
-        code = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
-        code = torch.where(((T < tlo) | (T > thi)).any(-1), 2, code)
-        code = torch.where(((v < vlo) | (v > vhi)).any(-1), 3, code)
-        finite = torch.isfinite(T).all(-1) & torch.isfinite(v).all(-1)
-        return torch.where(finite, code, 1)
+        return termination(self.spec, T, v)

@@ -8,11 +8,12 @@ noise sequence does not depend on the actions (every controller sees the same di
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
 from r2r_toolkit.plant import Plant, PlantParams, feedforward_torque, steady_state_velocity
+from r2r_toolkit.task import xp
 from r2r_toolkit.task.action import apply_action
 from r2r_toolkit.task.observation import centralised_observation, observation_size
 from r2r_toolkit.task.references import Reference, ReferenceDistribution, ReferenceSchedule
@@ -204,10 +205,11 @@ class LineTask:
         return StepResult(self.observation(), reward, local, bad, truncated, termination, torque, terms)
 
     def _termination(self, T, v) -> np.ndarray:
-        s = self.spec
-        code = np.zeros(self.n_envs, dtype=np.int64)
-        (tlo, thi), (vlo, vhi) = s.tension_hard_limits, s.velocity_hard_limits
-        code[np.any((T < tlo) | (T > thi), axis=-1)] = 2
-        code[np.any((v < vlo) | (v > vhi), axis=-1)] = 3
-        code[~(np.all(np.isfinite(T), axis=-1) & np.all(np.isfinite(v), axis=-1))] = 1
-        return code
+        return termination(self.spec, T, v)
+
+
+def termination(spec: TaskSpec, T: Any, v: Any) -> Any:
+    """Per-row termination code (see :data:`TERMINATION_REASONS`) of states (B, N), arrays or tensors."""
+    (tlo, thi), (vlo, vhi) = spec.tension_hard_limits, spec.velocity_hard_limits
+    return xp.termination_codes(((T < tlo) | (T > thi)).any(-1), ((v < vlo) | (v > vhi)).any(-1),
+                                xp.all_finite(T, v))

@@ -1,9 +1,14 @@
-"""The paper's observation (Eq. 2 of Sec. 2.3.1): 7N + 1 normalised features."""
+"""The paper's observation (Eq. 2 of Sec. 2.3.1): 7N + 1 normalised features.
+
+Written once for numpy arrays and torch tensors (:mod:`r2r_toolkit.task.xp`): the numpy core
+and the batched torch line both call these functions.
+"""
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Any
 
+from r2r_toolkit.task import xp
 from r2r_toolkit.task.spec import TaskSpec
 
 
@@ -12,13 +17,13 @@ def observation_size(n: int) -> int:
     return 7 * n + 1
 
 
-def centralised_observation(spec: TaskSpec, T, v, T_ref, v_ref, prev_action, progress) -> np.ndarray:
+def centralised_observation(spec: TaskSpec, T, v, T_ref, v_ref, prev_action, progress) -> Any:
     """Stack ``[T, v, T_ref, v_ref, e_T, e_v, a~_{t-1}, phi]`` for a batch.
 
     Parameters
     ----------
-    T, v, T_ref, v_ref : array (B, N)
-        Tensions [N], velocities [m/s] and their references.
+    T, v, T_ref, v_ref : array or tensor (B, N)
+        Tensions [N], velocities [m/s] and their references (numpy arrays or torch tensors).
     prev_action : array (B, N)
         The previous filtered normalised action a~_{t-1} (the EMA state).
     progress : array (B,)
@@ -39,14 +44,12 @@ def centralised_observation(spec: TaskSpec, T, v, T_ref, v_ref, prev_action, pro
         s.error_gain * (T_ref - T) / s.T_range,
         s.error_gain * (v_ref - v) / s.v_range,
         prev_action,
-        np.asarray(progress)[..., None],
+        xp.column(progress, T),
     ]
-    obs = np.concatenate(parts, axis=-1)
-    obs = np.nan_to_num(obs, nan=0.0, posinf=s.obs_clip, neginf=-s.obs_clip)
-    return np.clip(obs, -s.obs_clip, s.obs_clip).astype(np.float32)
+    return xp.clean_float32(xp.cat(parts, T), s.obs_clip)
 
 
-def local_observation(obs: np.ndarray, n: int) -> np.ndarray:
+def local_observation(obs: Any, n: int) -> Any:
     """Per-roller views of centralised observations.
 
     Roller i sees the tensions and tension errors of spans i-1, i, i+1 (zero where a span does
@@ -55,20 +58,21 @@ def local_observation(obs: np.ndarray, n: int) -> np.ndarray:
 
     Parameters
     ----------
-    obs : array (B, 7N + 1)
+    obs : array or tensor (B, 7N + 1), float32
+
     Returns
     -------
-    array (B, N, 12), float32
+    array or tensor (B, N, 12), float32
     """
     B = obs.shape[0]
     blocks = obs[:, : 7 * n].reshape(B, 7, n)
     T, v, Tr, vr, eT, ev, a = (blocks[:, j] for j in range(7))
-    pad = np.zeros((B, 1), dtype=obs.dtype)
-    Tp = np.concatenate([pad, T, pad], axis=1)
-    ep = np.concatenate([pad, eT, pad], axis=1)
+    pad = xp.zeros_column(obs)
+    Tp = xp.cat([pad, T, pad], obs)
+    ep = xp.cat([pad, eT, pad], obs)
     feats = [Tp[:, :-2], T, Tp[:, 2:], ep[:, :-2], eT, ep[:, 2:], v, Tr, vr, ev, a,
-             np.repeat(obs[:, -1:], n, axis=1)]
-    return np.stack(feats, axis=-1).astype(np.float32)
+             xp.repeat_column(obs[:, -1:], n)]
+    return xp.stack(feats, obs)
 
 
 LOCAL_OBS_SIZE = 12

@@ -1,4 +1,4 @@
-"""The paper's reward (Eq. 4), line-wide and per roller."""
+"""The paper's reward (Eq. 4), line-wide and per roller (numpy arrays or torch tensors alike)."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from r2r_toolkit.task import xp
 from r2r_toolkit.task.spec import RewardSpec
 
 
@@ -22,12 +23,12 @@ class RewardTerms:
 
 
 def reward_terms(spec: RewardSpec, T, v, T_ref, v_ref, u, u_prev) -> RewardTerms:
-    """Evaluate each term of Eq. 4 per roller for a batch of shape (B, N)."""
+    """Evaluate each term of Eq. 4 per roller for a batch of shape (B, N) (arrays or tensors)."""
     eT, ev = T - T_ref, v - v_ref
     lo, hi = spec.tension_bounds
-    outside = np.maximum(lo - T, 0.0) + np.maximum(T - hi, 0.0)
-    viol = outside if spec.violation == "hinge" else (outside > 0).astype(np.float64)
-    success = (np.abs(eT) < spec.success_tension) & (np.abs(ev) < spec.success_velocity)
+    outside = (lo - T).clip(min=0.0) + (T - hi).clip(min=0.0)
+    viol = outside if spec.violation == "hinge" else xp.as_float(outside > 0, T)
+    success = (abs(eT) < spec.success_tension) & (abs(ev) < spec.success_velocity)
     return RewardTerms(eT**2, ev**2, u**2, (u - u_prev) ** 2, viol, success)
 
 

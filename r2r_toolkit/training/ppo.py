@@ -351,8 +351,9 @@ def torch_score(policy: Any, plant: PlantParams, spec: TaskSpec, reference: Any,
     """
     from gymnasium.utils import seeding
 
-    from r2r_toolkit.envs.torch_line import TorchLineTask, torch_local_observation
+    from r2r_toolkit.envs.torch_line import TorchLineTask
     from r2r_toolkit.evaluation.rollout import episode_seed
+    from r2r_toolkit.task import local_observation
 
     E, n = int(n_episodes), plant.n_sections
     task = TorchLineTask(plant, spec, reference, E, dtype=torch.float64)
@@ -365,7 +366,7 @@ def torch_score(policy: Any, plant: PlantParams, spec: TaskSpec, reference: Any,
     alive = torch.ones(E, dtype=torch.bool)
     with torch.inference_mode():
         for _ in range(spec.max_steps):
-            x = torch_local_observation(obs, n).reshape(E * n, -1) if view == "per_roller" else obs
+            x = local_observation(obs, n).reshape(E * n, -1) if view == "per_roller" else obs
             a = policy(x).reshape(E, n).to(torch.float64).clamp(-1.0, 1.0)
             res = task.step(torch.where(alive[:, None], a, torch.zeros_like(a)))
             total += torch.where(alive, res.reward, torch.zeros_like(res.reward))
