@@ -19,8 +19,8 @@ import numpy as np
 def main() -> None:
     from r2r_toolkit.config import compose
     from r2r_toolkit.controllers.factory import build_controller
+    from r2r_toolkit.cpu import cpu_description
     from r2r_toolkit.evaluation import case_env, rollout
-    from r2r_toolkit.zoo.build import cpu_description
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=500)

@@ -18,7 +18,7 @@ import os
 from pathlib import Path
 from typing import Iterator, Union
 
-from r2r_toolkit.config import ConfigError
+from r2r_toolkit.errors import ConfigError
 
 LOCK_NAME = ".r2r.lock"
 _HELD: dict[Path, int] = {}  # folder -> fd of the locks this process holds

@@ -216,7 +216,7 @@ def test_every_zoo_policy_scores_as_its_card_says(name):
     feed-forward alone where its card says it does and not where it says it does not, and its card
     names what made it."""
     from r2r_toolkit import zoo
-    from r2r_toolkit.zoo.build import score_actor
+    from r2r_toolkit.training.zoo_entry import score_actor
 
     card = zoo.card(name)
     for key in ("command", "commit", "seed", "steps", "wall_time_s", "learner_config", "cpu", "scores",

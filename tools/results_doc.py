@@ -300,7 +300,7 @@ def seed_rows(r, prefix: str, seeds, label: str) -> str:
 
 def cpu_label() -> str:
     """The CPU features a wall time was measured with (the machine rendering is the one that ran them)."""
-    from r2r_toolkit.zoo.build import cpu_description
+    from r2r_toolkit.cpu import cpu_description
 
     d = cpu_description()
     return f"{d['model']}, {d['cores']} cores, features: {', '.join(d['features']) or 'no AVX2'}"

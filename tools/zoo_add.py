@@ -12,7 +12,7 @@ import argparse
 import json
 from pathlib import Path
 
-from r2r_toolkit.zoo.build import add_entry
+from r2r_toolkit.training.zoo_entry import add_entry
 
 
 def main() -> None:

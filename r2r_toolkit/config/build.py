@@ -6,12 +6,9 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from r2r_toolkit.errors import ConfigError
 from r2r_toolkit.plant import PlantConfigError, PlantParams
 from r2r_toolkit.task import ReferenceConfigError, ReferenceSchedule, TaskConfigError, TaskSpec
-
-
-class ConfigError(ValueError):
-    """A configuration value is not allowed; the message is one line naming field and value."""
 
 
 def to_plain(node: Any) -> Any:
@@ -164,7 +161,7 @@ def validate(cfg: Any) -> None:
 
 def validate_metric_windows(m: Any) -> None:
     """Raise ConfigError for a bad ``case.metrics`` entry (one line naming it)."""
-    from r2r_toolkit.evaluation.metrics import SETTLING_BANDS
+    from r2r_toolkit.config.schema import SETTLING_BANDS
 
     band = m.get("settling_band", "step")
     if band not in SETTLING_BANDS:

@@ -93,6 +93,10 @@ class ScheduleSchema:
     steps: List[StepSchema] = field(default_factory=list)
 
 
+#: how a settling band is sized: % of the step | % of the final reference
+SETTLING_BANDS = ("step", "final")
+
+
 @dataclass
 class MetricWindowSchema:
     """Windows and bands of the step metrics (the paper does not define them)."""

@@ -22,7 +22,7 @@ def resolve_checkpoint(checkpoint: Union[str, Path, None]) -> Path:
     ConfigError
         One line naming the path when there is no model to load.
     """
-    from r2r_toolkit.config import ConfigError
+    from r2r_toolkit.errors import ConfigError
 
     if checkpoint is None or str(checkpoint) in ("", "None", "null"):
         raise ConfigError("checkpoint=None: give checkpoint=<training run dir or model .zip>")
@@ -69,7 +69,7 @@ class SB3PolicyController(Controller):
         expected = 7 * self.n + 1
         got = self.model.observation_space.shape
         if got != (expected,):
-            from r2r_toolkit.config import ConfigError
+            from r2r_toolkit.errors import ConfigError
 
             raise ConfigError(f"checkpoint={self.path}: policy observes {got}, plant with "
                               f"{self.n} sections gives ({expected},)")
@@ -101,7 +101,7 @@ class NumpyPolicyController(Controller):
 
     def __init__(self, plant: PlantParams, spec: TaskSpec, checkpoint: Optional[Union[str, Path]] = None) -> None:
         super().__init__(plant, spec)
-        from r2r_toolkit.config import ConfigError
+        from r2r_toolkit.errors import ConfigError
         from r2r_toolkit.training.export import NumpyActor
 
         p = Path(str(checkpoint)).expanduser() if checkpoint is not None else None

@@ -85,7 +85,7 @@ def read_metrics(path: Path) -> dict:
     A file that is not JSON or lacks a metric's ``mean``/``std`` is refused, not skipped: a
     report must not silently leave out a result.
     """
-    from r2r_toolkit.config import ConfigError
+    from r2r_toolkit.errors import ConfigError
 
     try:
         d = json.loads(Path(path).read_text())

@@ -191,8 +191,8 @@ def export_policy(checkpoint: Union[str, Path, None], out_dir: Optional[Union[st
 
     import torch
 
-    from r2r_toolkit.config import ConfigError
     from r2r_toolkit.controllers.learned import resolve_checkpoint
+    from r2r_toolkit.errors import ConfigError
 
     if isinstance(n_verify, bool) or not isinstance(n_verify, int) or n_verify < 1:
         raise ConfigError(f"n_verify={n_verify!r}: must be an integer >= 1 (observations to verify on)")

@@ -39,8 +39,8 @@ import numpy as np
 import torch
 from rsl_rl.utils.log_writer import LogWriter
 
-from r2r_toolkit.config import ConfigError
 from r2r_toolkit.controllers.base import Controller
+from r2r_toolkit.errors import ConfigError
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import TaskSpec, local_observation
 from r2r_toolkit.training.safe_state import inside

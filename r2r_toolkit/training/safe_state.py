@@ -22,7 +22,7 @@ from typing import Any, Union
 
 import numpy as np
 
-from r2r_toolkit.config import ConfigError
+from r2r_toolkit.errors import ConfigError
 
 PathLike = Union[str, os.PathLike]
 TREE_KEY = "__tree__"

@@ -37,6 +37,8 @@ from typing import Optional
 
 import torch
 
+from r2r_toolkit.cpu import cpu_info
+
 SOURCES = (Path(__file__).with_name("elu_kernel.c"), Path(__file__).with_name("sac_kernels.c"))
 HEADERS = (Path(__file__).with_name("elu_avx512.h"), Path(__file__).with_name("bf16.h"))  # included by the sources: part of the build's hash
 FLAGS = ("-O3", "-march=native", "-fno-math-errno", "-fno-trapping-math", "-mprefer-vector-width=512",
@@ -144,20 +146,6 @@ def load(required: bool = False) -> Optional[ctypes.CDLL]:
     if _lib is None and required:
         raise KernelBuildError(f"algo.elu_kernel=c: the C kernel is unavailable: {_error}")
     return _lib
-
-
-def cpu_info() -> tuple[str, set[str]]:
-    """The CPU's model name and feature flags from /proc/cpuinfo (``("", set())`` where there is none)."""
-    model, flags = "", set()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name") and ":" in line and not model:
-                model = line.split(":", 1)[1].strip()
-            elif line.startswith("flags") and ":" in line and not flags:
-                flags = set(line.split(":", 1)[1].split())
-    except OSError:
-        pass
-    return model, flags
 
 
 def cpu_has_amx_bf16() -> bool:

@@ -2,26 +2,13 @@
 
 from __future__ import annotations
 
-import platform
 import shutil
 import subprocess
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Optional, Sequence
 
+from r2r_toolkit.cpu import cpu_description
 from r2r_toolkit.zoo import ZOO_DIR
-
-CPU_FEATURES = ("avx2", "avx512f", "avx512_bf16", "amx_bf16", "amx_tile")
-
-
-def cpu_description() -> dict[str, Any]:
-    """Model name and the SIMD / matrix features that decide the fast SAC's speed."""
-    import os
-
-    from r2r_toolkit.training.fast_sac.kernels import cpu_info
-
-    model, flags = cpu_info()
-    return {"model": model or platform.processor() or platform.machine(),
-            "features": [f for f in CPU_FEATURES if f in flags], "cores": os.cpu_count()}
 
 
 def git_commit(root: Optional[Path] = None) -> Optional[str]:

@@ -1,0 +1,11 @@
+"""The toolkit's user-facing error, a leaf every layer may import.
+
+A :class:`ConfigError` carries one line that names the field, the value and what is allowed; the
+CLI prints it as ``error: <message>`` and exits with code 2.
+"""
+
+from __future__ import annotations
+
+
+class ConfigError(ValueError):
+    """A configuration value is not allowed; the message is one line naming field and value."""
