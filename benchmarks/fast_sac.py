@@ -63,7 +63,7 @@ def _sb3_sac(env, learning_starts: int, net, seed: int, **kwargs):
     temperature, ELU nets of widths ``net``), orthogonally initialised as ``algo=sac``."""
     from stable_baselines3 import SAC
 
-    from r2r_toolkit.training.networks import orthogonal_init, policy_kwargs
+    from r2r_toolkit.controllers.networks import orthogonal_init, policy_kwargs
 
     model = SAC("MlpPolicy", env, learning_rate=3e-4, gamma=0.99, tau=0.005, batch_size=256,
                 learning_starts=learning_starts, ent_coef="auto", seed=seed, device="cpu", verbose=0,

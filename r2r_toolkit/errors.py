@@ -9,3 +9,7 @@ from __future__ import annotations
 
 class ConfigError(ValueError):
     """A configuration value is not allowed; the message is one line naming field and value."""
+
+
+class CheckpointError(ConfigError):
+    """A checkpoint or state file is missing, malformed or names a path outside its run dir."""

@@ -40,12 +40,16 @@ def test_each_controller_runs_a_short_episode_in_bounds():
         assert np.all(np.isfinite(tr.T))
 
 
-def test_scalar_riccati_matches_closed_form():
-    # one-state check of the solver path: a = 1, b = 1, q = 1, r = 1 -> p = (1 + sqrt 5) / 2
-    from scipy.linalg import solve_discrete_are
-
-    p = solve_discrete_are(np.array([[1.0]]), np.array([[1.0]]), np.array([[1.0]]), np.array([[1.0]]))
-    assert p[0, 0] == pytest.approx((1 + np.sqrt(5)) / 2)
+@pytest.mark.parametrize("ema,integral", [(False, False), (True, False), (False, True)])
+def test_design_solves_its_riccati_equation_and_gain(ema, integral):
+    # our design's P and K satisfy the DARE and the optimal-gain formula of the model it built
+    m = design(PlantParams(), TaskSpec(), augment_ema=ema, integral=integral, q_integral=10.0, **TUNED)
+    A, B, Q, R, P = m.A, m.B, m.Q, m.R, m.P
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    residual = A.T @ P @ A - P - A.T @ P @ B @ K + Q
+    assert np.abs(residual).max() <= 1e-8 * np.abs(P).max()
+    np.testing.assert_allclose(m.K, K, rtol=1e-10, atol=1e-12)
+    assert m.A.shape[0] == 6 + 3 * ema + 3 * integral
 
 
 @pytest.mark.parametrize("ema", [False, True])

@@ -81,10 +81,6 @@ def test_unknown_controller_lists_valid_ones(tmp_path):
 
 
 def test_missing_checkpoint_is_one_line(tmp_path):
-    from r2r_toolkit.config import group_options
-
-    if "sac" not in group_options("controller"):
-        pytest.skip("no learned-policy controller config in conf/controller")
     res = r2r("eval", *BASE, "controller=sac", f"hydra.run.dir={tmp_path}")
     assert res.returncode == 2 and "checkpoint" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1

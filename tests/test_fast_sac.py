@@ -16,8 +16,8 @@ def _sb3_model(n_sections: int = 3):
     from stable_baselines3 import SAC
     from stable_baselines3.common.logger import configure
 
+    from r2r_toolkit.controllers.networks import orthogonal_init, policy_kwargs
     from r2r_toolkit.envs.centralised import CentralisedR2REnv
-    from r2r_toolkit.training.networks import orthogonal_init, policy_kwargs
 
     env = CentralisedR2REnv(n_sections=n_sections)
     model = SAC("MlpPolicy", env, learning_rate=3e-4, gamma=0.99, tau=0.005, batch_size=256,
@@ -89,12 +89,12 @@ def test_training_loop_equals_sb3_learn(engine):
     from stable_baselines3 import SAC
     from stable_baselines3.common.logger import configure
 
+    from r2r_toolkit.controllers.networks import orthogonal_init, policy_kwargs
     from r2r_toolkit.envs.centralised import CentralisedR2REnv
     from r2r_toolkit.plant import PlantParams
     from r2r_toolkit.task import ReferenceDistribution, TaskSpec
     from r2r_toolkit.training.curriculum import Curriculum, Phase
     from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
-    from r2r_toolkit.training.networks import orthogonal_init, policy_kwargs
 
     torch.set_num_threads(1)
     seed, L, K, B, net = 0, 200, 1200, 64, (64, 64)
@@ -182,7 +182,7 @@ def test_same_seed_same_numbers_and_resume(tmp_path, bf16):
     shutil.rmtree(tmp_path / "a" / "checkpoints" / "step_600")
     (tmp_path / "a" / "checkpoints" / "latest.json").write_text('{"step": 300, "folder": "step_300"}')
     # the numpy export computes the deterministic action of the trained actor
-    from r2r_toolkit.training.export import NumpyActor
+    from r2r_toolkit.controllers.numpy_actor import NumpyActor
 
     obs = np.random.default_rng(1).normal(size=(4, a.obs_dim)).astype(np.float32)
     np.testing.assert_allclose(NumpyActor.load(tmp_path / "a" / "two_phase_s3" / "last_actor.npz")(obs),

@@ -9,13 +9,13 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from r2r_toolkit.task import TaskSpec  # noqa: E402
-from r2r_toolkit.training.obs_transform import (  # noqa: E402
+from r2r_toolkit.controllers.obs_transform import (  # noqa: E402
     ObservationTransform,
     anchor_numpy,
     reference_anchor,
     symlog,
 )
+from r2r_toolkit.task import TaskSpec  # noqa: E402
 
 
 def test_observation_transform_rescales_only_the_error_blocks():
@@ -82,7 +82,7 @@ def test_anchored_actor_is_zero_on_the_reference_and_engines_agree():
 
 
 def test_anchored_numpy_actor_equals_torch(tmp_path):
-    from r2r_toolkit.training.export import NumpyActor
+    from r2r_toolkit.controllers.numpy_actor import NumpyActor
     from r2r_toolkit.training.fast_sac.trainer import save_numpy_actor
 
     n = 3

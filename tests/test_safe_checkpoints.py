@@ -31,8 +31,8 @@ class Payload:
 def _sb3_zip(path: Path) -> Path:
     from stable_baselines3 import SAC
 
+    from r2r_toolkit.controllers.networks import policy_kwargs
     from r2r_toolkit.envs.centralised import CentralisedR2REnv
-    from r2r_toolkit.training.networks import policy_kwargs
 
     torch.manual_seed(0)
     model = SAC("MlpPolicy", CentralisedR2REnv(), policy_kwargs=policy_kwargs([8, 8]), buffer_size=100,
@@ -134,7 +134,7 @@ def test_sb3_latest_json_bad_or_outside_is_refused(tmp_path, latest):
 def test_sb3_zip_pickled_data_fields_are_ignored(sb3_zip, tmp_path):
     from stable_baselines3 import SAC
 
-    from r2r_toolkit.training.sb3_weights import load_policy
+    from r2r_toolkit.controllers.sb3_weights import load_policy
 
     marker = tmp_path / "marker"
     with zipfile.ZipFile(sb3_zip) as z:
@@ -151,7 +151,7 @@ def test_sb3_zip_pickled_data_fields_are_ignored(sb3_zip, tmp_path):
 
 
 def test_sb3_zip_pickle_in_policy_pth_is_refused(sb3_zip, tmp_path):
-    from r2r_toolkit.training.sb3_weights import load_policy
+    from r2r_toolkit.controllers.sb3_weights import load_policy
 
     marker = tmp_path / "marker"
     buf = io.BytesIO()
@@ -182,7 +182,7 @@ def test_eval_controller_and_export_load_a_crafted_zip_safely(sb3_zip, tmp_path)
 
 @pytest.mark.parametrize("kind", ["random", "truncated", "no_policy", "data_not_json", "wrong_arch"])
 def test_sb3_zip_broken_is_one_line(sb3_zip, tmp_path, kind):
-    from r2r_toolkit.training.sb3_weights import load_policy
+    from r2r_toolkit.controllers.sb3_weights import load_policy
 
     p = tmp_path / "bad.zip"
     raw = sb3_zip.read_bytes()

@@ -53,7 +53,7 @@ class SB3PolicyController(Controller):
 
     Notes
     -----
-    Only the weights are read (:func:`r2r_toolkit.training.sb3_weights.load_policy`): the zip's
+    Only the weights are read (:func:`r2r_toolkit.controllers.sb3_weights.load_policy`): the zip's
     pickled fields are ignored, so scoring a checkpoint from elsewhere runs none of its code.
     """
 
@@ -62,7 +62,7 @@ class SB3PolicyController(Controller):
     def __init__(self, plant: PlantParams, spec: TaskSpec, checkpoint: Optional[Union[str, Path]] = None,
                  device: str = "cpu") -> None:
         super().__init__(plant, spec)
-        from r2r_toolkit.training.sb3_weights import load_policy
+        from r2r_toolkit.controllers.sb3_weights import load_policy
 
         self.path = resolve_checkpoint(checkpoint)
         self.model = load_policy(self.path, device=device)
@@ -101,8 +101,8 @@ class NumpyPolicyController(Controller):
 
     def __init__(self, plant: PlantParams, spec: TaskSpec, checkpoint: Optional[Union[str, Path]] = None) -> None:
         super().__init__(plant, spec)
+        from r2r_toolkit.controllers.numpy_actor import NumpyActor
         from r2r_toolkit.errors import ConfigError
-        from r2r_toolkit.training.export import NumpyActor
 
         p = Path(str(checkpoint)).expanduser() if checkpoint is not None else None
         if p is not None and p.is_dir():

@@ -15,7 +15,7 @@ names it, so a run killed at any moment leaves the previous checkpoint intact. T
 
 ``model.zip`` is read back only to resume the run (``SB3 SAC.load``, which unpickles parts of the
 zip): resuming trusts the run dir as one's own. Evaluation and export read only its weights
-(:mod:`r2r_toolkit.training.sb3_weights`).
+(:mod:`r2r_toolkit.controllers.sb3_weights`).
 """
 
 from __future__ import annotations

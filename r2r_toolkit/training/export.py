@@ -4,7 +4,7 @@ The deterministic action of an SB3 SAC actor is ``tanh(mu(latent_pi(obs)))`` (th
 squashed Gaussian); both exports compute exactly that and are checked against SB3's
 ``predict(obs, deterministic=True)`` on a batch of observations before they are reported.
 The policy is rebuilt from the zip's weights alone (``policy.pth`` read with
-``torch.load(weights_only=True)``; see :mod:`r2r_toolkit.training.sb3_weights`), so exporting
+``torch.load(weights_only=True)``; see :mod:`r2r_toolkit.controllers.sb3_weights`), so exporting
 a zip from elsewhere runs none of its code. ``onnx``/``onnxruntime`` are optional (the ``export`` extra): without them only the ``.npz``
 is written.
 """
@@ -18,6 +18,7 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
+from r2r_toolkit.controllers.numpy_actor import NumpyActor
 from r2r_toolkit.training.checkpoint import atomic_write_bytes, atomic_write_json
 
 NUMPY_ACTIVATIONS = ("ELU", "ReLU", "Tanh")
@@ -26,10 +27,10 @@ NUMPY_ACTIVATIONS = ("ELU", "ReLU", "Tanh")
 def load_sac(checkpoint: Union[str, Path], device: str = "cpu"):
     """The SB3 SAC policy of a run dir (best model, else last) or a ``.zip``, from its weights only.
 
-    Nothing in the zip is unpickled (:mod:`r2r_toolkit.training.sb3_weights`).
+    Nothing in the zip is unpickled (:mod:`r2r_toolkit.controllers.sb3_weights`).
     """
     from r2r_toolkit.controllers.learned import resolve_checkpoint
-    from r2r_toolkit.training.sb3_weights import load_policy
+    from r2r_toolkit.controllers.sb3_weights import load_policy
 
     return load_policy(resolve_checkpoint(checkpoint), device=device)
 
@@ -68,62 +69,6 @@ def numpy_weights(model) -> dict[str, np.ndarray]:
         out[f"b{i}"] = lin.bias.detach().cpu().numpy().astype(np.float32)
     out["n_layers"] = np.asarray(len(layers))
     return out
-
-
-class NumpyActor:
-    """The deterministic actor as a few numpy matrix products (no torch needed).
-
-    Parameters
-    ----------
-    weights : mapping
-        As :func:`numpy_weights` returns or an ``actor.npz`` holds.
-    """
-
-    def __init__(self, weights) -> None:
-        n = int(weights["n_layers"])
-        self.W = [np.asarray(weights[f"W{i}"], dtype=np.float32) for i in range(n)]
-        self.b = [np.asarray(weights[f"b{i}"], dtype=np.float32) for i in range(n)]
-        self.activation = str(weights["activation"])
-        from r2r_toolkit.training.obs_transform import ObservationTransform
-
-        # a learner's fixed view of the observation (see r2r_toolkit.training.obs_transform)
-        self.transform = ObservationTransform.from_arrays(weights)
-        # an anchored actor (fast SAC ``anchor``): mean(s) - mean(anchor(s))
-        self.anchor = (tuple(int(i) for i in weights["anchor_src"]), tuple(int(i) for i in weights["anchor_dst"]),
-                       tuple(int(i) for i in weights["anchor_zero"])) if "anchor_src" in weights else None
-
-    @classmethod
-    def load(cls, path: Union[str, Path]) -> NumpyActor:
-        with np.load(path) as data:
-            return cls({k: data[k] for k in data.files})
-
-    def _act(self, x: np.ndarray) -> np.ndarray:
-        if self.activation == "ELU":
-            return np.where(x > 0, x, np.expm1(np.minimum(x, 0)))
-        if self.activation == "ReLU":
-            return np.maximum(x, 0)
-        return np.tanh(x)
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Actions (B, N) in [-1, 1] for observations (B, 7N+1) (or one (7N+1,) -> (N,))."""
-        x = np.asarray(obs, dtype=np.float32)
-        single = x.ndim == 1
-        x = x.reshape(1, -1) if single else x
-        if self.transform is not None:
-            x = self.transform(x)
-        m = self.mean(x)
-        if self.anchor is not None:
-            from r2r_toolkit.training.obs_transform import anchor_numpy
-
-            m = m - self.mean(anchor_numpy(x, self.anchor))
-        y = np.tanh(m)
-        return y[0] if single else y
-
-    def mean(self, x: np.ndarray) -> np.ndarray:
-        """The network's pre-tanh mean on (already transformed) inputs (B, in)."""
-        for W, b in zip(self.W[:-1], self.b[:-1], strict=True):
-            x = self._act(x @ W + b)
-        return x @ self.W[-1] + self.b[-1]
 
 
 def onnx_available() -> bool:

@@ -70,7 +70,7 @@ def sac_hyper_checks(a: Any) -> list[tuple[str, Any, bool, str]]:
 
 def validate_train(cfg: Any) -> None:
     """Check the parts of a ``train`` config that its schemas cannot (one-line ConfigError)."""
-    from r2r_toolkit.training.networks import ACTIVATIONS
+    from r2r_toolkit.controllers.networks import ACTIVATIONS
 
     curriculum_of(cfg)
     a = cfg.algo
@@ -110,7 +110,7 @@ def build_model(cfg: Any, env, seed: int, tensorboard_log: Optional[str] = None)
     """SB3 SAC with the config's hyper-parameters and (optionally) orthogonal initialisation."""
     from stable_baselines3 import SAC
 
-    from r2r_toolkit.training.networks import orthogonal_init, policy_kwargs
+    from r2r_toolkit.controllers.networks import orthogonal_init, policy_kwargs
 
     a = cfg.algo
     n_act = int(np.prod(env.action_space.shape))

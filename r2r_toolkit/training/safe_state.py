@@ -22,15 +22,11 @@ from typing import Any, Union
 
 import numpy as np
 
-from r2r_toolkit.errors import ConfigError
+from r2r_toolkit.errors import CheckpointError
 
 PathLike = Union[str, os.PathLike]
 TREE_KEY = "__tree__"
 FORMAT = "r2r-state-1"
-
-
-class CheckpointError(ConfigError):
-    """A checkpoint or state file is missing, malformed or names a path outside its run dir."""
 
 
 # ---------------------------------------------------------------------------- paths

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 from typing import Any, Optional
 
+from r2r_toolkit.controllers.obs_transform import ObservationTransform, reference_anchor
 from r2r_toolkit.training.fast_sac import kernels
 from r2r_toolkit.training.fast_sac.sac import ENGINES, SACHyper
 from r2r_toolkit.training.fast_sac.trainer import (
@@ -17,7 +18,6 @@ from r2r_toolkit.training.fast_sac.trainer import (
     RunSpec,
     Schedule,
 )
-from r2r_toolkit.training.obs_transform import ObservationTransform, reference_anchor
 
 HYPER_KEYS = ("learning_rate", "actor_learning_rate", "init_log_std", "gamma", "tau", "target_entropy",
               "activation", "hidden_gain", "actor_out_gain", "critic_out_gain", "optimizer_impl", "engine",

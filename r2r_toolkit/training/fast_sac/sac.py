@@ -84,7 +84,7 @@ class SACHyper:
         An anchored actor: its mean is ``m(s) - m(anchor(s))``, where ``anchor(s)`` is ``s`` with
         features ``dst`` set to features ``src`` and features ``zero`` set to 0 (on the web line:
         the state on its reference with no error and no residual, see
-        :func:`r2r_toolkit.training.obs_transform.reference_anchor`), so the policy's action there
+        :func:`r2r_toolkit.controllers.obs_transform.reference_anchor`), so the policy's action there
         is exactly 0 (the feed-forward). The log-std is the network's on ``s``. ``None``: SB3's actor.
     anchor_in_training : bool
         True: the anchored actor is trained (every update, exploration and the saved actor).

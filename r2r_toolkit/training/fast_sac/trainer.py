@@ -28,6 +28,7 @@ from typing import Any, Optional, Sequence
 import numpy as np
 import torch
 
+from r2r_toolkit.controllers.obs_transform import ObservationTransform, symlog
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import LineTask, TaskSpec
 from r2r_toolkit.training.callbacks import CURVE_COLUMNS, write_curve
@@ -44,7 +45,6 @@ from r2r_toolkit.training.diagnostics import (
 )
 from r2r_toolkit.training.fast_sac.buffer import ReplayBuffer
 from r2r_toolkit.training.fast_sac.sac import BatchedSAC, SACHyper
-from r2r_toolkit.training.obs_transform import ObservationTransform, symlog
 from r2r_toolkit.training.safe_state import CheckpointError, dumps_state, inside, load_state, read_json
 
 WARMUPS = ("uniform", "gaussian")
@@ -117,7 +117,7 @@ class LearnerAids:
     reward_transform : {"linear", "symlog"}
         What the critic regresses on: ``reward_scale * r`` or ``symlog(reward_scale * r)``,
         linear where ``|reward_scale * r| << 1`` and logarithmic for the quadratic penalties of
-        far-off states (see :mod:`r2r_toolkit.training.obs_transform` for symlog).
+        far-off states (see :mod:`r2r_toolkit.controllers.obs_transform` for symlog).
     warmup : {"uniform", "gaussian"}
         Actions of the ``learning_starts`` warm-up steps: uniform in [-1, 1]^N (SB3, the paper)
         or ``clip(N(0, warmup_std^2))``, residuals around the feed-forward torque.

@@ -22,7 +22,7 @@ from typing import Any, Union
 
 import numpy as np
 
-from r2r_toolkit.training.safe_state import CheckpointError
+from r2r_toolkit.errors import CheckpointError
 
 PathLike = Union[str, os.PathLike]
 ACTIVATIONS = {"ELU": "elu", "ReLU": "relu", "Tanh": "tanh"}
@@ -133,7 +133,7 @@ def load_policy(path: PathLike, device: str = "cpu"):
     import gymnasium as gym
     from stable_baselines3.sac.policies import SACPolicy
 
-    from r2r_toolkit.training.networks import policy_kwargs
+    from r2r_toolkit.controllers.networks import policy_kwargs
 
     data, sd = read_zip(path, device)
     spec = policy_spec(data, path)

@@ -1,0 +1,67 @@
+"""A learned policy's deterministic actor as a few numpy matrix products (no torch at run time).
+
+What ``r2r export`` writes (``actor.npz``), what fast SAC runs save and what the zoo ships.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Union
+
+import numpy as np
+
+
+class NumpyActor:
+    """The deterministic actor as a few numpy matrix products (no torch needed).
+
+    Parameters
+    ----------
+    weights : mapping
+        As :func:`r2r_toolkit.training.export.numpy_weights` returns or an ``actor.npz`` holds.
+    """
+
+    def __init__(self, weights) -> None:
+        n = int(weights["n_layers"])
+        self.W = [np.asarray(weights[f"W{i}"], dtype=np.float32) for i in range(n)]
+        self.b = [np.asarray(weights[f"b{i}"], dtype=np.float32) for i in range(n)]
+        self.activation = str(weights["activation"])
+        from r2r_toolkit.controllers.obs_transform import ObservationTransform
+
+        # a learner's fixed view of the observation (see r2r_toolkit.controllers.obs_transform)
+        self.transform = ObservationTransform.from_arrays(weights)
+        # an anchored actor (fast SAC ``anchor``): mean(s) - mean(anchor(s))
+        self.anchor = (tuple(int(i) for i in weights["anchor_src"]), tuple(int(i) for i in weights["anchor_dst"]),
+                       tuple(int(i) for i in weights["anchor_zero"])) if "anchor_src" in weights else None
+
+    @classmethod
+    def load(cls, path: Union[str, Path]) -> NumpyActor:
+        with np.load(path) as data:
+            return cls({k: data[k] for k in data.files})
+
+    def _act(self, x: np.ndarray) -> np.ndarray:
+        if self.activation == "ELU":
+            return np.where(x > 0, x, np.expm1(np.minimum(x, 0)))
+        if self.activation == "ReLU":
+            return np.maximum(x, 0)
+        return np.tanh(x)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """Actions (B, N) in [-1, 1] for observations (B, 7N+1) (or one (7N+1,) -> (N,))."""
+        x = np.asarray(obs, dtype=np.float32)
+        single = x.ndim == 1
+        x = x.reshape(1, -1) if single else x
+        if self.transform is not None:
+            x = self.transform(x)
+        m = self.mean(x)
+        if self.anchor is not None:
+            from r2r_toolkit.controllers.obs_transform import anchor_numpy
+
+            m = m - self.mean(anchor_numpy(x, self.anchor))
+        y = np.tanh(m)
+        return y[0] if single else y
+
+    def mean(self, x: np.ndarray) -> np.ndarray:
+        """The network's pre-tanh mean on (already transformed) inputs (B, in)."""
+        for W, b in zip(self.W[:-1], self.b[:-1], strict=True):
+            x = self._act(x @ W + b)
+        return x @ self.W[-1] + self.b[-1]
