@@ -8,70 +8,46 @@ composition, so a bad value stops the command with a one-line message before any
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, List, Optional
+from typing import Any, List, Optional, Sequence
 
 from hydra.core.config_store import ConfigStore
 
-
-@dataclass
-class PlantSchema:
-    """The web line (see :class:`r2r_toolkit.plant.PlantParams`; SI units)."""
-
-    name: str = "three_section"
-    n_sections: int = 3
-    E: float = 200e6  # Young's modulus [Pa]
-    A: float = 1.2e-5  # cross-section [m^2]
-    R: Any = 0.04  # roller radius [m], scalar or one per roller
-    J: Any = 0.95  # roller inertia [kg m^2], scalar or one per roller
-    f_b: Any = 10.0  # friction [N m s/rad], scalar or one per roller
-    L: Any = 1.0  # span length [m], scalar or one per span
-    dt: float = 0.01  # control period [s]
-    T_in: float = 0.0  # tension entering span 1 [N]
-    T_out: float = 0.0  # tension beyond the last roller [N]
-    integrator: str = "euler"  # euler | rk4
-    substeps: int = 1
+from r2r_toolkit.plant import PlantParams
+from r2r_toolkit.task import RewardSpec, TaskSpec
 
 
-@dataclass
-class RewardSchema:
-    """The paper's reward weights (see :class:`r2r_toolkit.task.RewardSpec`)."""
+def schema_of(cls: type, name: str, extra: Sequence[tuple[str, type, Any]] = (),
+              nested: dict[str, type] | None = None) -> type:
+    """A Hydra schema with the fields and defaults of the dataclass ``cls`` (one place per default).
 
-    w_T: float = 100.0
-    w_v: float = 1000.0
-    w_c: float = 0.1
-    w_s: float = 0.5
-    w_viol: float = 100.0
-    w_succ: float = 1.0
-    scale: float = 0.01
-    tension_bounds: List[float] = field(default_factory=lambda: [10.0, 50.0])
-    success_tension: float = 0.5
-    success_velocity: float = 0.001
-    effort_signal: str = "smoothed"
-    violation: str = "hinge"
+    ``int``, ``float`` and ``str`` fields keep their type (Hydra checks it at composition); tuples
+    become lists; anything else (scalar-or-list fields) is ``Any``. ``extra`` adds
+    ``(name, type, default)`` fields first; ``nested`` gives the schema of a dataclass field.
+    """
+    kinds = {"int": int, "float": float, "str": str}
+    fields_ = [(n, t, field(default=d)) for n, t, d in extra]
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        if nested and f.name in nested:
+            fields_.append((f.name, nested[f.name], field(default_factory=nested[f.name])))
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        if isinstance(default, tuple):
+            fields_.append((f.name, List[Any], field(default_factory=lambda d=default: list(d))))
+        else:
+            fields_.append((f.name, kinds.get(str(f.type), Any), field(default=default)))
+    return dataclasses.make_dataclass(name, fields_)
 
 
-@dataclass
-class TaskSchema:
-    """The MDP options (see :class:`r2r_toolkit.task.TaskSpec`)."""
-
-    max_steps: int = 500
-    action_mode: str = "residual"
-    u_scale: float = 2.0
-    ema_beta: float = 0.7
-    noise_std: float = 0.05
-    noise_on: str = "torque"
-    T_nominal: float = 30.0
-    T_range: float = 40.0
-    v_nominal: float = 0.01
-    v_range: float = 0.02
-    error_gain: float = 1.0
-    tension_hard_limits: List[float] = field(default_factory=lambda: [0.0, 200.0])
-    velocity_hard_limits: List[float] = field(default_factory=lambda: [-0.1, 0.5])
-    obs_clip: float = 50.0
-    init_tension_std: float = 0.0
-    init_velocity_std: float = 0.0
-    reward: RewardSchema = field(default_factory=RewardSchema)
+#: the web line (:class:`r2r_toolkit.plant.PlantParams`, the paper's Table 1 by default)
+PlantSchema = schema_of(PlantParams, "PlantSchema", extra=[("name", str, "three_section")])
+#: the reward weights (:class:`r2r_toolkit.task.RewardSpec`)
+RewardSchema = schema_of(RewardSpec, "RewardSchema")
+#: the MDP options (:class:`r2r_toolkit.task.TaskSpec`)
+TaskSchema = schema_of(TaskSpec, "TaskSchema", nested={"reward": RewardSchema})
 
 
 @dataclass

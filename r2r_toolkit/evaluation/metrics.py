@@ -8,9 +8,11 @@ k = 0..K, with linear interpolation between samples for threshold crossings.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from r2r_toolkit.config.schema import SETTLING_BANDS
+from r2r_toolkit.config.schema import SETTLING_BANDS, MetricWindowSchema
 from r2r_toolkit.evaluation.rollout import Trajectories
 
 POOLED_KEYS = ("tension_mae", "tension_rmse", "velocity_mae", "velocity_rmse", "episode_reward",
@@ -19,8 +21,8 @@ STEP_KEYS = ("step_mae", "step_rmse", "rise_time", "settling_time", "overshoot_p
              "adjacent_max_deviation", "adjacent_settling_time")
 #: per-section metrics, one column each as ``<key>_s<i>`` (1-based section i)
 SECTION_KEYS = ("tension_mae", "steady_state_error", "settling_time", "min_tension", "max_tension")
-DEFAULT_WINDOWS = {"settling_band_pct": 2.0, "settling_band": "step", "rise_low_pct": 10.0, "rise_high_pct": 90.0,
-                   "adjacent_band": 0.1, "steady_state_fraction": 0.2}
+#: the windows and bands of the metrics when a case does not set them (``case.metrics``)
+DEFAULT_WINDOWS = dataclasses.asdict(MetricWindowSchema())
 
 
 def mae(e: np.ndarray) -> float:
