@@ -226,7 +226,9 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
                                       + [f"seed={seeds[0]}"]))
         except ConfigError as err:
             raise ConfigError(f"variant {name}: {err}") from None
-    fast = {name: composed(v).algo.get("name") == "fast_sac" for name, v in variants.items()}
+    from r2r_toolkit.training.learners import learner_for
+
+    fast = {name: learner_for(composed(v).algo).lockstep for name, v in variants.items()}
     only_curricula = all(len(v) == 1 and v[0].startswith("curriculum=") for v in variants.values())
     seeds_list = "[" + ",".join(str(s) for s in seeds) + "]"
     if all(fast.values()) and only_curricula:

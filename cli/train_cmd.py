@@ -93,20 +93,11 @@ def common_train_checks(cfg: Any) -> None:
 def validate_any_train(cfg: Any) -> None:
     """Validate a composed ``train`` (or ``ablate``) config for its learner (one-line ConfigError)."""
     from r2r_toolkit.config import validate
-    from r2r_toolkit.training.sac import validate_train
+    from r2r_toolkit.training.learners import learner_for
 
     validate(cfg)
     common_train_checks(cfg)
-    if cfg.algo.get("name") == "ppo":  # rsl-rl PPO on the batched torch line
-        from r2r_toolkit.training.ppo import validate_ppo
-
-        validate_ppo(cfg)
-    elif cfg.algo.get("name") == "fast_sac":  # the batched lockstep SAC
-        from r2r_toolkit.training.fast_sac.run import validate_fast_sac
-
-        validate_fast_sac(cfg)
-    else:
-        validate_train(cfg)
+    learner_for(cfg.algo).validate(cfg)
 
 
 def check_resume_dir(run_dir: Any) -> None:
@@ -140,33 +131,22 @@ def check_resume_dir(run_dir: Any) -> None:
             load_state(folder / "state.npz")
 
 
-def _algo_name(cfg: Any) -> str:
-    """The algorithm of the run: the saved run's own with ``resume=<run dir>``, else the composed one."""
+def _learner(cfg: Any) -> type:
+    """The learner of the run: the saved run's own with ``resume=<run dir>``, else the composed one."""
+    from r2r_toolkit.training.learners import learner_for
+
     if cfg.get("resume"):
         from pathlib import Path
 
         from omegaconf import OmegaConf
 
-        return str(OmegaConf.load(Path(str(cfg.resume)) / "config.yaml").algo.get("name", "sac"))
-    return str(cfg.algo.get("name", "sac"))
+        return learner_for(OmegaConf.load(Path(str(cfg.resume)) / "config.yaml").algo)
+    return learner_for(cfg.algo)
 
 
 def run_train(cfg: Any) -> dict:
-    """The ``@hydra.main`` task of ``r2r train`` (SB3 SAC, ``algo=fast_sac`` or ``algo=ppo``)."""
-    algo = _algo_name(cfg)
-    if algo == "ppo":
-        from hydra.core.hydra_config import HydraConfig
-
-        from r2r_toolkit.training.ppo import train_ppo
-
-        return train_ppo(cfg, HydraConfig.get().runtime.output_dir)
-    if algo == "fast_sac":
-        from r2r_toolkit.training.fast_sac.run import train_fast_sac
-
-        return train_fast_sac(cfg)
-    from r2r_toolkit.training.sac import train
-
-    return train(cfg)
+    """The ``@hydra.main`` task of ``r2r train``: the learner ``algo._target_`` names."""
+    return _learner(cfg).train(cfg)
 
 
 def run_export(cfg: Any) -> dict:

@@ -250,12 +250,27 @@ def test_short_training_fits_critic_and_improves_actor():
     assert trained < initial - 0.01, (trained, initial)
 
 
-@pytest.mark.parametrize("algo", ["sac", "fast_sac", "ppo"])
-def test_resume_dispatches_on_the_saved_runs_algorithm(tmp_path, algo):
-    """`r2r train resume=<dir>` composes the default (SB3) config; the saved run's algo decides."""
+@pytest.mark.parametrize("algo,learner", [("sac", "SB3SAC"), ("fast_sac", "FastSAC"), ("residual_sac", "FastSAC"),
+                                          ("ppo", "RslRlPPO")])
+def test_resume_dispatches_on_the_saved_runs_learner(tmp_path, algo, learner):
+    """`r2r train resume=<dir>` composes the default (SB3) config; the saved run's learner decides."""
     from omegaconf import OmegaConf
-    from r2r_cli.train_cmd import _algo_name
+    from r2r_cli.train_cmd import _learner
 
-    (tmp_path / "config.yaml").write_text(OmegaConf.to_yaml({"algo": {"name": algo}}))
+    saved = compose("train", [f"algo={algo}"])
+    (tmp_path / "config.yaml").write_text(OmegaConf.to_yaml({"algo": saved.algo}))
     cfg = compose("train", [f"resume={tmp_path}"])
-    assert cfg.algo.name == "sac" and _algo_name(cfg) == algo
+    assert cfg.algo.name == "sac" and _learner(cfg).__name__ == learner
+    # a run saved before _target_ named the learner resumes by its algo.name
+    (tmp_path / "config.yaml").write_text(OmegaConf.to_yaml({"algo": {"name": saved.algo.name}}))
+    assert _learner(cfg).__name__ == learner
+
+
+def test_unknown_learner_target_is_one_line():
+    from r2r_toolkit.errors import ConfigError
+    from r2r_toolkit.training.learners import learner_for
+
+    with pytest.raises(ConfigError, match="algo._target_='nowhere.Learner': no such learner class"):
+        learner_for({"_target_": "nowhere.Learner"})
+    with pytest.raises(ConfigError, match="algo.name='td3'"):
+        learner_for({"name": "td3"})

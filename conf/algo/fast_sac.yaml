@@ -2,6 +2,7 @@
 # twin critics as one bmm network, fused Adam, tensor replay buffer, E runs in lockstep.
 #   r2r train algo=fast_sac seed=43
 #   r2r train algo=fast_sac algo.seeds=[42,43,44] algo.curricula=[vanilla,domain_randomization,three_phase]
+_target_: r2r_toolkit.training.learners.FastSAC   # the learner (validate + train)
 name: fast_sac
 label: fast_sac
 total_timesteps: 500000   # env steps per run

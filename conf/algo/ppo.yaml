@@ -2,6 +2,7 @@
 #   python -m r2r_toolkit.training.ppo algo.num_envs=4096 algo.device=cuda algo.view=per_roller
 # Env steps of a run = max_iterations * num_steps_per_env * num_envs (line steps; the
 # per-roller view has N agents per line). The paper trains SAC for 500k steps on one line.
+_target_: r2r_toolkit.training.learners.RslRlPPO   # the learner (validate + train)
 name: ppo
 label: ppo
 view: centralised          # centralised (one policy for the line) | per_roller (shared, N agents/line)

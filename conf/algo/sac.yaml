@@ -4,6 +4,7 @@ defaults:
   - base_algo
   - _self_
 
+_target_: r2r_toolkit.training.learners.SB3SAC   # the learner (validate + train)
 name: sac
 label: sac
 total_timesteps: 500000   # env steps per seed

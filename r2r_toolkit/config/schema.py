@@ -106,6 +106,7 @@ class CaseSchema:
 class SacSchema:
     """Stable-Baselines3 SAC hyper-parameters (paper Sec. 2.4-2.5 and appendix)."""
 
+    _target_: str = "r2r_toolkit.training.learners.SB3SAC"  # the learner class (validate + train)
     name: str = "sac"
     label: str = "sac"  # how tables name this learner
     total_timesteps: int = 500_000
