@@ -249,3 +249,53 @@ def test_ppo_checkpoint_loader_is_weights_only(tmp_path):
     assert not marker.exists()
     torch.save({"iter": 3, "actor_state_dict": {"w": torch.ones(2)}}, tmp_path / "ok.pt")
     assert load_weights_only(tmp_path / "ok.pt")["iter"] == 3
+
+
+# ------------------------------------------------------------------ PPO eval (policy.pt)
+def _ppo_export(folder: Path, fmt: str, weights: bytes) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    meta = {"view": "centralised", "n_sections": 3, "obs_dim": 15, "format": fmt, "normaliser": None,
+            "layers": [{"type": "linear", "in": 15, "out": 3}]}
+    (folder / "policy.json").write_text(json.dumps(meta))
+    (folder / "policy.pt").write_bytes(weights)
+    return folder
+
+
+@pytest.mark.parametrize("fmt", ["state_dict", "torchscript"])
+@pytest.mark.parametrize("how", ["torch_save", "plain_pickle"])
+def test_ppo_eval_never_unpickles_a_crafted_policy(tmp_path, fmt, how):
+    """`r2r eval controller=ppo` reads policy.pt weights-only; an old TorchScript export is refused unread."""
+    from r2r_toolkit.plant import PlantParams
+    from r2r_toolkit.task import TaskSpec
+    from r2r_toolkit.training.ppo import PPOConfigError, PPOPolicyController
+
+    marker = tmp_path / "marker"
+    if how == "torch_save":
+        buf = io.BytesIO()
+        torch.save({"mlp.0.weight": Payload(marker), "mlp.0.bias": torch.zeros(3)}, buf)
+        blob = buf.getvalue()
+    else:
+        blob = pickle.dumps(Payload(marker))
+    run = _ppo_export(tmp_path / "run", fmt, blob)
+    with pytest.raises(PPOConfigError) as err:
+        PPOPolicyController(PlantParams(), TaskSpec(), run)
+    assert not marker.exists()
+    assert len(str(err.value).splitlines()) == 1
+    if fmt == "torchscript":
+        assert "old policy format" in str(err.value)
+
+
+def test_ppo_eval_cli_refuses_a_crafted_policy_in_one_line(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    marker = tmp_path / "marker"
+    run = _ppo_export(tmp_path / "run", "state_dict", pickle.dumps(Payload(marker)))
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    env.pop("R2R_DEBUG", None)
+    res = subprocess.run([sys.executable, "-m", "r2r_cli.main", "eval", "case=nominal", "controller=ppo",
+                          f"checkpoint={run}", "case.n_episodes=1", "task.max_steps=20", "figures=false",
+                          f"hydra.run.dir={tmp_path / 'ev'}"], capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 2 and "policy.pt" in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert not marker.exists()

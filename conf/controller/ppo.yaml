@@ -1,4 +1,4 @@
-# A trained rsl-rl PPO policy (TorchScript export, deterministic mean):
+# A trained rsl-rl PPO policy (weights-only export + JSON architecture, deterministic mean):
 #   r2r eval controller=ppo checkpoint=<PPO run dir | its policy.pt>
 _target_: r2r_toolkit.training.ppo.PPOPolicyController
 _partial_: true

@@ -8,7 +8,7 @@ training progress, runs rsl-rl's ``OnPolicyRunner``, and leaves in the run folde
 ``learning_curve.csv``     one row per PPO iteration: env steps, mean training episode
                            reward, losses, action std, curriculum phase, steps/s
 ``checkpoints/model_*.pt`` rsl-rl checkpoints (actor, critic, optimiser), written atomically
-``policy.pt``/``.json``    the deterministic actor as TorchScript plus its metadata, loaded by
+``policy.pt``/``.json``    the deterministic actor as plain tensors plus its JSON architecture, loaded by
                            :class:`PPOPolicyController` (a :class:`Controller`, for ``r2r eval``):
                            with ``algo.keep_best`` the scoring with the best validation score
                            (case episodes on other seeds), else the last; ``policy_last.pt``
@@ -177,9 +177,12 @@ def load_weights_only(path: Path, map_location: Optional[str] = "cpu") -> dict:
         The file is unreadable or holds anything ``weights_only`` refuses (a pickle payload).
     """
     import pickle
+    import warnings
 
     try:
-        d = torch.load(path, map_location=map_location, weights_only=True)
+        with warnings.catch_warnings():  # torch warns about the pickle protocol of foreign files
+            warnings.simplefilter("ignore", UserWarning)
+            d = torch.load(path, map_location=map_location, weights_only=True)
     except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, AttributeError, TypeError) as err:
         msg = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise PPOConfigError(f"checkpoint {path}: not a plain weights file ({msg[:160]})") from None
@@ -247,8 +250,88 @@ def _check_algo(algo: dict) -> None:
 
 
 # ------------------------------------------------------------------------------ the controller
+ACTIVATIONS = ("ELU", "SELU", "ReLU", "CELU", "LeakyReLU", "Tanh", "Sigmoid", "Softplus", "GELU", "SiLU", "Mish",
+               "Identity")
+POLICY_FORMAT = "state_dict"
+
+
+class PlainActor(torch.nn.Module):
+    """The deterministic actor rebuilt from plain data: (x - mean) / (std + eps), then the MLP.
+
+    The architecture comes from ``policy.json`` (layer kinds and activation names from a fixed
+    list) and the tensors from a weights-only ``policy.pt``, so loading a policy runs no code
+    from the file.
+    """
+
+    def __init__(self, layers: list, normaliser: Optional[dict], weights: dict) -> None:
+        super().__init__()
+        mods: list = []
+        for i, layer in enumerate(layers):
+            kind = layer.get("type") if isinstance(layer, dict) else None
+            if kind == "linear":
+                w, bias = weights.get(f"mlp.{i}.weight"), weights.get(f"mlp.{i}.bias")
+                if not isinstance(w, torch.Tensor) or w.ndim != 2 or not isinstance(bias, torch.Tensor) \
+                        or bias.shape != (w.shape[0],):
+                    raise PPOConfigError(f"policy: layer {i} weights missing or of the wrong shape")
+                lin = torch.nn.Linear(w.shape[1], w.shape[0])
+                lin.weight.data.copy_(w.float())
+                lin.bias.data.copy_(bias.float())
+                mods.append(lin)
+            elif kind == "activation" and layer.get("name") in ACTIVATIONS:
+                mods.append(getattr(torch.nn, layer["name"])())
+            else:
+                raise PPOConfigError(f"policy.json: layer {i} = {layer!r} is not a linear layer or a known activation")
+        self.mlp = torch.nn.Sequential(*mods)
+        self.normalise = normaliser is not None
+        if self.normalise:
+            mean, std = weights.get("obs_normalizer.mean"), weights.get("obs_normalizer.std")
+            if not isinstance(mean, torch.Tensor) or not isinstance(std, torch.Tensor) or mean.shape != std.shape:
+                raise PPOConfigError("policy: observation normaliser mean/std missing or of different shapes")
+            self.register_buffer("mean", mean.float().reshape(1, -1))
+            self.register_buffer("std", std.float().reshape(1, -1))
+            self.eps = float(normaliser["eps"])
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.normalise:
+            x = (x - self.mean) / (self.std + self.eps)
+        return self.mlp(x)
+
+
+def plain_actor_data(model: Any) -> tuple[list, Optional[dict], dict]:
+    """(layers, normaliser, tensors) of an rsl-rl ``as_jit()`` MLP actor: JSON plus plain tensors.
+
+    Raises
+    ------
+    PPOConfigError
+        The actor is not normaliser (empirical or none) + Linear/activation MLP + mean output.
+    """
+    layers, tensors = [], {}
+    for i, m in enumerate(model.mlp):
+        if isinstance(m, torch.nn.Linear):
+            layers.append({"type": "linear", "in": m.in_features, "out": m.out_features})
+            tensors[f"mlp.{i}.weight"] = m.weight.detach().cpu().clone()
+            tensors[f"mlp.{i}.bias"] = m.bias.detach().cpu().clone()
+        elif type(m).__name__ in ACTIVATIONS and type(m) is getattr(torch.nn, type(m).__name__):
+            if type(m).__name__ in ("ELU", "CELU", "LeakyReLU") and getattr(m, "alpha", getattr(m, "negative_slope", None)) \
+                    not in (1.0, 0.01):
+                raise PPOConfigError(f"policy export: {m} has a non-default parameter")
+            layers.append({"type": "activation", "name": type(m).__name__})
+        else:
+            raise PPOConfigError(f"policy export: layer {i} ({type(m).__name__}) is not Linear or a known activation")
+    if type(model.deterministic_output).__name__ not in ("_IdentityDeterministicOutput", "Identity"):
+        raise PPOConfigError(f"policy export: output {type(model.deterministic_output).__name__} is not the mean itself")
+    norm = model.obs_normalizer
+    if isinstance(norm, torch.nn.Identity):
+        return layers, None, tensors
+    if not all(hasattr(norm, k) for k in ("_mean", "_std", "eps")):
+        raise PPOConfigError(f"policy export: observation normaliser {type(norm).__name__} is not supported")
+    tensors["obs_normalizer.mean"] = norm._mean.detach().cpu().reshape(-1).clone()
+    tensors["obs_normalizer.std"] = norm._std.detach().cpu().reshape(-1).clone()
+    return layers, {"eps": float(norm.eps)}, tensors
+
+
 class PPOPolicyController(Controller):
-    """A trained rsl-rl actor (TorchScript export) behind the :class:`Controller` interface.
+    """A trained rsl-rl actor (weights-only export) behind the :class:`Controller` interface.
 
     Parameters
     ----------
@@ -262,10 +345,13 @@ class PPOPolicyController(Controller):
 
     Notes
     -----
-    The export is rsl-rl's ``as_jit()`` of the actor: its empirical observation normaliser
-    (when ``obs_normalization`` is on) followed by the MLP and the Gaussian mean, so the action
-    is exactly the runner's inference policy (``tests/test_ppo.py`` checks this), clipped to
-    [-1, 1] as the env clips.
+    ``policy.pt`` holds plain tensors (read with ``torch.load(weights_only=True)``, which runs
+    no code) and ``policy.json`` the architecture: rsl-rl's ``as_jit()`` actor, i.e. its
+    empirical observation normaliser (when ``obs_normalization`` is on) followed by the MLP
+    and the Gaussian mean, rebuilt as :class:`PlainActor`, so the action is exactly the
+    runner's inference policy (``tests/test_ppo.py`` checks this), clipped to [-1, 1] as the
+    env clips. Exports of older versions (TorchScript, which would run the file's code) are
+    refused with a one-line error.
     """
 
     name = "ppo"
@@ -280,12 +366,22 @@ class PPOPolicyController(Controller):
             raise FileNotFoundError(f"checkpoint={str(p)!r}: no such file (train with algo=ppo first)")
         if not p.with_name(POLICY_META).is_file():
             raise FileNotFoundError(f"checkpoint={str(p)!r}: no {POLICY_META} beside it (not a PPO export)")
-        self.meta = json.loads(p.with_name(POLICY_META).read_text())
+        try:
+            self.meta = json.loads(p.with_name(POLICY_META).read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise PPOConfigError(f"checkpoint={str(p)!r}: {POLICY_META} is not JSON ({err})") from None
+        if not isinstance(self.meta, dict):
+            raise PPOConfigError(f"checkpoint={str(p)!r}: {POLICY_META} is not a JSON object")
+        fmt = self.meta.get("format")
+        if fmt != POLICY_FORMAT:
+            raise PPOConfigError(f"checkpoint={str(p)!r}: old policy format {fmt!r} (TorchScript runs code on load); "
+                                 "retrain, or export the actor weights again with this version")
         self.view = self.meta["view"]
         if self.view == "centralised" and self.meta["n_sections"] != self.n:
             raise ValueError(f"plant.n_sections={self.n}: this centralised policy was trained for "
                              f"{self.meta['n_sections']} sections")
-        self.policy = torch.jit.load(str(p), map_location="cpu").eval()
+        weights = load_weights_only(p)
+        self.policy = PlainActor(self.meta.get("layers") or [], self.meta.get("normaliser"), weights).eval()
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         o = np.asarray(obs, dtype=np.float32).reshape(1, -1)
@@ -297,22 +393,25 @@ class PPOPolicyController(Controller):
 
 def export_policy(runner: Any, env: Any, run_dir: PathLike, model: Any = None, name: str = POLICY_FILE,
                   extra: Optional[dict] = None) -> Path:
-    """Write the deterministic actor (TorchScript) and ``policy.json`` into ``run_dir``.
+    """Write the deterministic actor as plain tensors plus its JSON architecture into ``run_dir``.
 
     ``model`` is an ``as_jit()`` copy of the actor (default: the runner's current actor);
-    ``name`` the file (``policy.pt`` is what :class:`PPOPolicyController` loads); ``extra``
-    goes into ``policy.json`` (written only with ``policy.pt``).
+    ``name`` the weights file (``policy.pt`` is what :class:`PPOPolicyController` loads);
+    its metadata goes beside it as ``<stem>.json`` (``policy.json`` for ``policy.pt``), with
+    ``extra`` added.
     """
     run_dir = Path(run_dir)
     model = (model if model is not None else runner.alg.get_policy().as_jit()).to("cpu").eval()
+    layers, normaliser, tensors = plain_actor_data(model)
     buf = io.BytesIO()
-    torch.jit.save(torch.jit.script(model), buf)
+    torch.save(tensors, buf)
     _atomic_write(run_dir / name, buf.getvalue())
-    if name == POLICY_FILE:
-        meta = {"view": env.view, "n_sections": env.n,
-                "obs_dim": int(env.get_observations()["policy"].shape[-1]),
-                "format": "torchscript", "source": "rsl_rl PPO", **(extra or {})}
-        _atomic_write(run_dir / POLICY_META, json.dumps(meta, indent=2).encode())
+    meta = {"view": env.view, "n_sections": env.n,
+            "obs_dim": int(env.get_observations()["policy"].shape[-1]),
+            "format": POLICY_FORMAT, "layers": layers, "normaliser": normaliser,
+            "source": "rsl_rl PPO", **(extra or {})}
+    meta_name = POLICY_META if name == POLICY_FILE else Path(name).with_suffix(".json").name
+    _atomic_write(run_dir / meta_name, json.dumps(meta, indent=2).encode())
     return run_dir / name
 
 
