@@ -20,10 +20,11 @@ def options_from_cfg(cfg):
         raise ConfigError(f"bound.{unknown[0]}: unknown option; allowed: {', '.join(OPTION_KEYS)}")
     from r2r_toolkit.config.build import check_int
 
-    for key in ("rise_horizon", "iterations"):
-        if key in d:
-            check_int(f"bound.{key}", d[key], 1)
-    if "max_run_up" in d:
+    if "iterations" in d:
+        check_int("bound.iterations", d["iterations"], 1)
+    if d.get("rise_horizon") is not None:  # null: to the end of the episode (the bound)
+        check_int("bound.rise_horizon", d["rise_horizon"], 1)
+    if d.get("max_run_up") is not None:  # null: every run-up the horizon allows (the bound)
         check_int("bound.max_run_up", d["max_run_up"], 0)
     m = d.get("torque_margin", 0.0)
     if isinstance(m, bool) or not isinstance(m, (int, float)) or not math.isfinite(m) or m < 0:

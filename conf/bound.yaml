@@ -7,8 +7,8 @@ defaults:
   - _self_
 
 bound:
-  rise_horizon: 150        # steps after the step instant the rise LPs cover
-  max_run_up: 60           # largest 10 % crossing index scanned
+  rise_horizon: null       # steps after the step instant the rise LPs cover; null = to the episode end
+  max_run_up: null         # largest 10 % crossing index searched; null = every one (the bound)
   adjacent_limits: [null, 0.82]   # N; null = other sections unconstrained
   iterations: 3            # successive linearisations at most
   torque_margin: 0.2       # extra rise variant with the residual limit widened by 20 %; 0 = skip

@@ -171,3 +171,58 @@ def test_cli_bad_input_exits_2(tmp_path, args):
     r = _cli(*args, f"hydra.run.dir={tmp_path / 'x'}", cwd=tmp_path)
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and r.stderr.startswith("error:")
+
+
+def _short_step_horizon(H=None):
+    from r2r_toolkit.bounds.trajectory import horizon_about, rollout
+
+    plant = PlantParams()
+    K, N = SHORT.max_steps, plant.n_sections
+    k_s = 20
+    ro = rollout(plant, SHORT, STEP, np.zeros((K, N)))
+    return horizon_about(plant, SHORT, ro, k_s, k_s, K - k_s if H is None else H)
+
+
+def test_rise_search_equals_exhaustive_scan_over_every_run_up():
+    # the pruned search (longest run-up first, blocks ruled out by one LP) finds the least D
+    # over every j10 the horizon allows, as bisecting D at every j10 does
+    from r2r_toolkit.bounds.rise import BIG, _Feasibility
+
+    hz = _short_step_horizon(70)
+    sol = min_rise_time(hz, 1, 20.0, 40.0)
+    lp = _Feasibility(hz, 1, 1.0, ())
+    H = hz.H
+
+    def feas(j, D):
+        lb, ub = np.full(H, -BIG), np.full(H, BIG)
+        ub[:j] = 22.0
+        lb[j + D:] = 38.0
+        return lp(lb, ub) is not None
+
+    best = None
+    for j in range(H - 1):
+        if not feas(j, H - 1 - j):
+            continue
+        d = next(d for d in range(1, H - j) if feas(j, d))
+        best = d if best is None else min(best, d)
+    assert sol.steps == best
+    assert sol.n_lp < 3 * H  # far fewer than one bisection per run-up
+
+
+def test_rise_bound_covers_every_run_up_by_default():
+    # the default searches every run-up to the end of the episode: its bound is no higher than
+    # the one with any explicit run-up limit and horizon, and no higher than what its own input
+    # reaches on the nonlinear env (a run-up limit of 60 steps gave 0.31 s on the paper's case
+    # while a longer run-up reached 0.28 s re-simulated)
+    case = {"name": "short_step", "reference": STEP, "stepped_section": 2, "noise": False}
+    kw = dict(adjacent_limits=(None,), iterations=2, torque_margin=0.0, tracking=False)
+    full = compute_bounds(PlantParams(), SHORT, case, BoundOptions(**kw))
+    rise = full["details"]["rise"]["adjacent_free"]
+    assert rise["covers_episode"] and rise["horizon_steps"] == 100
+    assert full["metrics"]["rise_time"] <= rise["rise_time_resimulated"] + 1e-9
+    for run_up, horizon in ((10, 60), (40, 100), (98, 100)):
+        part = compute_bounds(PlantParams(), SHORT, case, BoundOptions(max_run_up=run_up, rise_horizon=horizon, **kw))
+        e = part["details"]["rise"]["adjacent_free"]
+        assert not e["covers_episode"]
+        assert full["metrics"]["rise_time"] <= e["rise_time"] + 1e-9, (run_up, horizon)
+        assert full["metrics"]["rise_time"] <= e["rise_time_resimulated"] + 1e-9, (run_up, horizon)

@@ -25,11 +25,15 @@ class BoundOptions:
 
     Parameters
     ----------
-    rise_horizon : int
+    rise_horizon : int or None
         Steps after the step instant over which the rise LPs run (the output must stay above
-        90 % to its end).
-    max_run_up : int
-        Largest 10 % crossing index scanned (a run-up below 10 % is allowed before it).
+        90 % to its end); None (default): to the end of the episode, the only choice that
+        covers every rise the metric can measure.
+    max_run_up : int or None
+        Largest 10 % crossing index searched (a run-up below 10 % is allowed before it); None
+        (default): every run-up the horizon allows. With a limit (or a shorter horizon) the
+        rise value is the least over those run-ups only, not a bound (``covers_episode``
+        false in the details).
     adjacent_limits : tuple of float or None
         Limits [N] on the other sections' deviation from their reference; None = unconstrained.
     iterations : int
@@ -41,8 +45,8 @@ class BoundOptions:
         Compute the MAE/RMSE bounds of a step case.
     """
 
-    rise_horizon: int = 150
-    max_run_up: int = 60
+    rise_horizon: int | None = None
+    max_run_up: int | None = None
     adjacent_limits: tuple = (None, 0.82)
     iterations: int = 3
     torque_margin: float = 0.2
@@ -76,23 +80,40 @@ def _adjacent(n: int, j: int, T_ref_after: np.ndarray, limit: float | None) -> l
     return [StateBound(i, T_ref_after[i] - limit, T_ref_after[i] + limit) for i in range(n) if i != j]
 
 
-def _successive(plant, task, ref, k0, free_from, H, solve, iterations):
-    """Solve on a linearisation, roll out, re-linearise; return (value, solution, rollout, iters)."""
+def _successive(plant, task, ref, k0, free_from, H, solve, iterations, final=None):
+    """Solve on a linearisation, roll out, re-linearise; return (value, solution, rollout, iters).
+
+    ``final`` (optional): the exact, costlier solve, run once on the last linearisation after
+    ``solve`` (a quick search that only has to find a good trajectory to linearise about) has
+    converged; its value is the one returned.
+    """
     K, N = task.max_steps, plant.n_sections
     ro = rollout(plant, task, ref, np.zeros((K, N)))
-    value, sol, it = None, None, 0
-    for it in range(1, iterations + 1):
+    value, sol, it, hz = None, None, 0, None
+
+    def roll(sol):
+        acts = np.zeros((K, N))
+        acts[k0:k0 + H] = sol
+        return rollout(plant, task, ref, acts)
+
+    for _ in range(iterations):
+        it += 1
         hz = horizon_about(plant, task, ro, k0, free_from, H)
         new_value, sol = solve(hz)
         if sol is None:
-            return None, None, ro, it
-        acts = np.zeros((K, N))
-        acts[k0:k0 + H] = sol
-        ro = rollout(plant, task, ref, acts)
+            break
+        ro = roll(sol)
         done = value is not None and abs(new_value - value) <= 1e-6 * max(1.0, abs(value))
         value = new_value
         if done:
             break
+    if final is not None and hz is not None:
+        value, fsol = final(hz)
+        if fsol is not None:
+            sol, ro = fsol, roll(fsol)
+        return value, sol, ro, it
+    if sol is None:
+        return None, None, ro, it
     return value, sol, ro, it
 
 
@@ -100,7 +121,7 @@ def _rise_bounds(plant, task, ref, j, k_s, windows, opts) -> dict:
     n, dt, K = plant.n_sections, plant.dt, task.max_steps
     T_sched, _ = ref.build(n, K, dt)
     y0, y1 = float(T_sched[k_s - 1, j]), float(T_sched[k_s, j])
-    H = min(opts.rise_horizon, K - k_s)
+    H = K - k_s if opts.rise_horizon is None else min(opts.rise_horizon, K - k_s)
     lo, hi = windows.get("rise_low_pct", 10.0) / 100, windows.get("rise_high_pct", 90.0) / 100
     variants = [(lim, 1.0) for lim in opts.adjacent_limits]
     if opts.torque_margin > 0:
@@ -112,18 +133,27 @@ def _rise_bounds(plant, task, ref, j, k_s, windows, opts) -> dict:
         label = "adjacent_free" if lim is None else f"adjacent_{lim:g}N"
         if factor != 1.0:
             label += f"_torque_x{factor:g}"
+        stats: dict = {}
 
-        def solve_rise(hz, bnds=bnds):
-            s = min_rise_time(hz, j, y0, y1, bnds, lo, hi, opts.max_run_up)
+        def solve_rise(hz, bnds=bnds, scan=False, stats=stats):
+            s = min_rise_time(hz, j, y0, y1, bnds, lo, hi, opts.max_run_up, scan=scan)
+            stats.update(lps=stats.get("lps", 0) + s.n_lp, unsettled=stats.get("unsettled", 0) + s.unsettled)
+            if scan:
+                stats["j10"] = s.j10
             return (s.steps, s.actions) if s.steps is not None else (None, None)
 
         def solve_t90(hz, bnds=bnds):
             s = min_time_to(hz, j, y0, y1, bnds, hi)
             return (s.steps, s.actions) if s.steps is not None else (None, None)
 
-        D, _, ro, it = _successive(plant, t, ref, k_s, k_s, H, solve_rise, opts.iterations)
+        D, _, ro, it = _successive(plant, t, ref, k_s, k_s, H, solve_rise, opts.iterations,
+                                   final=lambda hz, bnds=bnds, stats=stats: solve_rise(hz, bnds, True, stats))
         J90, _, ro90, _ = _successive(plant, t, ref, k_s, k_s, H, solve_t90, opts.iterations)
-        entry = {"adjacent_limit": lim, "u_scale": t.u_scale, "iterations": it}
+        entry = {"adjacent_limit": lim, "u_scale": t.u_scale, "iterations": it, "horizon_steps": H,
+                 "max_run_up": opts.max_run_up, "run_up_j10": stats.get("j10"),
+                 # a true bound (on the linearisation) only over every run-up and rise the episode allows
+                 "covers_episode": H == K - k_s and opts.max_run_up is None,
+                 "lps": stats.get("lps", 0), "unsettled_lps": stats.get("unsettled", 0)}
         if D is None:
             entry.update(rise_steps=None, rise_time=None, rise_time_resimulated=None)
         else:
