@@ -9,8 +9,9 @@ import torch
 
 from r2r_toolkit.config import compose
 from r2r_toolkit.controllers.base import Controller
+from r2r_toolkit.controllers.ppo_policy import PPOPolicyController
 from r2r_toolkit.envs.centralised import CentralisedR2REnv
-from r2r_toolkit.training.ppo import PPOConfigError, PPOPolicyController, nominal_score, train_ppo
+from r2r_toolkit.training.ppo import PPOConfigError, nominal_score, train_ppo
 
 
 def _cfg(*overrides):
@@ -124,8 +125,9 @@ def test_export_equals_runner_inference_policy(tmp_path, view):
 
 def test_torch_env_score_equals_numpy_eval(tmp_path):
     """The exported policy scores the same on the batched torch line and through evaluation.rollout."""
-    from r2r_toolkit.envs.factory import NOMINAL_REFERENCE, reference_from_dict
+    from r2r_toolkit.envs.factory import NOMINAL_REFERENCE
     from r2r_toolkit.evaluation.rollout import rollout
+    from r2r_toolkit.task import reference_from_dict
     from r2r_toolkit.training.ppo import torch_score
 
     train_ppo(_cfg("algo.eval_episodes=0"), tmp_path)

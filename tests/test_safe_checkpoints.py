@@ -265,9 +265,9 @@ def _ppo_export(folder: Path, fmt: str, weights: bytes) -> Path:
 @pytest.mark.parametrize("how", ["torch_save", "plain_pickle"])
 def test_ppo_eval_never_unpickles_a_crafted_policy(tmp_path, fmt, how):
     """`r2r eval controller=ppo` reads policy.pt weights-only; an old TorchScript export is refused unread."""
+    from r2r_toolkit.controllers.ppo_policy import PPOConfigError, PPOPolicyController
     from r2r_toolkit.plant import PlantParams
     from r2r_toolkit.task import TaskSpec
-    from r2r_toolkit.training.ppo import PPOConfigError, PPOPolicyController
 
     marker = tmp_path / "marker"
     if how == "torch_save":

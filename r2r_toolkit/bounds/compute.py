@@ -55,7 +55,7 @@ class BoundOptions:
 
 def _case_parts(case: Any) -> tuple[str, ReferenceSchedule, int | None, dict, bool]:
     from r2r_toolkit.config import to_plain
-    from r2r_toolkit.envs.factory import reference_from_dict
+    from r2r_toolkit.task import reference_from_dict
 
     c = dict(to_plain(case))
     ref = c.get("reference", {})

@@ -54,7 +54,7 @@ def task_from_cfg(cfg: Any) -> TaskSpec:
 
 def reference_from_cfg(cfg: Any, plant: PlantParams, task: TaskSpec):
     """A validated reference (schedule or distribution) from a ``reference`` node."""
-    from r2r_toolkit.envs.factory import reference_from_dict
+    from r2r_toolkit.task import reference_from_dict
 
     try:
         ref = reference_from_dict(to_plain(cfg))

@@ -8,38 +8,17 @@ from typing import Any, Mapping
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import (
     LineTask,
-    ReferenceDistribution,
     ReferenceSchedule,
-    ReferenceStep,
     RewardSpec,
     TaskSpec,
 )
+from r2r_toolkit.task.references import reference_from_dict
 
 PLANT_FIELDS = tuple(f.name for f in dataclasses.fields(PlantParams) if f.init)
 TASK_FIELDS = tuple(f.name for f in dataclasses.fields(TaskSpec) if f.name != "reward")
 REWARD_FIELDS = tuple(f.name for f in dataclasses.fields(RewardSpec))
 
 NOMINAL_REFERENCE = ReferenceSchedule(tension=30.0, v0=0.01)
-
-
-def reference_from_dict(d: Mapping[str, Any]):
-    """Build a reference from a plain mapping (as a Hydra case or a curriculum phase holds it).
-
-    A mapping with ``tension_range`` is a :class:`ReferenceDistribution`; otherwise a
-    :class:`ReferenceSchedule` with keys ``tension``, ``v0`` and ``steps`` (a list of mappings).
-    """
-    d = dict(d)
-    if "tension_range" in d:
-        allowed = {f.name for f in dataclasses.fields(ReferenceDistribution)}
-        _refuse_unknown("reference", d, allowed)
-        return ReferenceDistribution(**{k: tuple(v) if isinstance(v, (list, tuple)) else v
-                                        for k, v in d.items()})
-    _refuse_unknown("reference", d, {"tension", "v0", "steps"})
-    steps = tuple(ReferenceStep(**dict(s)) for s in d.pop("steps", ()) or ())
-    tension = d.pop("tension", 30.0)
-    if isinstance(tension, (list, tuple)):
-        tension = tuple(float(t) for t in tension)
-    return ReferenceSchedule(tension=tension, v0=float(d.pop("v0", 0.01)), steps=steps)
 
 
 def _refuse_unknown(where: str, given: Mapping[str, Any], allowed) -> None:

@@ -97,7 +97,7 @@ class R2RParallelEnv(ParallelEnv):
         ``options`` may hold ``"reference"``: a reference for this and later episodes.
         """
         if options and "reference" in options:
-            from r2r_toolkit.envs.factory import reference_from_dict
+            from r2r_toolkit.task import reference_from_dict
 
             ref = options["reference"]
             self.line.set_reference(reference_from_dict(ref) if isinstance(ref, dict) else ref)

@@ -14,6 +14,7 @@ from r2r_toolkit.task.references import (
     ReferenceDistribution,
     ReferenceSchedule,
     ReferenceStep,
+    reference_from_dict,
 )
 from r2r_toolkit.task.reward import RewardTerms, line_reward, local_reward, reward_terms
 from r2r_toolkit.task.spec import RewardSpec, TaskConfigError, TaskSpec
@@ -23,5 +24,5 @@ __all__ = [
     "ReferenceConfigError", "apply_action", "ReferenceDistribution", "ReferenceSchedule", "ReferenceStep",
     "RewardSpec", "RewardTerms", "StepResult", "TaskConfigError", "TaskSpec",
     "centralised_observation", "line_reward", "local_observation", "local_reward",
-    "observation_size", "reward_terms",
+    "observation_size", "reference_from_dict", "reward_terms",
 ]

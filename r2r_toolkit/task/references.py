@@ -7,8 +7,9 @@ references follow from them through :func:`r2r_toolkit.plant.steady_state_veloci
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import Sequence, Union
+from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
 
@@ -178,3 +179,29 @@ class ReferenceDistribution:
 
 
 Reference = Union[ReferenceSchedule, ReferenceDistribution]
+
+
+def reference_from_dict(d: Mapping[str, Any]):
+    """Build a reference from a plain mapping (as a Hydra case or a curriculum phase holds it).
+
+    A mapping with ``tension_range`` is a :class:`ReferenceDistribution`; otherwise a
+    :class:`ReferenceSchedule` with keys ``tension``, ``v0`` and ``steps`` (a list of mappings).
+    """
+    d = dict(d)
+    if "tension_range" in d:
+        allowed = {f.name for f in dataclasses.fields(ReferenceDistribution)}
+        _refuse_unknown(d, allowed)
+        return ReferenceDistribution(**{k: tuple(v) if isinstance(v, (list, tuple)) else v
+                                        for k, v in d.items()})
+    _refuse_unknown(d, {"tension", "v0", "steps"})
+    steps = tuple(ReferenceStep(**dict(s)) for s in d.pop("steps", ()) or ())
+    tension = d.pop("tension", 30.0)
+    if isinstance(tension, (list, tuple)):
+        tension = tuple(float(t) for t in tension)
+    return ReferenceSchedule(tension=tension, v0=float(d.pop("v0", 0.01)), steps=steps)
+
+
+def _refuse_unknown(given: Mapping[str, Any], allowed) -> None:
+    unknown = sorted(set(given) - set(allowed))
+    if unknown:
+        raise TypeError(f"reference: unknown option {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")

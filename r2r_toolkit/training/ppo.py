@@ -9,7 +9,7 @@ training progress, runs rsl-rl's ``OnPolicyRunner``, and leaves in the run folde
                            reward, losses, action std, curriculum phase, steps/s
 ``checkpoints/model_*.pt`` rsl-rl checkpoints (actor, critic, optimiser), written atomically
 ``policy.pt``/``.json``    the deterministic actor as plain tensors plus its JSON architecture, loaded by
-                           :class:`PPOPolicyController` (a :class:`Controller`, for ``r2r eval``):
+                           :class:`~r2r_toolkit.controllers.ppo_policy.PPOPolicyController` (a :class:`Controller`, for ``r2r eval``):
                            with ``algo.keep_best`` the scoring with the best validation score
                            (case episodes on other seeds), else the last; ``policy_last.pt``
                            is always the last
@@ -40,21 +40,24 @@ import torch
 from rsl_rl.utils.log_writer import LogWriter
 
 from r2r_toolkit.controllers.base import Controller
-from r2r_toolkit.errors import ConfigError
+from r2r_toolkit.controllers.ppo_policy import (
+    ACTIVATIONS,
+    POLICY_FILE,
+    POLICY_FORMAT,
+    POLICY_META,
+    PPOConfigError,
+    PPOPolicyController,
+    load_weights_only,
+)
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import TaskSpec, local_observation
 from r2r_toolkit.training.safe_state import inside
 
 PathLike = Union[str, Path]
 VALIDATION_SEED_OFFSET = 100000  # seeds of the episodes that choose the kept policy (not the test ones)
-POLICY_FILE, POLICY_META = "policy.pt", "policy.json"
 ALGO_KEYS = ("learning_rate", "num_learning_epochs", "num_mini_batches", "clip_param", "gamma", "lam",
              "value_loss_coef", "entropy_coef", "max_grad_norm", "use_clipped_value_loss", "schedule",
              "desired_kl", "normalize_advantage_per_mini_batch")
-
-
-class PPOConfigError(ConfigError):
-    """A PPO option is not allowed (one line naming field and value)."""
 
 
 # ------------------------------------------------------------------------------ files
@@ -168,29 +171,6 @@ def _runner_class():
     return AtomicOnPolicyRunner
 
 
-def load_weights_only(path: Path, map_location: Optional[str] = "cpu") -> dict:
-    """A torch checkpoint read with ``weights_only=True``: tensors and plain containers, no code.
-
-    Raises
-    ------
-    PPOConfigError
-        The file is unreadable or holds anything ``weights_only`` refuses (a pickle payload).
-    """
-    import pickle
-    import warnings
-
-    try:
-        with warnings.catch_warnings():  # torch warns about the pickle protocol of foreign files
-            warnings.simplefilter("ignore", UserWarning)
-            d = torch.load(path, map_location=map_location, weights_only=True)
-    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, AttributeError, TypeError) as err:
-        msg = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise PPOConfigError(f"checkpoint {path}: not a plain weights file ({msg[:160]})") from None
-    if not isinstance(d, dict):
-        raise PPOConfigError(f"checkpoint {path}: expected a dict, got {type(d).__name__}")
-    return d
-
-
 # ------------------------------------------------------------------------------ config
 def rsl_rl_train_cfg(algo: dict, steps_per_iteration: int, csv_path: str, keep_until: Optional[int] = None) -> dict:
     """The plain dict rsl-rl 5.5 expects (``OnPolicyRunner(env, train_cfg)``) from ``algo``."""
@@ -249,54 +229,7 @@ def _check_algo(algo: dict) -> None:
         raise PPOConfigError(f"algo.device={dev!r}: CUDA is not available here; use device=cpu")
 
 
-# ------------------------------------------------------------------------------ the controller
-ACTIVATIONS = ("ELU", "SELU", "ReLU", "CELU", "LeakyReLU", "Tanh", "Sigmoid", "Softplus", "GELU", "SiLU", "Mish",
-               "Identity")
-POLICY_FORMAT = "state_dict"
-
-
-class PlainActor(torch.nn.Module):
-    """The deterministic actor rebuilt from plain data: (x - mean) / (std + eps), then the MLP.
-
-    The architecture comes from ``policy.json`` (layer kinds and activation names from a fixed
-    list) and the tensors from a weights-only ``policy.pt``, so loading a policy runs no code
-    from the file.
-    """
-
-    def __init__(self, layers: list, normaliser: Optional[dict], weights: dict) -> None:
-        super().__init__()
-        mods: list = []
-        for i, layer in enumerate(layers):
-            kind = layer.get("type") if isinstance(layer, dict) else None
-            if kind == "linear":
-                w, bias = weights.get(f"mlp.{i}.weight"), weights.get(f"mlp.{i}.bias")
-                if not isinstance(w, torch.Tensor) or w.ndim != 2 or not isinstance(bias, torch.Tensor) \
-                        or bias.shape != (w.shape[0],):
-                    raise PPOConfigError(f"policy: layer {i} weights missing or of the wrong shape")
-                lin = torch.nn.Linear(w.shape[1], w.shape[0])
-                lin.weight.data.copy_(w.float())
-                lin.bias.data.copy_(bias.float())
-                mods.append(lin)
-            elif kind == "activation" and layer.get("name") in ACTIVATIONS:
-                mods.append(getattr(torch.nn, layer["name"])())
-            else:
-                raise PPOConfigError(f"policy.json: layer {i} = {layer!r} is not a linear layer or a known activation")
-        self.mlp = torch.nn.Sequential(*mods)
-        self.normalise = normaliser is not None
-        if self.normalise:
-            mean, std = weights.get("obs_normalizer.mean"), weights.get("obs_normalizer.std")
-            if not isinstance(mean, torch.Tensor) or not isinstance(std, torch.Tensor) or mean.shape != std.shape:
-                raise PPOConfigError("policy: observation normaliser mean/std missing or of different shapes")
-            self.register_buffer("mean", mean.float().reshape(1, -1))
-            self.register_buffer("std", std.float().reshape(1, -1))
-            self.eps = float(normaliser["eps"])
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.normalise:
-            x = (x - self.mean) / (self.std + self.eps)
-        return self.mlp(x)
-
-
+# ------------------------------------------------------------------------------ the exported actor
 def plain_actor_data(model: Any) -> tuple[list, Optional[dict], dict]:
     """(layers, normaliser, tensors) of an rsl-rl ``as_jit()`` MLP actor: JSON plus plain tensors.
 
@@ -330,73 +263,12 @@ def plain_actor_data(model: Any) -> tuple[list, Optional[dict], dict]:
     return layers, {"eps": float(norm.eps)}, tensors
 
 
-class PPOPolicyController(Controller):
-    """A trained rsl-rl actor (weights-only export) behind the :class:`Controller` interface.
-
-    Parameters
-    ----------
-    plant, spec
-        As for every :class:`Controller`.
-    checkpoint : str or Path
-        A PPO run folder or its ``policy.pt``; ``policy.json`` beside it names the view. A
-        per-roller policy applies one shared network to each roller's local observation, so it
-        runs on a line of any length. ``conf/controller/ppo.yaml`` passes ``${checkpoint}``:
-        ``r2r eval controller=ppo checkpoint=<run dir>``.
-
-    Notes
-    -----
-    ``policy.pt`` holds plain tensors (read with ``torch.load(weights_only=True)``, which runs
-    no code) and ``policy.json`` the architecture: rsl-rl's ``as_jit()`` actor, i.e. its
-    empirical observation normaliser (when ``obs_normalization`` is on) followed by the MLP
-    and the Gaussian mean, rebuilt as :class:`PlainActor`, so the action is exactly the
-    runner's inference policy (``tests/test_ppo.py`` checks this), clipped to [-1, 1] as the
-    env clips. Exports of older versions (TorchScript, which would run the file's code) are
-    refused with a one-line error.
-    """
-
-    name = "ppo"
-
-    def __init__(self, plant: PlantParams, spec: TaskSpec, checkpoint: Optional[PathLike] = None) -> None:
-        super().__init__(plant, spec)
-        if checkpoint is None or str(checkpoint) in ("", "None", "null"):
-            raise ValueError("checkpoint=None: give checkpoint=<PPO run dir or its policy.pt>")
-        p = Path(str(checkpoint)).expanduser()
-        p = p / POLICY_FILE if p.is_dir() else p
-        if not p.is_file():
-            raise FileNotFoundError(f"checkpoint={str(p)!r}: no such file (train with algo=ppo first)")
-        if not p.with_name(POLICY_META).is_file():
-            raise FileNotFoundError(f"checkpoint={str(p)!r}: no {POLICY_META} beside it (not a PPO export)")
-        try:
-            self.meta = json.loads(p.with_name(POLICY_META).read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as err:
-            raise PPOConfigError(f"checkpoint={str(p)!r}: {POLICY_META} is not JSON ({err})") from None
-        if not isinstance(self.meta, dict):
-            raise PPOConfigError(f"checkpoint={str(p)!r}: {POLICY_META} is not a JSON object")
-        fmt = self.meta.get("format")
-        if fmt != POLICY_FORMAT:
-            raise PPOConfigError(f"checkpoint={str(p)!r}: old policy format {fmt!r} (TorchScript runs code on load); "
-                                 "retrain, or export the actor weights again with this version")
-        self.view = self.meta["view"]
-        if self.view == "centralised" and self.meta["n_sections"] != self.n:
-            raise ValueError(f"plant.n_sections={self.n}: this centralised policy was trained for "
-                             f"{self.meta['n_sections']} sections")
-        weights = load_weights_only(p)
-        self.policy = PlainActor(self.meta.get("layers") or [], self.meta.get("normaliser"), weights).eval()
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        o = np.asarray(obs, dtype=np.float32).reshape(1, -1)
-        x = local_observation(o, self.n)[0] if self.view == "per_roller" else o
-        with torch.inference_mode():
-            a = self.policy(torch.as_tensor(x)).numpy().reshape(self.n)
-        return np.clip(a.astype(np.float64), -1.0, 1.0)
-
-
 def export_policy(runner: Any, env: Any, run_dir: PathLike, model: Any = None, name: str = POLICY_FILE,
                   extra: Optional[dict] = None) -> Path:
     """Write the deterministic actor as plain tensors plus its JSON architecture into ``run_dir``.
 
     ``model`` is an ``as_jit()`` copy of the actor (default: the runner's current actor);
-    ``name`` the weights file (``policy.pt`` is what :class:`PPOPolicyController` loads);
+    ``name`` the weights file (``policy.pt`` is what :class:`~r2r_toolkit.controllers.ppo_policy.PPOPolicyController` loads);
     its metadata goes beside it as ``<stem>.json`` (``policy.json`` for ``policy.pt``), with
     ``extra`` added.
     """
@@ -452,7 +324,6 @@ def torch_score(policy: Any, plant: PlantParams, spec: TaskSpec, reference: Any,
 
     from r2r_toolkit.envs.torch_line import TorchLineTask
     from r2r_toolkit.evaluation.rollout import episode_seed
-    from r2r_toolkit.task import local_observation
 
     E, n = int(n_episodes), plant.n_sections
     task = TorchLineTask(plant, spec, reference, E, dtype=torch.float64)
@@ -658,8 +529,9 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
     """
     from r2r_toolkit.config import plant_from_cfg, task_from_cfg, to_plain
     from r2r_toolkit.controllers.base import FeedforwardController
-    from r2r_toolkit.envs.factory import NOMINAL_REFERENCE, reference_from_dict
+    from r2r_toolkit.envs.factory import NOMINAL_REFERENCE
     from r2r_toolkit.envs.rsl_rl_env import R2RVecEnv
+    from r2r_toolkit.task import reference_from_dict
 
     cfg = to_plain(cfg)
     ckpt, extra = None, None
