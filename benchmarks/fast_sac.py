@@ -376,7 +376,7 @@ def toggles(args) -> None:
     from r2r_toolkit.plant import PlantParams
     from r2r_toolkit.task import ReferenceDistribution, TaskSpec
     from r2r_toolkit.training.curriculum import Curriculum, Phase
-    from r2r_toolkit.training.fast_sac.sac import _DirectFusedAdam, _KernelAdam
+    from r2r_toolkit.training.fast_sac.engine import DirectFusedAdam, KernelAdam
     from r2r_toolkit.training.fast_sac.trainer import FastSACTrainer, RunSpec, Schedule
 
     cur = Curriculum("vanilla", (Phase(1.0, ReferenceDistribution()),))
@@ -407,11 +407,11 @@ def toggles(args) -> None:
 
     tr = trainer()
     sac = tr.sac
-    if not isinstance(sac._critic_step, _KernelAdam):
+    if not isinstance(sac._critic_step, KernelAdam):
         raise SystemExit("toggles: the C kernels are not built (no C compiler?)")
     w_actor, w_critic = sac._w["actor"], sac._w["critic"]
     kernel_steps = (sac._critic_step, sac._actor_step)
-    direct_steps = (_DirectFusedAdam(sac.critic_opt), _DirectFusedAdam(sac.actor_opt))
+    direct_steps = (DirectFusedAdam(sac.critic_opt), DirectFusedAdam(sac.actor_opt))
 
     def adam(kernel: bool):
         def set_() -> None:

@@ -454,7 +454,7 @@ def test_bf16_c_adam_equals_torch_adam_over_updates(activation):
     copies gives the weights torch's Adam gives on the same gradients cast to fp32, over five
     updates (the first goes through ``opt.step()`` in both)."""
     from r2r_toolkit.training.fast_sac import kernels
-    from r2r_toolkit.training.fast_sac.sac import _KernelAdam
+    from r2r_toolkit.training.fast_sac.engine import KernelAdam
 
     if kernels.load() is None:
         pytest.skip("no C compiler")
@@ -464,7 +464,7 @@ def test_bf16_c_adam_equals_torch_adam_over_updates(activation):
     runs = {}
     for impl in ("fused", "default"):
         sac = BatchedSAC(2, SACHyper(obs_dim=22, act_dim=3, bf16=True, activation=activation, optimizer_impl=impl))
-        assert isinstance(sac._critic_step, _KernelAdam) == (impl == "fused")
+        assert isinstance(sac._critic_step, KernelAdam) == (impl == "fused")
         g = torch.Generator().manual_seed(1)
         for _ in range(5):
             eps = torch.randn(2, 2, 256, 3, generator=g)
