@@ -108,6 +108,13 @@ PAPER500 = (f"OMP_NUM_THREADS=1 r2r train algo=fast_sac algo.bf16=true seed=43 c
 PAPER500_EVAL = (f"for m in best last; do for k in nominal step; do r2r eval case=$k "
                  f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={PAPER500_RUN}/three_phase_s43/${{m}}_actor.npz "
                  f"figures=false hydra.run.dir={RES}/paper500_${{m}}_$k; done; done")
+PAPER500DV_RUN = "runs/paper_recipe_500k_dr_vanilla"
+PAPER500DV = (f"OMP_NUM_THREADS=1 r2r train algo=fast_sac algo.bf16=true 'algo.seeds=[43]' "
+              f"'algo.curricula=[domain_randomization,vanilla]' hydra.run.dir={PAPER500DV_RUN}")
+PAPER500DV_EVAL = (f"for c in domain_randomization vanilla; do for m in best last; do for k in nominal step; do "
+                   f"r2r eval case=$k 'controllers=[numpy_policy,lqr,feedforward]' "
+                   f"checkpoint={PAPER500DV_RUN}/${{c}}_s43/${{m}}_actor.npz figures=false "
+                   f"hydra.run.dir={RES}/paper500_${{c}}_${{m}}_$k; done; done; done")
 LOO_DIR = "runs/ablate_residual_v1_50k"
 LOO = (f"OMP_NUM_THREADS=1 r2r ablate ablation=residual_v1 algo.total_timesteps=50000 ablate_dir={LOO_DIR}")
 ZOO_EVAL = (f"for k in nominal step; do r2r eval case=$k 'controllers=[sac,lqr,mpc,pi,feedforward]' "
@@ -371,6 +378,50 @@ def issue16_sections(r, previous: dict[str, str]) -> list[str]:
         parts.append(section(title, [PAPER500, PAPER500_EVAL], body))
     else:
         parts += kept(previous, title)
+    title = "Table 4 at the paper's budget: the paper's recipe, 500k steps, seed 43, each curriculum (fast SAC bf16)"
+    if (r(PAPER500DV_RUN) / "summary.json").is_file():
+        rows = ["| curriculum | model (step) | nominal tension MAE (N) | nominal RMSE (N) | nominal reward | "
+                "step section-2 MAE (N) | rise (s) | settling (s) | paper: nominal MAE / step MAE / rise / settling |",
+                "|---|---|---|---|---|---|---|---|---|"]
+        paper = {"three_phase": "0.0036 / 0.336 / 0.12 / 0.31", "domain_randomization": "0.0088 / 0.533 / 0.18 / 0.31",
+                 "vanilla": "0.0036 / 0.872 / - / 0.31"}
+        summ = {x["run"]: x for x in json.loads((r(PAPER500_RUN) / "summary.json").read_text())["runs"]}
+        summ.update({x["run"]: x for x in json.loads((r(PAPER500DV_RUN) / "summary.json").read_text())["runs"]})
+        for cur in ("three_phase", "domain_randomization", "vanilla"):
+            for m in ("best", "last"):
+                pre = f"{RES}/paper500_{m}" if cur == "three_phase" else f"{RES}/paper500_{cur}_{m}"
+                fn, fs = r(f"{pre}_nominal") / "metrics.json", r(f"{pre}_step") / "metrics.json"
+                if not (fn.is_file() and fs.is_file()):
+                    continue
+                n = json.loads(fn.read_text())["numpy_policy"]
+                st = json.loads(fs.read_text())["numpy_policy"]
+                at = summ.get(f"{cur}_s43", {}).get("best_timesteps") if m == "best" else 500000
+                rows.append(f"| {cur} | {m} ({at}) | {fmt(n['tension_mae']['mean'])} | {fmt(n['tension_rmse']['mean'])} "
+                            f"| {fmt(n['episode_reward']['mean'])} | {fmt(st['step_mae']['mean'])} "
+                            f"| {fmt(st['rise_time']['mean'])} | {fmt(st['settling_time']['mean'])} | {paper[cur]} |")
+        walls = {k: v["wall_time_s"] for k, v in summ.items()}
+        ref = {}
+        for k in ("nominal", "step"):
+            f = r(f"{RES}/paper500_domain_randomization_last_{k}") / "metrics.json"
+            if f.is_file():
+                d = json.loads(f.read_text())
+                key = "tension_mae" if k == "nominal" else "step_mae"
+                ref[k] = (d["feedforward"][key]["mean"], d["lqr"][key]["mean"])
+        same = ""
+        if len(ref) == 2:
+            same = (f" In the same evaluations the feed-forward alone scores {fmt(ref['nominal'][0])} N nominal and "
+                    f"{fmt(ref['step'][0])} N step section-2 MAE, the tuned LQR {fmt(ref['nominal'][1])} N and "
+                    f"{fmt(ref['step'][1])} N.")
+        body = ("10 episodes per case; the paper's numbers in the last column are the paper's." + same
+                + " three_phase is the run of the section above; domain_randomization and vanilla ran in one "
+                "lockstep job.\n\n" + "\n".join(rows)
+                + f"\n\nWall time ({cpu_label()}, one torch thread, sharing the 2 cores): "
+                + ", ".join(f"{k} {fmt(v / 60)} min" for k, v in walls.items()) + ".")
+        for cur in ("domain_randomization", "vanilla"):
+            body += diag_excerpt(r(PAPER500DV_RUN) / f"{cur}_s43" / "diagnostics.csv", cur)
+        parts.append(section(title, [PAPER500, PAPER500_EVAL, PAPER500DV, PAPER500DV_EVAL], body))
+    else:
+        parts += kept(previous, title)
     title = "Leave one out (residual_sac v1, narrow start), 50k steps, seeds 42-44"
     if (r(LOO_DIR) / "ablation_residual_v1.md").is_file():
         parts.append(section(title, [LOO], (r(LOO_DIR) / "ablation_residual_v1.md").read_text()))
@@ -471,7 +522,8 @@ def main() -> None:
             run(TRAIN)
             for cmd in (ABLATE, LAST, ABLATE3, LAST3, ABLATE100, LAST100, RESID, EVF, V1, PAPER500, LOO):
                 run(cmd)
-        for cmd in (RESID_EVAL, RESID_LAST_EVAL, EVF_EVAL, EVF_LAST_EVAL, V1_EVAL, V1_LAST_EVAL, PAPER500_EVAL, ZOO_EVAL,
+        for cmd in (RESID_EVAL, RESID_LAST_EVAL, EVF_EVAL, EVF_LAST_EVAL, V1_EVAL, V1_LAST_EVAL, PAPER500_EVAL,
+                    PAPER500DV_EVAL, ZOO_EVAL,
                     MPC_BENCH, PREVIEW_EVAL, DESIGN_EVAL, MISMATCH_EVAL):
             run(cmd)
         run(REPORT)
