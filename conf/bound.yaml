@@ -13,3 +13,12 @@ bound:
   iterations: 3            # successive linearisations at most
   torque_margin: 0.2       # extra rise variant with the residual limit widened by 20 %; 0 = skip
   tracking: true           # MAE/RMSE bounds of a step case
+
+hydra:
+  run:
+    dir: runs/bound/${case.name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: runs/bound_multi/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

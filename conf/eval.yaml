@@ -14,9 +14,9 @@ figure_episode: 0    # which episode the figures show
 
 hydra:
   run:
-    dir: outputs/eval/${case.name}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/eval/${case.name}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:
-    dir: outputs/eval/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/eval_multi/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${hydra.runtime.choices.controller}
   job:
     chdir: false

@@ -19,6 +19,6 @@ grids:                      # parameter -> values, per controller config
 
 hydra:
   run:
-    dir: outputs/tune/${hydra.runtime.choices.controller}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/tune/${hydra.runtime.choices.controller}/${now:%Y-%m-%d_%H-%M-%S}
   job:
     chdir: false

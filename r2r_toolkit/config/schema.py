@@ -109,25 +109,25 @@ class SacSchema:
     _target_: str = "r2r_toolkit.training.learners.SB3SAC"  # the learner class (validate + train)
     name: str = "sac"
     label: str = "sac"  # how tables name this learner
-    total_timesteps: int = 500_000
-    learning_rate: float = 3e-4
+    total_timesteps: int = 500_000  # env steps per seed
+    learning_rate: float = 3e-4  # Adam, actor, critics and temperature
     gamma: float = 0.99
-    tau: float = 0.005
+    tau: float = 0.005  # Polyak factor of the target critics
     batch_size: int = 256
     buffer_size: int = 1_000_000
-    learning_starts: int = 10_000  # uniform random warm-up steps
-    train_freq: int = 1
-    gradient_steps: int = 1
-    ent_coef: str = "auto"
-    target_entropy: Optional[float] = None  # None: -N (minus the action dimension)
+    learning_starts: int = 10_000  # uniform random actions in [-1, 1]^N before the first update
+    train_freq: int = 1  # env steps between updates
+    gradient_steps: int = 1  # updates per env step
+    ent_coef: str = "auto"  # automatic temperature tuning
+    target_entropy: Optional[float] = None  # None: -N (minus the action dimension), as the paper
     net_arch: List[int] = field(default_factory=lambda: [256, 256, 256])  # actor and both critics
     activation: str = "elu"  # elu | relu | tanh
-    ortho_init: bool = True
+    ortho_init: bool = True  # orthogonal init of every Linear layer, biases zero
     hidden_gain: float = 1.4142135623730951  # orthogonal gain of hidden layers (sqrt 2)
     actor_out_gain: float = 0.01  # mean and log-std heads
     critic_out_gain: float = 1.0  # Q outputs
-    n_envs: int = 1
-    device: str = "cpu"
+    n_envs: int = 1  # parallel training envs (DummyVecEnv)
+    device: str = "cpu"  # cpu | cuda | auto
 
 
 @dataclass

@@ -27,18 +27,31 @@ def load_controller_node(root: Any, name: str) -> Any:
 
     Interpolations such as ``${checkpoint}`` resolve against ``root``.
     """
-    from r2r_toolkit.config import config_dir
 
     valid = controller_options()
     if name not in valid:
         raise ControllerConfigError(f"controllers={name}: unknown controller; valid: {', '.join(valid)}")
-    node = OmegaConf.load(config_dir() / "controller" / f"{name}.yaml")
-    if "defaults" in node:
-        node.pop("defaults")
+    node = controller_yaml(name)
     cfg = OmegaConf.create(OmegaConf.to_container(root, resolve=False))
     OmegaConf.set_struct(cfg, False)
     cfg.controller = node
     return cfg.controller
+
+
+def controller_yaml(name: str, _seen: tuple = ()) -> Any:
+    """``conf/controller/<name>.yaml`` with its ``defaults`` (other controller configs) merged
+    under it, as Hydra composes ``controller=<name>``, so a variant states only what it changes."""
+    from r2r_toolkit.config import config_dir
+
+    if name in _seen:
+        raise ControllerConfigError(f"controller {name}: its defaults include itself")
+    node = OmegaConf.load(config_dir() / "controller" / f"{name}.yaml")
+    defaults = node.pop("defaults", None) or []
+    base = OmegaConf.create({})
+    for d in defaults:
+        if str(d) != "_self_":
+            base = OmegaConf.merge(base, controller_yaml(str(d), _seen + (name,)))
+    return OmegaConf.merge(base, node)
 
 
 SB3_TARGET = "r2r_toolkit.controllers.learned.SB3PolicyController"
