@@ -226,21 +226,29 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
                                       + [f"seed={seeds[0]}"]))
         except ConfigError as err:
             raise ConfigError(f"variant {name}: {err}") from None
+    from r2r_toolkit.training.fast_sac.run import lockstep_pays
     from r2r_toolkit.training.learners import learner_for
 
-    fast = {name: learner_for(composed(v).algo).lockstep for name, v in variants.items()}
+    algos = {name: composed(v).algo for name, v in variants.items()}
+    fast = {name: learner_for(a).lockstep for name, a in algos.items()}
+    together = {name: fast[name] and lockstep_pays(a) for name, a in algos.items()}
     only_curricula = all(len(v) == 1 and v[0].startswith("curriculum=") for v in variants.values())
     seeds_list = "[" + ",".join(str(s) for s in seeds) + "]"
-    if all(fast.values()) and only_curricula:
+    if all(together.values()) and only_curricula:
         curricula = "[" + ",".join(v[0].split("=", 1)[1] for v in variants.values()) + "]"
         plan.jobs.append(AblationJob("*", merged(plan.base + [f"algo.curricula={curricula}", f"algo.seeds={seeds_list}",
                                                                f"hydra.run.dir={plan.folder}"]), False, True))
         return plan
     for name, v in variants.items():
         mine = [f"ablation_variant={name}"]
-        if fast[name]:
+        if together[name]:
             mine += [f"algo.seeds={seeds_list}", f"hydra.run.dir={plan.folder / name}"]
             plan.jobs.append(AblationJob(name, merged(plan.base + v + mine), False, True))
+        elif fast[name]:  # one run per process (algo.lockstep): a job per seed
+            for s in seeds:  # the member's seed and folder win over the command line's seed list
+                ovs = [o for o in merged(plan.base + v + mine) if not o.startswith(("algo.seeds=", "hydra.run.dir="))]
+                ovs += [f"algo.seeds=[{s}]", f"hydra.run.dir={plan.folder / name / f's{s}'}"]
+                plan.jobs.append(AblationJob(name, ovs, False, True))
         else:
             mine += ["seed=" + ",".join(str(s) for s in seeds), f"hydra.sweep.dir={plan.folder}"]
             mine.append(f"hydra.sweep.subdir={name}_s${{seed}}")

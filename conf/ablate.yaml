@@ -6,8 +6,9 @@
 #   r2r ablate preset=quick seed=42              # minutes, small networks, one seed
 #   r2r ablate hydra/launcher=parallel           # joblib, n_jobs runs at once on this machine
 #   r2r ablate hydra/launcher=slurm              # submitit to a SLURM cluster (pip install r2r-toolkit[slurm])
-# With a fast_sac learner (algo=fast_sac, algo=residual_sac) the seeds of a variant train in
-# lockstep in one process (and the curricula too, for ablation=curriculum).
+# With a fast_sac learner (algo=fast_sac, algo=residual_sac) and algo.lockstep=true (auto: on CUDA
+# only, one run per process being the faster on a CPU) the seeds of a variant train in lockstep in
+# one process (and the curricula too, for ablation=curriculum).
 defaults:
   - train
   - ablation: curriculum

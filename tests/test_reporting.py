@@ -160,7 +160,7 @@ def test_ablate_failed_run_does_not_sink_the_sweep(tmp_path):
 def test_ablate_fast_sac_lockstep_scores_every_run(tmp_path):
     sweep = tmp_path / "fast"
     args = ["ablate", "algo=fast_sac", "preset=quick", "algo.total_timesteps=800", "algo.learning_starts=200",
-            "algo.seeds=[42]", "final_eval.n_episodes=2", "eval.freq=400", "checkpoint.freq=400", f"ablate_dir={sweep}"]
+            "algo.seeds=[42]", "algo.lockstep=true", "final_eval.n_episodes=2", "eval.freq=400", "checkpoint.freq=400", f"ablate_dir={sweep}"]
     out = r2r(*args)
     assert out.returncode == 0, out.stderr[-2000:]
     for cur in ("three_phase", "domain_randomization", "vanilla"):
@@ -200,10 +200,14 @@ def test_ablation_plan_variants_seeds_and_lockstep_grouping():
                                                                                "vanilla"]
     assert all(j.multirun and not j.fast for j in p.jobs)
     assert "hydra.sweep.subdir=vanilla_s${seed}" in p.jobs[2].overrides and "seed=42" in p.jobs[2].overrides
-    fast = ablation_plan(["algo=fast_sac", "algo.seeds=[1,2]"])  # curricula only: one lockstep job
+    fast = ablation_plan(["algo=fast_sac", "algo.seeds=[1,2]", "algo.lockstep=true"])  # curricula only: one job
     assert len(fast.jobs) == 1 and fast.jobs[0].fast and fast.seeds == [1, 2]
     assert "algo.curricula=[three_phase,domain_randomization,vanilla]" in fast.jobs[0].overrides
-    w = ablation_plan(["ablation=warmup"])  # one lockstep job per variant, the base on every job
+    alone = ablation_plan(["algo=fast_sac", "algo.seeds=[1,2]"])  # auto on a CPU: one run per process
+    assert len(alone.jobs) == 6 and all(j.fast and not j.multirun for j in alone.jobs)
+    assert "algo.seeds=[2]" in alone.jobs[5].overrides and "curriculum=vanilla" in alone.jobs[5].overrides
+    assert any(o.endswith("/vanilla/s2") for o in alone.jobs[5].overrides if o.startswith("hydra.run.dir="))
+    w = ablation_plan(["ablation=warmup", "algo=residual_sac", "algo.lockstep=true"])  # one lockstep job per variant, the base on every job
     assert [j.variant for j in w.jobs] == ["gaussian", "uniform"] and all(j.fast for j in w.jobs)
     assert "algo.warmup=uniform" in w.jobs[1].overrides and "algo=residual_sac" in w.jobs[1].overrides
     assert w.record()["variants"]["uniform"] == ["algo.warmup=uniform"]

@@ -1,6 +1,6 @@
 # The paper's Table 4 (Sec. 4.5): the training strategy, every curriculum x seed.
 #   r2r ablate                              # SB3 SAC, the paper's budget
-#   r2r ablate algo=fast_sac                # the same runs in lockstep (one process)
+#   r2r ablate algo=fast_sac                # the same runs with the fast SAC (algo.lockstep=true: in one process)
 #   r2r ablate algo=residual_sac            # the curricula with the learner that works
 name: curriculum
 description: "Training strategy (paper Table 4): three-phase curriculum vs domain randomisation vs vanilla"

@@ -25,6 +25,7 @@ elu_kernel: auto          # manual engine, all C kernels (fused ELU, small steps
 amx: auto                 # manual engine, bf16: hidden layers on Intel AMX (same bits as torch.bmm): auto (where the CPU has it) | on | off
 seeds: null               # list of seeds run in lockstep; null: [seed]
 curricula: null           # list of conf/curriculum names crossed with seeds; null: [curriculum]
+lockstep: auto            # r2r ablate: members in one lockstep process: auto (only on CUDA; on a CPU one run per process measured faster) | true | false
 # --- what the learner owns around the update (off here: the paper's run; algo=residual_sac sets them)
 actor_learning_rate: null # Adam step of actor and temperature; null: learning_rate
 init_ent_coef: 1.0        # initial temperature alpha (SB3 auto: 1)

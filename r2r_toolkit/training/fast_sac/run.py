@@ -24,6 +24,24 @@ HYPER_KEYS = ("learning_rate", "actor_learning_rate", "init_log_std", "gamma", "
               "elu_kernel", "amx")
 
 
+LOCKSTEP_MODES = ("auto", "true", "false")
+
+
+def lockstep_pays(algo: Any) -> bool:
+    """Whether ``r2r ablate`` should train a fast SAC ablation's members in lockstep (one process).
+
+    ``algo.lockstep``: ``true`` / ``false``, or ``auto``: only on a CUDA device. Measured on CPU, one
+    torch thread (docs/fast_sac.md): nine runs in lockstep made 4.0-4.5x SB3's steps/s in total
+    against 4.5-4.7x for one run alone (AVX-512 + AMX-BF16, bf16), and 1.58x against 2.16x (AVX-512,
+    no AMX, fp32), so on a CPU one run per process is faster, and separate processes also use every
+    core (``hydra/launcher=parallel``).
+    """
+    mode = str(algo.get("lockstep", "auto")).lower()
+    if mode != "auto":
+        return mode == "true"
+    return str(algo.get("device", "cpu")).startswith("cuda")
+
+
 def validate_fast_sac(cfg: Any) -> None:
     """Check an ``algo=fast_sac`` train config; raise a one-line ``ConfigError`` naming the field."""
     from r2r_toolkit.config import ConfigError, group_options
@@ -46,6 +64,8 @@ def validate_fast_sac(cfg: Any) -> None:
         ("algo.anchor", a.get("anchor", "off"), str(a.get("anchor", "off")).lower() in ANCHORS,
          " or ".join(ANCHORS[:3])),
         ("algo.eval_on", a.get("eval_on", "phase"), a.get("eval_on", "phase") in ("phase", "final"), "phase or final"),
+        ("algo.lockstep", a.get("lockstep", "auto"), str(a.get("lockstep", "auto")).lower() in LOCKSTEP_MODES,
+         " or ".join(LOCKSTEP_MODES)),
         ("algo.bf16", a.get("bf16", False), a.get("bf16", False) in (True, False, "auto"), "true, false or auto"),
         ("algo.reward_transform", a.get("reward_transform", "linear"),
          a.get("reward_transform", "linear") in REWARD_TRANSFORMS, " or ".join(REWARD_TRANSFORMS)),
