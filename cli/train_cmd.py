@@ -131,7 +131,7 @@ def check_resume_dir(run_dir: Any) -> None:
             load_state(folder / "state.npz")
 
 
-def _learner(cfg: Any) -> type:
+def _learner(cfg: Any):
     """The learner of the run: the saved run's own with ``resume=<run dir>``, else the composed one."""
     from r2r_toolkit.training.learners import learner_for
 

@@ -260,17 +260,19 @@ def test_resume_dispatches_on_the_saved_runs_learner(tmp_path, algo, learner):
     saved = compose("train", [f"algo={algo}"])
     (tmp_path / "config.yaml").write_text(OmegaConf.to_yaml({"algo": saved.algo}))
     cfg = compose("train", [f"resume={tmp_path}"])
-    assert cfg.algo.name == "sac" and _learner(cfg).__name__ == learner
+    from r2r_toolkit.training import learners
+
+    assert cfg.algo.name == "sac" and _learner(cfg) is getattr(learners, learner)
     # a run saved before _target_ named the learner resumes by its algo.name
     (tmp_path / "config.yaml").write_text(OmegaConf.to_yaml({"algo": {"name": saved.algo.name}}))
-    assert _learner(cfg).__name__ == learner
+    assert _learner(cfg) is getattr(learners, learner)
 
 
 def test_unknown_learner_target_is_one_line():
     from r2r_toolkit.errors import ConfigError
     from r2r_toolkit.training.learners import learner_for
 
-    with pytest.raises(ConfigError, match="algo._target_='nowhere.Learner': no such learner class"):
+    with pytest.raises(ConfigError, match="algo._target_='nowhere.Learner': no such learner"):
         learner_for({"_target_": "nowhere.Learner"})
     with pytest.raises(ConfigError, match="algo.name='td3'"):
         learner_for({"name": "td3"})

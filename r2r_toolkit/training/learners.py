@@ -1,92 +1,85 @@
 """The learners ``r2r train`` can run, each chosen by the ``_target_`` of its ``conf/algo`` entry.
 
-A learner is a class with ``validate(cfg)`` (one-line :class:`~r2r_toolkit.errors.ConfigError`
+A learner is an object with ``validate(cfg)`` (one-line :class:`~r2r_toolkit.errors.ConfigError`
 on a bad option, at composition) and ``train(cfg, run_dir)``; ``lockstep`` says whether several
 seeds and curricula run in one process (``algo.seeds`` / ``algo.curricula``). A new learner is a
-new class and a YAML naming it: nothing else dispatches on names.
+:class:`Learner` (or any object with those two methods) and a YAML naming it: nothing else
+dispatches on names.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Optional
 
 from r2r_toolkit.errors import ConfigError
 
 
-class SB3SAC:
-    """Stable-Baselines3 SAC on the centralised env (``algo=sac``, the paper's)."""
+@dataclass(frozen=True)
+class Learner:
+    """A learner: where its validation and its training live, and whether it runs in lockstep.
 
-    lockstep = False
+    Parameters
+    ----------
+    validate_fn, train_fn : str
+        ``"module:function"``; ``validate(cfg)`` raises a one-line ConfigError, ``train(cfg, run_dir)``
+        trains (imported only when called, so choosing a learner loads nothing heavy).
+    lockstep : bool
+        Several seeds and curricula in one process (``algo.seeds`` / ``algo.curricula``).
+    run_dir_from_hydra : bool
+        ``train`` needs the run folder: the Hydra job's output dir when none is given.
+    """
 
-    @staticmethod
-    def validate(cfg: Any) -> None:
-        from r2r_toolkit.training.sac import validate_train
-
-        validate_train(cfg)
-
-    @staticmethod
-    def train(cfg: Any, run_dir: Optional[str] = None) -> dict:
-        from r2r_toolkit.training.sac import train
-
-        return train(cfg, run_dir)
-
-
-class FastSAC:
-    """The batched SAC, E runs in lockstep (``algo=fast_sac``, ``algo=residual_sac``)."""
-
-    lockstep = True
+    validate_fn: str
+    train_fn: str
+    lockstep: bool = False
+    run_dir_from_hydra: bool = False
 
     @staticmethod
-    def validate(cfg: Any) -> None:
-        from r2r_toolkit.training.fast_sac.run import validate_fast_sac
+    def _function(path: str):
+        import importlib
 
-        validate_fast_sac(cfg)
+        module, name = path.split(":")
+        return getattr(importlib.import_module(module), name)
 
-    @staticmethod
-    def train(cfg: Any, run_dir: Optional[str] = None) -> dict:
-        from r2r_toolkit.training.fast_sac.run import train_fast_sac
+    def validate(self, cfg: Any) -> None:
+        self._function(self.validate_fn)(cfg)
 
-        return train_fast_sac(cfg, run_dir)
+    def train(self, cfg: Any, run_dir: Optional[str] = None) -> dict:
+        if run_dir is None and self.run_dir_from_hydra:
+            from hydra.core.hydra_config import HydraConfig
+
+            run_dir = HydraConfig.get().runtime.output_dir
+        return self._function(self.train_fn)(cfg, run_dir)
 
 
-class RslRlPPO:
-    """rsl-rl PPO on the batched torch line (``algo=ppo``)."""
-
-    lockstep = False
-
-    @staticmethod
-    def validate(cfg: Any) -> None:
-        from r2r_toolkit.training.ppo import validate_ppo
-
-        validate_ppo(cfg)
-
-    @staticmethod
-    def train(cfg: Any, run_dir: Optional[str] = None) -> dict:
-        from hydra.core.hydra_config import HydraConfig
-
-        from r2r_toolkit.training.ppo import train_ppo
-
-        return train_ppo(cfg, run_dir or HydraConfig.get().runtime.output_dir)
+#: Stable-Baselines3 SAC on the centralised env (``algo=sac``, the paper's)
+SB3SAC = Learner("r2r_toolkit.training.sac:validate_train", "r2r_toolkit.training.sac:train")
+#: the batched SAC, E runs in lockstep (``algo=fast_sac``, ``algo=residual_sac``)
+FastSAC = Learner("r2r_toolkit.training.fast_sac.run:validate_fast_sac", "r2r_toolkit.training.fast_sac.run:train_fast_sac",
+                  lockstep=True)
+#: rsl-rl PPO on the batched torch line (``algo=ppo``)
+RslRlPPO = Learner("r2r_toolkit.training.ppo:validate_ppo", "r2r_toolkit.training.ppo:train_ppo", run_dir_from_hydra=True)
 
 
 #: runs saved before ``_target_`` named their learner: their ``algo.name``
 LEGACY_NAMES = {"sac": SB3SAC, "fast_sac": FastSAC, "ppo": RslRlPPO}
 
 
-def learner_for(algo: Any) -> type:
-    """The learner class an ``algo`` node names by ``_target_`` (``algo.name`` for older runs)."""
+def learner_for(algo: Any) -> Learner:
+    """The learner an ``algo`` node names by ``_target_`` (``algo.name`` for older runs)."""
     target = algo.get("_target_") if hasattr(algo, "get") else None
     if not target:
         name = str(algo.get("name", "sac"))
         if name not in LEGACY_NAMES:
             raise ConfigError(f"algo.name={name!r}: no learner; conf/algo entries name theirs with _target_")
         return LEGACY_NAMES[name]
-    from hydra.utils import get_class
+    from hydra.utils import get_object
 
     try:
-        cls = get_class(str(target))
+        learner = get_object(str(target))
     except Exception:
-        raise ConfigError(f"algo._target_={target!r}: no such learner class") from None
-    if not all(callable(getattr(cls, m, None)) for m in ("validate", "train")):
+        raise ConfigError(f"algo._target_={target!r}: no such learner") from None
+    if not all(callable(getattr(learner, m, None)) for m in ("validate", "train")):
         raise ConfigError(f"algo._target_={target!r}: a learner needs validate(cfg) and train(cfg, run_dir)")
-    return cls
+    return learner
