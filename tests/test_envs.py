@@ -234,3 +234,28 @@ def test_parallel_env_refuses_unknown_and_missing_agents_and_non_dicts():
         cen.step(np.array(["0.1", "0", "0"]))
     with pytest.raises(ActionError, match="shape"):
         cen.step(np.array([]))
+
+
+def test_mismatch_line_keeps_the_design_feedforward_and_adds_the_disturbance():
+    from r2r_toolkit.plant import PlantParams, feedforward_torque, steady_state_velocity
+    from r2r_toolkit.task import LineTask, ReferenceSchedule, TaskSpec
+    from r2r_toolkit.task.mismatch import CaseLineError, disturbance_torque, simulated_line
+
+    design = PlantParams()
+    true = simulated_line(design, {"f_b": [1.3, 1.0, 0.7], "E": 0.7})
+    assert np.allclose(true.arrays().f_b, [13.0, 10.0, 7.0]) and true.EA == pytest.approx(0.7 * design.EA)
+    spec = TaskSpec(noise_std=0.0, max_steps=50)
+    dist = disturbance_torque([{"roller": 2, "torque": -0.5, "time": 0.1, "duration": 0.2}], 3, 50, design.dt)
+    assert dist[:, 1].tolist() == [0.0] * 10 + [-0.5] * 20 + [0.0] * 20 and not dist[:, [0, 2]].any()
+    line = LineTask(true, spec, ReferenceSchedule(), design_plant=design, disturbance=dist)
+    line.reset(np.random.default_rng(0))
+    T = np.full(3, 30.0)
+    np.testing.assert_allclose(line.u_ff[0, 0], feedforward_torque(design, T, steady_state_velocity(design, T, 0.01)))
+    np.testing.assert_allclose(line.v_ref[0, 0], steady_state_velocity(true, T, 0.01))  # the simulated line's own
+    for _ in range(12):
+        res = line.step(np.zeros((1, 3)))
+    np.testing.assert_allclose(res.torque[0], line.u_ff[0, 11] + dist[11])  # the load torque reaches the roller
+    with pytest.raises(CaseLineError, match="case.line.scale.E=\\[1.0, 2.0, 3.0\\]: one factor for the whole line"):
+        simulated_line(design, {"E": [1, 2, 3]})
+    with pytest.raises(CaseLineError, match="case.disturbance.0.roller=4"):
+        disturbance_torque([{"roller": 4, "torque": 1.0}], 3, 50, design.dt)

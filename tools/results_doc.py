@@ -458,11 +458,13 @@ def issue17_sections(r, previous: dict[str, str]) -> list[str]:
     if (r(f"{RES}/eval_preview") / "metrics.json").is_file():
         body = metrics_table(r(f"{RES}/eval_preview"), METRICS_STEP)
         if fb.is_file():
-            b = json.loads(fb.read_text())
-            rows = [f"| {k} | {fmt(v)} |" for k, v in b["metrics"].items() if "mae" in k]
-            body += ("\n\nThe bounds of the same case (`r2r bound case=step`, section above): no causal "
-                     "controller can beat the causal ones; `mpc_preview` knows the schedule, so only the "
-                     "clairvoyant ones bind it.\n\n| bound | value (N) |\n|---|---|\n" + "\n".join(rows))
+            tr = json.loads(fb.read_text())["details"]["tracking"]
+            rows = [f"| {kind} | {fmt(tr[kind]['step_mae'])} | {fmt(tr[kind]['step_rmse'])} |"
+                    for kind in ("causal", "clairvoyant") if kind in tr]
+            body += ("\n\nThe tracking bounds of the same case (`r2r bound case=step`): no causal controller "
+                     "can beat the causal ones; `mpc_preview` knows the schedule, so only the clairvoyant ones "
+                     "bind it.\n\n| bound | step section-2 MAE (N) | step section-2 RMSE (N) |\n|---|---|---|\n"
+                     + "\n".join(rows))
         parts.append(section(title, [PREVIEW_EVAL, BOUND["step"]], body))
     else:
         parts += kept(previous, title)
