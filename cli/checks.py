@@ -80,9 +80,18 @@ def check_export(cfg: Any) -> None:
     _bool("onnx", cfg.onnx)
 
 
+def check_train(cfg: Any) -> None:
+    """A training run: every option of its learner (``r2r ablate`` checks its members itself, and
+    records a member that fails in its sweep instead of ending the sweep)."""
+    from r2r_cli.train_cmd import validate_any_train
+
+    if not cfg.get("resume"):  # a resumed run is checked against its own saved config
+        validate_any_train(cfg)
+
+
 CHECKS: dict[str, Callable[[Any], None]] = {
     "eval": check_eval, "tune": check_tune, "bound": check_bound, "inspect_plant": check_plant,
-    "report": check_report, "export": check_export,
+    "report": check_report, "export": check_export, "train": check_train,
 }
 
 

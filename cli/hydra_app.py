@@ -47,8 +47,11 @@ def _groups() -> list[str]:
     return sorted(p.name for p in config_dir().iterdir() if p.is_dir() and not p.name.startswith("_"))
 
 
-def check_overrides(config_name: str, overrides: Sequence[str], multirun: bool) -> None:
-    """Validate group choices of every override, then (single run) compose and validate."""
+def check_overrides(config_name: str, overrides: Sequence[str], multirun: bool) -> bool:
+    """Validate group choices of every override, then (single run) compose and validate.
+
+    Returns whether the config was validated here (a single run), so the job need not again.
+    """
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     hydra_flags = [o for o in overrides if o.startswith("-")]
@@ -67,7 +70,7 @@ def check_overrides(config_name: str, overrides: Sequence[str], multirun: bool) 
                 if value not in valid:
                     fail(f"{key}={value}: unknown choice; valid: {', '.join(valid)}")
     if multirun or hydra_flags:
-        return
+        return False
     try:
         cfg = compose(config_name, [o for o in plain if not o.startswith("hydra.")])
     except Exception as err:
@@ -77,6 +80,7 @@ def check_overrides(config_name: str, overrides: Sequence[str], multirun: bool) 
         check_command(config_name, cfg)
     except ConfigError as err:
         fail(str(err))
+    return True
 
 
 def _one_line(err: BaseException) -> str:
@@ -90,13 +94,14 @@ def run_hydra(config_name: str, task: Callable[[Any], Any], overrides: Sequence[
     import hydra
 
     overrides = list(overrides)
-    check_overrides(config_name, overrides, multirun)
+    checked = check_overrides(config_name, overrides, multirun)  # a single run: validated once, here
 
     @hydra.main(config_path=str(config_dir()), config_name=config_name, version_base="1.3")
     def _app(cfg) -> Any:
         try:
-            validate(cfg)
-            check_command(config_name, cfg)
+            if not checked:  # each job of a multirun is checked in the job
+                validate(cfg)
+                check_command(config_name, cfg)
             return task(cfg)
         except ConfigError as err:
             if os.environ.get("R2R_DEBUG"):

@@ -15,7 +15,6 @@ def prepare_train_overrides(overrides: Sequence[str], multirun: bool) -> list[st
     """
     from r2r_cli.hydra_app import fail
 
-    from r2r_toolkit.config import compose
 
     overrides = list(overrides)
     resume = next((o.split("=", 1)[1] for o in overrides if o.startswith("resume=")), None)
@@ -35,14 +34,7 @@ def prepare_train_overrides(overrides: Sequence[str], multirun: bool) -> list[st
         if not any(o.startswith("hydra.run.dir=") for o in overrides):
             overrides += [f"hydra.run.dir={resume}", "hydra.output_subdir=.hydra_resume"]
         return overrides
-    if not multirun:
-        try:
-            validate_any_train(compose("train", [o for o in overrides if not o.startswith(("hydra.", "-"))]))
-        except ConfigError as err:
-            fail(str(err))
-        except Exception as err:  # composition errors (unknown key, wrong type)
-            fail(str(err).strip().splitlines()[0])
-    return overrides
+    return overrides  # a new run is composed and validated once, by run_hydra (cli/checks.py: check_train)
 
 
 DEVICE_PATTERN = r"cpu|cuda(:\d+)?|mps|auto"
