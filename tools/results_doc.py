@@ -97,6 +97,16 @@ EVF = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.eval_on=final 'algo.
        f"algo.total_timesteps=200000 curriculum=three_phase hydra.run.dir={EVF_RUN}")
 EVF_EVAL = seed_eval_loop(EVF_RUN, "residual2_evf")
 EVF_LAST_EVAL = EVF_EVAL.replace("best_actor", "last_actor").replace("residual2_evf_s", "residual2_evf_last_s")
+EVF500_RUN = "runs/residual_evf_500k"
+EVF500 = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.eval_on=final 'algo.seeds=[42,43,44]' "
+          f"algo.total_timesteps=500000 curriculum=three_phase hydra.run.dir={EVF500_RUN}")
+EVF500_EVAL = seed_eval_loop(EVF500_RUN, "residual_evf500")
+EVF500_LAST_EVAL = EVF500_EVAL.replace("best_actor", "last_actor").replace("residual_evf500_s", "residual_evf500_last_s")
+EVF10_RUN = "runs/residual_evf10_300k"
+EVF10 = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.eval_on=final eval.n_episodes=10 "
+         f"'algo.seeds=[42,43,44]' algo.total_timesteps=300000 curriculum=three_phase hydra.run.dir={EVF10_RUN}")
+EVF10_EVAL = seed_eval_loop(EVF10_RUN, "residual_evf10")
+EVF10_LAST_EVAL = EVF10_EVAL.replace("best_actor", "last_actor").replace("residual_evf10_s", "residual_evf10_last_s")
 V1_RUN = "runs/residual_3s_300k"
 V1 = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.init_ent_coef=0.01 algo.init_log_std=-2.0 "
       f"'algo.seeds=[42,43,44]' algo.total_timesteps=300000 curriculum=three_phase hydra.run.dir={V1_RUN}")
@@ -341,7 +351,11 @@ def issue16_sections(r, previous: dict[str, str]) -> list[str]:
             ("residual_sac with algo.eval_on=final (best model chosen on the last phase's distribution), "
              "200k steps", EVF_RUN, [EVF, EVF_EVAL, EVF_LAST_EVAL], "residual2_evf"),
             ("residual_sac v1 (narrow start: alpha_0 0.01, std 0.135): three-phase, seeds 42-44, 300k steps", V1_RUN,
-             [V1, V1_EVAL, V1_LAST_EVAL], "residual")):
+             [V1, V1_EVAL, V1_LAST_EVAL], "residual"),
+            ("residual_sac with algo.eval_on=final at the paper's budget, 500k steps, seeds 42-44", EVF500_RUN,
+             [EVF500, EVF500_EVAL, EVF500_LAST_EVAL], "residual_evf500"),
+            ("residual_sac with algo.eval_on=final and 10 selection episodes (eval.n_episodes=10), 300k steps, "
+             "seeds 42-44", EVF10_RUN, [EVF10, EVF10_EVAL, EVF10_LAST_EVAL], "residual_evf10")):
         if not (r(run_dir) / "summary.json").is_file():
             parts += kept(previous, title)
             continue
@@ -525,7 +539,7 @@ def main() -> None:
             for cmd in (ABLATE, LAST, ABLATE3, LAST3, ABLATE100, LAST100, RESID, EVF, V1, PAPER500, LOO):
                 run(cmd)
         for cmd in (RESID_EVAL, RESID_LAST_EVAL, EVF_EVAL, EVF_LAST_EVAL, V1_EVAL, V1_LAST_EVAL, PAPER500_EVAL,
-                    PAPER500DV_EVAL, ZOO_EVAL,
+                    PAPER500DV_EVAL, EVF500_EVAL, EVF500_LAST_EVAL, EVF10_EVAL, EVF10_LAST_EVAL, ZOO_EVAL,
                     MPC_BENCH, PREVIEW_EVAL, DESIGN_EVAL, MISMATCH_EVAL):
             run(cmd)
         run(REPORT)
