@@ -203,20 +203,16 @@ class LQRController(Controller):
             m = design(self.plant, self.spec, **self._weights, T_op=d.T_ref, v_op=d.v_ref)
             self._designs[key] = m
             self.redesigns += 1
-            self.on_new_design(key, m)
         self.model = m
         return m
-
-    def on_new_design(self, key: bytes, model: DesignModel) -> None:  # noqa: B027  (hook for the MPC)
-        """Called once per new design model."""
 
     def reset(self) -> None:
         self._s = np.zeros(self.n)
         self._last_ref: np.ndarray | None = None
 
-    def state(self, obs: np.ndarray) -> np.ndarray:
-        """The design state z of one observation (updates the integrators)."""
-        d = self.decode(obs)
+    def state(self, obs: np.ndarray, d=None) -> np.ndarray:
+        """The design state z of one observation (updates the integrators); ``d``: its decoding, if done."""
+        d = self.decode(obs) if d is None else d
         s = self.spec
         x = np.r_[(d.T - d.T_ref) / s.T_range, (d.v - d.v_ref) / s.v_range]
         parts = [x]
@@ -231,5 +227,6 @@ class LQRController(Controller):
         return np.concatenate(parts)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        m = self.model_for(self.decode(obs))
-        return np.clip(-m.K @ self.state(obs), -1.0, 1.0)
+        d = self.decode(obs)
+        m = self.model_for(d)
+        return np.clip(-m.K @ self.state(obs, d), -1.0, 1.0)

@@ -72,12 +72,26 @@ class MPCBase(LQRController):
                              "track the current reference only)")
         self.horizon = int(horizon)
         self.tension_bounds = tension_bounds
+        self._solvers: dict[int, tuple] = {}
         self.preview = bool(preview)
         self.schedule: KnownSchedule | None = None
         super().__init__(plant, spec, q_tension, q_velocity, r, augment_ema, integral, q_integral, q_filter,
                          design_point=design_point, design_tension=design_tension, design_v0=design_v0,
                          name=name or self.name)
         self.uses_schedule = self.preview
+
+    def build_solver(self, model: DesignModel):
+        """The solver of one design model (built once, kept with it)."""
+        raise NotImplementedError
+
+    def solver_for(self, model: DesignModel):
+        """:meth:`build_solver` of ``model``, cached while the design is (one per reference met)."""
+        entry = self._solvers.get(id(model))
+        if entry is None:
+            if len(self._solvers) > self.MAX_DESIGNS:
+                self._solvers.clear()
+            entry = self._solvers[id(model)] = (model, self.build_solver(model))  # the model kept: its id stays unique
+        return entry[1]
 
     def reset(self) -> None:
         super().reset()
@@ -117,35 +131,25 @@ class MPCController(MPCBase):
 
     def stats(self) -> dict:
         out = super().stats()
-        qps = list(self._qps.values())
+        qps = [qp for _, qp in self._solvers.values()]
         out["warm_active_set"] = int(sum(q.warm_hits for q in qps))
         out["unpolished"] = int(sum(q.unpolished for q in qps))
         return out
 
     def reset(self) -> None:
         super().reset()
-        for q in getattr(self, "_qps", {}).values():
+        for _, q in self._solvers.values():
             q.warm_hits = q.unpolished = 0
 
-    def __init__(self, plant: PlantParams, spec: TaskSpec, **kwargs) -> None:
-        self._qps: dict[int, CondensedQP] = {}
-        super().__init__(plant, spec, **kwargs)
-
-    def qp_for(self, model: DesignModel) -> CondensedQP:
-        qp = self._qps.get(id(model))
-        if qp is None:
-            if len(self._qps) >= self.MAX_DESIGNS + 1:
-                self._qps.clear()
-            qp = self._qps[id(model)] = CondensedQP(model, self.horizon, self.spec.T_range, self.tension_bounds)
-            qp.model = model  # keeps id(model) alive and unique while cached
-        return qp
+    def build_solver(self, model: DesignModel) -> CondensedQP:
+        return CondensedQP(model, self.horizon, self.spec.T_range, self.tension_bounds)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         t0 = time.perf_counter()
         d = self.decode(obs)
         m = self.model_for(d)
-        qp = self.qp_for(m)
-        z = self.state(obs)
+        qp = self.solver_for(m)
+        z = self.state(obs, d)
         c, dd = self.offsets(m, d.progress)
         free = qp.free_response(z, c)
         U = qp.unconstrained(free, dd)

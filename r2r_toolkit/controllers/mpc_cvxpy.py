@@ -143,15 +143,14 @@ class CvxpyMPCController(MPCBase):
         self.solver = str(solver).upper()
         if self.solver not in cp.installed_solvers():
             raise ValueError(f"controller.solver={solver!r}: not installed; installed: {', '.join(cp.installed_solvers())}")
-        self._problems: dict[int, _Problem] = {}
         super().__init__(plant, spec, **kwargs)
 
+    def build_solver(self, m: DesignModel) -> _Problem:
+        return _Problem(m, self.horizon, self.n, self.spec.T_range, self.tension_bounds)
+
     def problem_for(self, m: DesignModel) -> _Problem:
-        p = self._problems.get(id(m))
-        if p is None:
-            p = self._problems[id(m)] = _Problem(m, self.horizon, self.n, self.spec.T_range, self.tension_bounds)
-            p.model = m
-        return p
+        """The cvxpy problem of design model ``m``."""
+        return self.solver_for(m)
 
     def reset(self) -> None:
         super().reset()
@@ -171,7 +170,7 @@ class CvxpyMPCController(MPCBase):
         d = self.decode(obs)
         m = self.model_for(d)
         p = self.problem_for(m)
-        z = self.state(obs)
+        z = self.state(obs, d)
         p.z0.value = z
         p.T_ref.value = d.T_ref
         c, dd = self.offsets(m, d.progress)

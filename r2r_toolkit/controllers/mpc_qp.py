@@ -235,14 +235,10 @@ class CondensedQP:
         interior-point answer alone can sit 1e-4 from it in action: the cost is flat along some
         directions of U.)
         """
-        nx, na = self.H_matrix.shape[0], active.size
-        Ga = self.G_ineq[active]
-        kkt = np.zeros((nx + na, nx + na))
-        kkt[:nx, :nx], kkt[:nx, nx:], kkt[nx:, :nx] = self.H_matrix, Ga.T, Ga
-        try:
-            sol = np.linalg.solve(kkt, np.r_[-g, h[active]])
-        except np.linalg.LinAlgError:
+        sol = self._kkt_solve(active, g, h)
+        if sol is None:
             return None
+        nx = self.H_matrix.shape[0]
         xp, lam = sol[:nx], sol[nx:]
         if np.any(lam < -1e-9) or np.any(self.G_ineq @ xp > h + 1e-9 * (1.0 + np.abs(h))):
             return None
