@@ -80,38 +80,31 @@ PPO_EVAL = ("for r in ppo_long400 ppo_long800 ppo_steps240 ppo_fix03 ppo_fix05 p
             f"'controllers=[ppo,lqr,feedforward]' checkpoint=runs/$r figures=false hydra.run.dir={RES}/$r-$k; "
             "done; done")
 # issue 16: the learner that works, the paper's recipe at the paper's budget, the leave-one-out ablation, the zoo
-RESID_RUN = "runs/residual_v2_200k"
-RESID = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac 'algo.seeds=[42,43,44]' algo.total_timesteps=200000 "
-         f"curriculum=three_phase hydra.run.dir={RESID_RUN}")
-def seed_eval_loop(run_dir: str, prefix: str) -> str:
-    """Score each seed's best actor of a lockstep folder on both cases beside LQR and feed-forward."""
+def seed_eval_loop(run_dir: str, prefix: str, which: str = "best") -> str:
+    """Score each seed's ``which`` actor of a lockstep folder on both cases beside LQR and feed-forward."""
     return (f"for s in 42 43 44; do for k in nominal step; do r2r eval case=$k "
-            f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={run_dir}/three_phase_s$s/best_actor.npz "
+            f"'controllers=[numpy_policy,lqr,feedforward]' checkpoint={run_dir}/three_phase_s$s/{which}_actor.npz "
             f"figures=false hydra.run.dir={RES}/{prefix}_s${{s}}_$k; done; done")
 
 
-RESID_EVAL = seed_eval_loop(RESID_RUN, "residual2")
-RESID_LAST_EVAL = RESID_EVAL.replace("best_actor", "last_actor").replace("residual2_s", "residual2_last_s")
+def residual_job(run_dir: str, options: str, steps: int, prefix: str) -> tuple[str, str, str]:
+    """(training command, best-actor scoring loop, last-actor scoring loop) of a 3-seed residual_sac job."""
+    train = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac {options + ' ' if options else ''}'algo.seeds=[42,43,44]' "
+             f"algo.total_timesteps={steps} curriculum=three_phase hydra.run.dir={run_dir}")
+    return train, seed_eval_loop(run_dir, prefix), seed_eval_loop(run_dir, f"{prefix}_last", "last")
+
+
+RESID_RUN = "runs/residual_v2_200k"
+RESID, RESID_EVAL, RESID_LAST_EVAL = residual_job(RESID_RUN, "", 200000, "residual2")
 EVF_RUN = "runs/residual_v2_evalfinal_200k"
-EVF = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.eval_on=final 'algo.seeds=[42,43,44]' "
-       f"algo.total_timesteps=200000 curriculum=three_phase hydra.run.dir={EVF_RUN}")
-EVF_EVAL = seed_eval_loop(EVF_RUN, "residual2_evf")
-EVF_LAST_EVAL = EVF_EVAL.replace("best_actor", "last_actor").replace("residual2_evf_s", "residual2_evf_last_s")
+EVF, EVF_EVAL, EVF_LAST_EVAL = residual_job(EVF_RUN, "algo.eval_on=final", 200000, "residual2_evf")
 EVF500_RUN = "runs/residual_evf_500k"
-EVF500 = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.eval_on=final 'algo.seeds=[42,43,44]' "
-          f"algo.total_timesteps=500000 curriculum=three_phase hydra.run.dir={EVF500_RUN}")
-EVF500_EVAL = seed_eval_loop(EVF500_RUN, "residual_evf500")
-EVF500_LAST_EVAL = EVF500_EVAL.replace("best_actor", "last_actor").replace("residual_evf500_s", "residual_evf500_last_s")
+EVF500, EVF500_EVAL, EVF500_LAST_EVAL = residual_job(EVF500_RUN, "algo.eval_on=final", 500000, "residual_evf500")
 EVF10_RUN = "runs/residual_evf10_300k"
-EVF10 = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.eval_on=final eval.n_episodes=10 "
-         f"'algo.seeds=[42,43,44]' algo.total_timesteps=300000 curriculum=three_phase hydra.run.dir={EVF10_RUN}")
-EVF10_EVAL = seed_eval_loop(EVF10_RUN, "residual_evf10")
-EVF10_LAST_EVAL = EVF10_EVAL.replace("best_actor", "last_actor").replace("residual_evf10_s", "residual_evf10_last_s")
+EVF10, EVF10_EVAL, EVF10_LAST_EVAL = residual_job(EVF10_RUN, "algo.eval_on=final eval.n_episodes=10", 300000,
+                                                  "residual_evf10")
 V1_RUN = "runs/residual_3s_300k"
-V1 = (f"OMP_NUM_THREADS=1 r2r train algo=residual_sac algo.init_ent_coef=0.01 algo.init_log_std=-2.0 "
-      f"'algo.seeds=[42,43,44]' algo.total_timesteps=300000 curriculum=three_phase hydra.run.dir={V1_RUN}")
-V1_EVAL = seed_eval_loop(V1_RUN, "residual")
-V1_LAST_EVAL = V1_EVAL.replace("best_actor", "last_actor").replace("residual_s", "residual_last_s")
+V1, V1_EVAL, V1_LAST_EVAL = residual_job(V1_RUN, "algo.init_ent_coef=0.01 algo.init_log_std=-2.0", 300000, "residual")
 PAPER500_RUN = "runs/paper_recipe_500k"
 PAPER500 = (f"OMP_NUM_THREADS=1 r2r train algo=fast_sac algo.bf16=true seed=43 curriculum=three_phase "
             f"hydra.run.dir={PAPER500_RUN}")
