@@ -74,11 +74,12 @@ def learner_for(algo: Any) -> Learner:
         if name not in LEGACY_NAMES:
             raise ConfigError(f"algo.name={name!r}: no learner; conf/algo entries name theirs with _target_")
         return LEGACY_NAMES[name]
-    from hydra.utils import get_object
+    import importlib
 
+    module, _, name = str(target).rpartition(".")
     try:
-        learner = get_object(str(target))
-    except Exception:
+        learner = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError, ValueError):
         raise ConfigError(f"algo._target_={target!r}: no such learner") from None
     if not all(callable(getattr(learner, m, None)) for m in ("validate", "train")):
         raise ConfigError(f"algo._target_={target!r}: a learner needs validate(cfg) and train(cfg, run_dir)")
