@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
-import os
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
 from omegaconf import OmegaConf
+
+from r2r_toolkit.training.checkpoint import atomic_write_json
 
 
 def paper_numbers(cfg: Any = None) -> dict:
@@ -24,12 +25,6 @@ def paper_numbers(cfg: Any = None) -> dict:
     rep = cfg if cfg is not None and "paper_ablation" in cfg else OmegaConf.load(config_dir() / "report.yaml")
     out["ablation"] = OmegaConf.to_container(rep.paper_ablation, resolve=True)
     return out
-
-
-def _atomic_json(path: Path, obj: Any) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2))
-    os.replace(tmp, path)
 
 
 def ablate_job(cfg: Any) -> str:
@@ -60,7 +55,7 @@ def ablate_job(cfg: Any) -> str:
         raise
     except Exception as err:  # one failed run does not sink the sweep
         out.mkdir(parents=True, exist_ok=True)
-        _atomic_json(out / "failed.json", {"run": label, "error": f"{type(err).__name__}: {err}",
+        atomic_write_json(out / "failed.json", {"run": label, "error": f"{type(err).__name__}: {err}",
                                            "traceback": traceback.format_exc()})
         print(f"[failed] {label}: {type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''} "
               f"(details in {out / 'failed.json'})", flush=True)

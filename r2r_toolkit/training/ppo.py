@@ -51,6 +51,7 @@ from r2r_toolkit.controllers.ppo_policy import (
 )
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import TaskSpec, local_observation
+from r2r_toolkit.training.checkpoint import atomic_write_bytes
 from r2r_toolkit.training.safe_state import inside
 
 PathLike = Union[str, Path]
@@ -61,14 +62,6 @@ ALGO_KEYS = ("learning_rate", "num_learning_epochs", "num_mini_batches", "clip_p
 
 
 # ------------------------------------------------------------------------------ files
-def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-    os.replace(tmp, path)
-
-
 # rsl-rl renamed some tags between releases (5.x "Loss/learning_rate", "Train/mean_reward";
 # 6.x "Optimizer/learning_rate", "Training/mean_reward"): the CSV keeps one name for each.
 _STABLE_COLUMNS = {
@@ -124,11 +117,11 @@ class CsvLogWriter(LogWriter):
         for it in sorted(self.rows):
             r = self.rows[it]
             w.writerow([it, (it + 1) * self.steps_per_iteration, *[r.get(c, "") for c in cols]])
-        _atomic_write(self.path, buf.getvalue().encode())
+        atomic_write_bytes(self.path, buf.getvalue().encode())
 
     # the rest of rsl-rl's LogWriter interface
     def store_config(self, env_cfg: Any, train_cfg: dict) -> None:
-        _atomic_write(self.path.with_name("rsl_rl_cfg.json"),
+        atomic_write_bytes(self.path.with_name("rsl_rl_cfg.json"),
                       json.dumps({"env": env_cfg, "train": train_cfg}, indent=2, default=str).encode())
 
     def save_model(self, model_path: str, it: int) -> None:
@@ -277,13 +270,13 @@ def export_policy(runner: Any, env: Any, run_dir: PathLike, model: Any = None, n
     layers, normaliser, tensors = plain_actor_data(model)
     buf = io.BytesIO()
     torch.save(tensors, buf)
-    _atomic_write(run_dir / name, buf.getvalue())
+    atomic_write_bytes(run_dir / name, buf.getvalue())
     meta = {"view": env.view, "n_sections": env.n,
             "obs_dim": int(env.get_observations()["policy"].shape[-1]),
             "format": POLICY_FORMAT, "layers": layers, "normaliser": normaliser,
             "source": "rsl_rl PPO", **(extra or {})}
     meta_name = POLICY_META if name == POLICY_FILE else Path(name).with_suffix(".json").name
-    _atomic_write(run_dir / meta_name, json.dumps(meta, indent=2).encode())
+    atomic_write_bytes(run_dir / meta_name, json.dumps(meta, indent=2).encode())
     return run_dir / name
 
 
@@ -451,7 +444,7 @@ class _EvalTracker:
         w = csv.DictWriter(buf, fieldnames=list(self.rows[0]))
         w.writeheader()
         w.writerows(self.rows)
-        _atomic_write(path, buf.getvalue().encode())
+        atomic_write_bytes(path, buf.getvalue().encode())
 
 
 class _LinearLR:
@@ -560,7 +553,7 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     if ckpt is None:
-        _atomic_write(run_dir / CONFIG_FILE, _to_yaml(cfg).encode())
+        atomic_write_bytes(run_dir / CONFIG_FILE, _to_yaml(cfg).encode())
     iters, steps = int(algo["max_iterations"]), int(algo["num_steps_per_env"])
     env = R2RVecEnv(num_envs=int(algo["num_envs"]), view=algo["view"],
                     local_ratio=float(algo.get("local_ratio", 0.0)), device=str(algo["device"]),
@@ -631,7 +624,7 @@ def train_ppo(cfg: Any, run_dir: PathLike) -> dict:
             if tracker.best is not None:  # the row of the kept (best-validation) iterate
                 summary["eval"]["kept"] = next(r for r in tracker.rows if r["iteration"] == tracker.best[1])
     summary["config"] = cfg
-    _atomic_write(run_dir / "summary.json", json.dumps(summary, indent=2, default=str).encode())
+    atomic_write_bytes(run_dir / "summary.json", json.dumps(summary, indent=2, default=str).encode())
     return summary
 
 
