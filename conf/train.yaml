@@ -1,7 +1,10 @@
-# `r2r train`: SB3 SAC on the centralised env with a curriculum, e.g.
-#   r2r train curriculum=three_phase seed=43
+# `r2r train`: a learner (algo=, conf/algo/) trained with a curriculum, e.g.
+#   r2r train curriculum=three_phase seed=43      # algo=sac: SB3 SAC on the centralised env (the paper's)
 #   r2r train -m seed=42,43,44
-#   r2r train resume=<run dir>
+#   r2r train algo=fast_sac seed=43               # the same SAC, batched (algo.seeds x algo.curricula in lockstep)
+#   r2r train algo=residual_sac seed=43           # the fast SAC with the aids that make it learn this line
+#   r2r train algo=ppo                            # rsl-rl PPO on the batched torch line
+#   r2r train resume=<run dir>                    # the saved run's own learner continues it
 defaults:
   - plant: three_section
   - task: paper
@@ -10,20 +13,21 @@ defaults:
   - _self_
   - preset: paper     # budget preset (conf/preset/): paper | quick; applied after this file
 
-seed: 42                 # python, numpy, torch, envs and SB3
+seed: 42                 # python, numpy, torch, envs and the learner
 resume: null             # a run dir to continue to the same total_timesteps
 torch_threads: 1         # torch.set_num_threads
 progress_bar: true       # tqdm bar with phase and ETA
-verbose: 1               # SB3 verbosity (console logs)
-eval:
+verbose: 1               # the learner's verbosity (console logs; SB3's for algo=sac)
+eval:                    # the SAC learners' evaluations during training (algo=ppo: algo.eval_interval)
   freq: 5000             # env steps between evaluations
-  n_episodes: 5          # deterministic episodes on the current phase's distribution
-  seed: 100000           # added to `seed` for the eval env
-checkpoint:
+  n_episodes: 5          # deterministic selection episodes on the current phase's distribution
+  seed: 100000           # added to `seed`: the selection episodes' own stream (the same episodes at every evaluation)
+  baselines: true        # fast SAC learners: LQR and feed-forward scored on the same episodes (curve columns)
+checkpoint:              # the SAC learners' checkpoints (algo=ppo: algo.save_interval)
   freq: 10000            # env steps between full checkpoints (model, buffer, state)
   keep: 2                # most recent checkpoints kept
 final_eval:
-  enabled: true          # score best model on the test cases through the evaluation harness
+  enabled: true          # score the best model on the test cases through the evaluation harness (every learner)
   cases: [nominal, step] # conf/case/<name>.yaml
   n_episodes: null       # null: the case's own count (10, the paper's)
 

@@ -84,8 +84,16 @@ def test_training_loop_equals_sb3_learn(engine):
     The streams (``SB3Streams``): the env's and the warm-up's numpy generators seeded as SB3
     seeds its env and action space, a copy of torch's default generator for the policy noise
     (the same draws in the same order), and the replay indices SB3 drew. Tight hard limits and 150-step episodes make the
-    random warm-up terminate a few times. The residue is float rounding (SB3 rescales its
-    actions from and to [-1, 1])."""
+    random warm-up terminate a few times.
+
+    Tolerance, from the arithmetic: the warm-up's transitions are the same numpy arithmetic on
+    both sides (atol 1e-6, float32 output of a float64 plant). From the first update on, the two
+    sides sum in different orders (``bmm`` or a fused kernel against SB3's ``addmm``, with or
+    without FMA by CPU), and Adam turns a rounding-level difference in a near-zero gradient into
+    up to 2 % of a learning-rate step (``test_one_update_equals_sb3``). Independent from update to
+    update, these add up as a random walk: sqrt(U) * 0.02 * lr after U updates (1.9e-4 here) for
+    a weight, and for the actions and states they produce. A different update (a wrong target,
+    discount, temperature or draw) moves weights coherently, by up to lr per update (0.3 here)."""
     from stable_baselines3 import SAC
     from stable_baselines3.common.logger import configure
 
@@ -121,15 +129,19 @@ def test_training_loop_equals_sb3_learn(engine):
     assert len(drawn) == K - L and not streams.indices
     assert done.sum() >= 3 and rb.timeouts[:K, 0].sum() >= 2  # both kinds of episode end were exercised
     np.testing.assert_array_equal(buf.done[0].numpy(), done)
-    for ours, theirs in ((buf.obs, rb.observations), (buf.action, rb.actions), (buf.next_obs, rb.next_observations)):
-        np.testing.assert_allclose(ours[0].numpy(), theirs[:K, 0], rtol=0, atol=1e-5)
-    np.testing.assert_allclose(buf.reward[0].numpy(), rb.rewards[:K, 0], rtol=0, atol=1e-5)
+    walk = np.sqrt(K - L) * 0.02 * 3e-4  # the rounding random walk over K - L updates (docstring)
+    pairs = ((buf.obs, rb.observations), (buf.action, rb.actions), (buf.next_obs, rb.next_observations),
+             (buf.reward, rb.rewards))
+    for ours, theirs in pairs:
+        ours, theirs = ours[0].numpy(), theirs[:K, 0].reshape(ours[0].shape)
+        np.testing.assert_allclose(ours[:L + 1], theirs[:L + 1], rtol=0, atol=1e-6)  # warm-up, first action
+        np.testing.assert_allclose(ours, theirs, rtol=0, atol=walk)
     ref_sac = BatchedSAC(1, tr.sac.hp)
     copy_from_sb3(model, ref_sac)
     for name in ("actor", "critic", "critic_target"):
         for a, b in zip(getattr(tr.sac, name).parameters(), getattr(ref_sac, name).parameters(), strict=True):
-            torch.testing.assert_close(a.detach(), b.detach(), rtol=1e-4, atol=1e-5, msg=name)
-    torch.testing.assert_close(tr.sac.log_alpha.detach(), ref_sac.log_alpha.detach(), rtol=1e-5, atol=1e-6)
+            torch.testing.assert_close(a.detach(), b.detach(), rtol=0, atol=walk, msg=name)
+    torch.testing.assert_close(tr.sac.log_alpha.detach(), ref_sac.log_alpha.detach(), rtol=0, atol=walk)
 
 
 def _trainer(seeds, total=600, out=None, **kw):
@@ -452,7 +464,13 @@ def test_c_adam_equals_torch_fused_adam():
 def test_bf16_c_adam_equals_torch_adam_over_updates(activation):
     """bf16, manual engine: the C Adam reading the bf16 weight gradients and writing the bf16
     copies gives the weights torch's Adam gives on the same gradients cast to fp32, over five
-    updates (the first goes through ``opt.step()`` in both)."""
+    updates (the first goes through ``opt.step()`` in both).
+
+    Tolerance, from the arithmetic: after the first update the two sides' fp32 weights may differ
+    in their last bits (FMA or not in the Adam step, by CPU), so a later bf16 copy of a weight or
+    an activation can round to the neighbouring bf16 value, changing a gradient element by one
+    bf16 ulp (2^-8 relative) and Adam's m / sqrt(v) by at most about two (2^-7). Each update moves
+    a weight by at most lr times that: atol = updates * lr * 2^-7."""
     from r2r_toolkit.training.fast_sac import kernels
     from r2r_toolkit.training.fast_sac.engine import KernelAdam
 
@@ -471,10 +489,11 @@ def test_bf16_c_adam_equals_torch_adam_over_updates(activation):
             two = [t(x)[None].repeat(2, *([1] * x.ndim)) for x in (obs, act, rew[:, 0], nxt, done[:, 0])]
             sac.update(*two, eps)  # two runs on one batch
         runs[impl] = sac
+    step_bound = 5 * sac.hp.learning_rate * 2.0 ** -7
     for name in ("actor", "critic", "critic_target"):
         for a, b in zip(getattr(runs["fused"], name).parameters(), getattr(runs["default"], name).parameters(),
                         strict=True):
-            torch.testing.assert_close(a.detach(), b.detach(), rtol=1e-5, atol=1e-6, msg=name)
+            torch.testing.assert_close(a.detach(), b.detach(), rtol=0, atol=step_bound, msg=name)
     torch.testing.assert_close(runs["fused"].log_alpha.detach(), runs["default"].log_alpha.detach())
     w = runs["fused"]._w["critic"]
     assert torch.equal(w.flat_copy, runs["fused"].critic.flat.to(torch.bfloat16))  # the copies the C Adam wrote

@@ -37,6 +37,7 @@ warmup_std: 0.1
 reward_scale: 1.0         # the critic's reward: reward_scale * r ...
 reward_transform: linear  # ... linear | symlog(reward_scale * r)
 anchor: "off"               # off | train (actor mean m(s) - m(s on its reference), trained so) | deploy (only the saved, deterministic policy)
+actor_polyak: null        # deployed actor = Polyak average of the actor (avg += actor_polyak (actor - avg) each update); null: the live actor (the paper's)
 obs_transform:            # the networks' view of the error features: symlog(error / unit); null: unchanged
   tension_error: null     # N
   velocity_error: null    # m/s

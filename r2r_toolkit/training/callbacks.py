@@ -26,7 +26,8 @@ from r2r_toolkit.training.checkpoint import (
     save_checkpoint,
 )
 
-CURVE_COLUMNS = ("timesteps", "phase", "eval_mean_reward", "eval_std_reward", "wall_time_s", "steps_per_s")
+CURVE_COLUMNS = ("timesteps", "phase", "eval_mean_reward", "eval_std_reward", "wall_time_s", "steps_per_s",
+                 "lqr_eval_reward", "feedforward_eval_reward")
 
 
 @dataclass
@@ -73,7 +74,7 @@ def write_curve(path: Path, rows: list) -> None:
     w = csv.DictWriter(buf, fieldnames=list(CURVE_COLUMNS), lineterminator="\n")
     w.writeheader()
     for r in rows:
-        w.writerow({k: r[k] for k in CURVE_COLUMNS})
+        w.writerow({k: r.get(k) for k in CURVE_COLUMNS})  # baselines' columns: empty where not scored
     atomic_write_text(path, buf.getvalue())
 
 

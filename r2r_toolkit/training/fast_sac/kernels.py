@@ -5,7 +5,9 @@ subtract, maximum, and a cast back in bf16); ``elu_kernel.c`` does it in one, in
 ELU backward with the bias gradient in one more. ``sac_kernels.c`` replaces the chains of small
 tensor ops between the MLP passes (inputs, squashed-Gaussian head, target, losses, the critics'
 width-1 output layer, Polyak) with one call each. The shared library is compiled once per
-machine (``$CC`` or ``cc``, ``-O3 -march=native``) into ``$R2R_KERNEL_CACHE`` (default
+machine (``$CC`` or ``cc``, ``-O3 -march=$R2R_KERNEL_MARCH``, default ``native``: the fastest
+code for the CPU at hand; ``R2R_KERNEL_MARCH=x86-64-v3`` builds for AVX2 + FMA only, the code an
+AMD or older Intel CPU runs, on any x86 machine) into ``$R2R_KERNEL_CACHE`` (default
 ``~/.cache/r2r_toolkit/kernels``), named by a hash of the sources, the flags and the machine,
 written atomically, and loaded with :mod:`ctypes`. Where there is no compiler the engine falls
 back to the eager ops (``algo.elu_kernel=auto``) or stops with an error (``algo.elu_kernel=c``).
@@ -41,7 +43,19 @@ from r2r_toolkit.cpu import cpu_info
 
 SOURCES = (Path(__file__).with_name("elu_kernel.c"), Path(__file__).with_name("sac_kernels.c"))
 HEADERS = (Path(__file__).with_name("elu_avx512.h"), Path(__file__).with_name("bf16.h"))  # included by the sources: part of the build's hash
-FLAGS = ("-O3", "-march=native", "-fno-math-errno", "-fno-trapping-math", "-mprefer-vector-width=512",
+def kernel_march() -> str:
+    """The ``-march`` the kernels are built for: ``$R2R_KERNEL_MARCH`` (default ``native``)."""
+    march = os.environ.get("R2R_KERNEL_MARCH", "native").strip() or "native"
+    if not all(c.isalnum() or c in "-_." for c in march):
+        raise KernelBuildError(f"R2R_KERNEL_MARCH={march!r}: must be a gcc -march value such as native or x86-64-v3")
+    return march
+
+
+class KernelBuildError(RuntimeError):
+    """The C kernel was asked for (``elu_kernel=c``) but could not be built or loaded."""
+
+
+FLAGS = ("-O3", f"-march={kernel_march()}", "-fno-math-errno", "-fno-trapping-math", "-mprefer-vector-width=512",
          "-shared", "-fPIC")
 _P, _I64, _I, _F = ctypes.c_void_p, ctypes.c_int64, ctypes.c_int, ctypes.c_float
 # argument types of every exported function (all return void)
@@ -86,10 +100,6 @@ _error = ""
 _amx: Optional[ctypes.CDLL] = None
 _amx_tried = False
 _amx_error = ""
-
-
-class KernelBuildError(RuntimeError):
-    """The C kernel was asked for (``elu_kernel=c``) but could not be built or loaded."""
 
 
 def cache_dir() -> Path:

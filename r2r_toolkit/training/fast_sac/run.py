@@ -21,7 +21,7 @@ from r2r_toolkit.training.fast_sac.trainer import (
 
 HYPER_KEYS = ("learning_rate", "actor_learning_rate", "init_log_std", "gamma", "tau", "target_entropy",
               "activation", "hidden_gain", "actor_out_gain", "critic_out_gain", "optimizer_impl", "engine",
-              "elu_kernel", "amx")
+              "elu_kernel", "amx", "actor_polyak")
 
 
 LOCKSTEP_MODES = ("auto", "true", "false")
@@ -40,6 +40,30 @@ def lockstep_pays(algo: Any) -> bool:
     if mode != "auto":
         return mode == "true"
     return str(algo.get("device", "cpu")).startswith("cuda")
+
+
+def resume_point(run_dir: Any) -> Optional[Path]:
+    """What resuming a fast SAC run reads: the checkpoint ``checkpoints/latest.json`` names, loaded.
+
+    Returns
+    -------
+    Path or None
+        The checkpoint folder (``checkpoints/step_<t>``), or None when the run has none yet.
+
+    Raises
+    ------
+    CheckpointError
+        One line: ``latest.json`` or the state is malformed, or names a path outside the run.
+    """
+    from r2r_toolkit.training.safe_state import inside, load_state, read_json
+
+    root = Path(run_dir) / "checkpoints"
+    if not (root / "latest.json").is_file():
+        return None
+    doc = read_json(root / "latest.json", "checkpoints/latest.json")
+    folder = inside(root, doc.get("folder") if isinstance(doc, dict) else None, f"{root / 'latest.json'}: folder")
+    load_state(folder / "state.npz")
+    return folder
 
 
 def validate_fast_sac(cfg: Any) -> None:
@@ -73,6 +97,8 @@ def validate_fast_sac(cfg: Any) -> None:
     for key in ("warmup_std", "reward_scale", "init_ent_coef"):
         v = a.get(key, 1.0)
         checks.append((f"algo.{key}", v, _positive(v), "a positive number"))
+    ap = a.get("actor_polyak")
+    checks.append(("algo.actor_polyak", ap, ap is None or (_positive(ap) and float(ap) <= 1.0), "null or in (0, 1]"))
     alr = a.get("actor_learning_rate")
     checks.append(("algo.actor_learning_rate", alr, alr is None or _positive(alr), "null or a positive number"))
     checks.append(("algo.init_log_std", a.get("init_log_std", 0.0), _finite(a.get("init_log_std", 0.0)),
@@ -166,6 +192,7 @@ def trainer_from_cfg(cfg: Any, out_dir: Optional[Path]) -> FastSACTrainer:
                      actor_starts=int(a.get("actor_starts", 0)), eval_on=str(a.get("eval_on", "phase")),
                      batch_size=int(a.batch_size), buffer_size=int(a.buffer_size), eval_freq=int(cfg.eval.freq),
                      n_eval_episodes=int(cfg.eval.n_episodes), eval_seed=int(cfg.eval.seed),
+                     baselines=bool(cfg.eval.get("baselines", True)),
                      checkpoint_freq=int(cfg.checkpoint.freq), keep=int(cfg.checkpoint.keep))
     fields = {f.name for f in dataclasses.fields(SACHyper)}
     kw = {k: a[k] for k in HYPER_KEYS if k in a and k in fields}
@@ -225,8 +252,7 @@ def finalize_runs(cfg: Any, out: Path) -> list[str]:
                 status.append(f"[skip] {label}: scored")
                 continue
             try:
-                scores = score_checkpoint(run, run_cfg, list(cfg.final_eval.cases), None if n is None else int(n),
-                                          controller="numpy_policy")
+                scores = score_checkpoint(run, run_cfg, list(cfg.final_eval.cases), None if n is None else int(n))
                 atomic_write_json(run / "final_scores.json", scores)
                 status.append(f"[done] {label}")
             except Exception as err:  # one run's failure does not sink the others

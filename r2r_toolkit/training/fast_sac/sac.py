@@ -88,6 +88,11 @@ class SACHyper:
         the state on its reference with no error and no residual, see
         :func:`r2r_toolkit.controllers.obs_transform.reference_anchor`), so the policy's action there
         is exactly 0 (the feed-forward). The log-std is the network's on ``s``. ``None``: SB3's actor.
+    actor_polyak : float or None
+        A Polyak-averaged copy of the actor, ``avg <- (1 - actor_polyak) avg + actor_polyak actor``
+        after every actor update, is the deployed policy (evaluations, best and last models,
+        exported actors); exploration and the update use the live actor. ``None``: the live actor
+        is deployed (SB3, the paper).
     anchor_in_training : bool
         True: the anchored actor is trained (every update, exploration and the saved actor).
         False: training uses the plain actor and only the deterministic policy (evaluation, saved
@@ -120,6 +125,7 @@ class SACHyper:
     adam_eps: float = field(default=1e-8)
     anchor: Optional[tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]] = None
     anchor_in_training: bool = True
+    actor_polyak: Optional[float] = None
 
     @property
     def entropy_target(self) -> float:
@@ -186,6 +192,10 @@ class BatchedSAC:
         self._critic_step = engine.stepper(self.critic_opt, hp, self._w["critic"] if manual_w else None,
                                            polyak=(self._target_params, w_target.copies, hp.tau))
         self._actor_step = engine.stepper(self.actor_opt, hp, self._w["actor"] if manual_w else None, extra=1)
+        if hp.actor_polyak is not None and not 0.0 < float(hp.actor_polyak) <= 1.0:
+            raise ValueError(f"actor_polyak={hp.actor_polyak}: must be null or in (0, 1]")
+        self._actor_avg = (None if hp.actor_polyak is None
+                           else [p.detach().clone() for p in self._actor_params])
 
     # ------------------------------------------------------------------ pieces
     def _autocast(self):
@@ -273,7 +283,19 @@ class BatchedSAC:
             ``actor_loss``.
         """
         if self.hp.engine == "manual":
-            return engine.update(self, obs, action, reward, next_obs, done, eps, update_actor)
+            out = engine.update(self, obs, action, reward, next_obs, done, eps, update_actor)
+        else:
+            out = self._autograd_update(obs, action, reward, next_obs, done, eps, update_actor)
+        if update_actor and self._actor_avg is not None:
+            with torch.no_grad():
+                torch._foreach_lerp_(self._actor_avg, [p.detach() for p in self._actor_params],
+                                     float(self.hp.actor_polyak))
+        return out
+
+    def _autograd_update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
+                         next_obs: torch.Tensor, done: torch.Tensor, eps: torch.Tensor,
+                         update_actor: bool) -> dict[str, torch.Tensor]:
+        """:meth:`update` through torch autograd (``engine="autograd"``)."""
         hp = self.hp
         alpha = self.log_alpha.detach().exp()  # (E,)
         # One autocast region up to the critic step, so each weight is cast to bf16 once.
@@ -320,15 +342,46 @@ class BatchedSAC:
         alpha = self.log_alpha.detach().exp()
         return (alpha[:, None] * log_prob - self._q(self.critic, obs, act_pi).amin(1)).mean(1)
 
+    @contextlib.contextmanager
+    def deployed_actor(self):
+        """Within it, the actor is the deployed one: the Polyak average where ``actor_polyak`` is
+        set (acting, saving and exporting read it), the live actor otherwise; restored after."""
+        if self._actor_avg is None:
+            yield
+            return
+        live = [p.detach().clone() for p in self._actor_params]
+        with torch.no_grad():
+            torch._foreach_copy_([p.detach() for p in self._actor_params], self._actor_avg)
+        self._refresh_actor()
+        try:
+            yield
+        finally:
+            with torch.no_grad():
+                torch._foreach_copy_([p.detach() for p in self._actor_params], live)
+            self._refresh_actor()
+
+    def _refresh_actor(self) -> None:
+        self._w["actor"].refresh()
+        if self._w_act is not self._w["actor"]:
+            self._w_act.refresh()
+
     # ------------------------------------------------------------------ state
     def state_dict(self) -> dict:
         """Everything the update depends on (weights, targets, temperature, Adam moments)."""
         self.sync_optimizers()
-        return {"actor": self.actor.state(), "critic": self.critic.state(),
-                "critic_target": self.critic_target.state(), "log_alpha": self.log_alpha.detach().clone(),
-                "critic_opt": self.critic_opt.state_dict(), "actor_opt": self.actor_opt.state_dict()}
+        d = {"actor": self.actor.state(), "critic": self.critic.state(),
+             "critic_target": self.critic_target.state(), "log_alpha": self.log_alpha.detach().clone(),
+             "critic_opt": self.critic_opt.state_dict(), "actor_opt": self.actor_opt.state_dict()}
+        if self._actor_avg is not None:
+            d["actor_avg"] = [p.clone() for p in self._actor_avg]
+        return d
 
     def load_state_dict(self, d: dict) -> None:
+        if self._actor_avg is not None:
+            if "actor_avg" not in d:
+                raise KeyError("actor_avg: the state has no averaged actor (trained without actor_polyak)")
+            with torch.no_grad():
+                torch._foreach_copy_(self._actor_avg, [torch.as_tensor(x) for x in d["actor_avg"]])
         self.actor.load(d["actor"])
         self.critic.load(d["critic"])
         self.critic_target.load(d["critic_target"])

@@ -8,6 +8,12 @@ random actions, then one gradient step after each env step once ``t > learning_s
 evaluation every ``eval_freq`` steps with ``n_eval_episodes`` deterministic episodes on the
 run's current phase; best and last models; checkpoints that resume to the same numbers.
 
+Every evaluation of a run draws the *same* selection episodes (reference draws, steps included,
+initial states and noise) from a generator re-seeded with ``seed + eval_seed`` each time: its own
+stream, never the test cases' (``conf/case``), so the learning curve and the best-model choice
+compare policies, not draws. The tuned LQR and the feed-forward are scored once on those same
+episodes (per phase) and written beside the curve (``lqr_eval_reward``, ``feedforward_eval_reward``).
+
 Folder layout::
 
     <run dir>/config.json, summary.json
@@ -81,7 +87,11 @@ class Schedule:
     eval_freq, n_eval_episodes : int
         Evaluate every ``eval_freq`` env steps on ``n_eval_episodes`` deterministic episodes.
     eval_seed : int
-        Added to each run's seed for its evaluation generator.
+        Added to each run's seed for its selection episodes' generator, re-seeded at every
+        evaluation (the same episodes each time).
+    baselines : bool
+        Score the tuned LQR and the feed-forward on the selection episodes (curve columns
+        ``lqr_eval_reward`` and ``feedforward_eval_reward``).
     eval_on : {"phase", "final"}
         The evaluation episodes' reference distribution: the current phase's (SB3's callback,
         the paper's model selection) or the curriculum's last phase throughout (the distribution
@@ -99,6 +109,7 @@ class Schedule:
     n_eval_episodes: int = 5
     eval_on: str = "phase"
     eval_seed: int = 100_000
+    baselines: bool = True
     checkpoint_freq: int = 10_000
     keep: int = 2
 
@@ -229,7 +240,6 @@ class FastSACTrainer:
         seqs = [np.random.SeedSequence(r.seed).spawn(3) for r in self.runs]
         self.env_rng = [np.random.default_rng(s[0]) for s in seqs]
         self.act_rng = [np.random.default_rng(s[1]) for s in seqs]
-        self.eval_rng = [np.random.default_rng(r.seed + schedule.eval_seed) for r in self.runs]
         self.gen = [torch.Generator().manual_seed(int(s[2].generate_state(1, np.uint64)[0] >> 1)) for s in seqs]
         # the instruments draw their replay batches from generators of their own (training numbers unchanged)
         self.diag_gen = [torch.Generator().manual_seed(int(r.seed) + 7_919) for r in self.runs]
@@ -249,6 +259,7 @@ class FastSACTrainer:
         self._eps_act = torch.zeros(E, 1, n)
         self._eps = torch.zeros(E, 2, schedule.batch_size, n)  # contiguous per run: same draws for any E
         self.last_losses: Optional[dict] = None
+        self._baseline_cache: dict = {}
 
     # ------------------------------------------------------------------ pieces
     def _set_phases(self) -> None:
@@ -331,7 +342,7 @@ class FastSACTrainer:
         against the discounted return collected from them (see :mod:`..diagnostics`).
         """
         E, m, K = self.E, self.sched.n_eval_episodes, self.spec.max_steps
-        obs = np.stack([self.eval_lines[e].reset(self.eval_rng[e]) for e in range(E)])
+        obs = np.stack([self.eval_lines[e].reset(self.selection_rng(e)) for e in range(E)])
         ret, alive = np.zeros((E, m)), np.ones((E, m), bool)
         rews, alives = np.zeros((K, E, m)), np.zeros((K, E, m), bool)
         n_q = max(K - MC_TAIL, 1)
@@ -359,6 +370,23 @@ class FastSACTrainer:
         self.last_q_check = [q_against_return(q[:, e], G[:n_q, e], alives[:n_q, e]) for e in range(E)]
         return ret.mean(1), ret.std(1)
 
+    def selection_rng(self, e: int) -> np.random.Generator:
+        """Run ``e``'s selection-episode generator, the same at every evaluation (``seed + eval_seed``)."""
+        return np.random.default_rng(self.runs[e].seed + self.sched.eval_seed)
+
+    def baseline_returns(self, e: int) -> dict[str, float]:
+        """Mean return of the tuned LQR and of the feed-forward on run ``e``'s selection episodes
+        of its current evaluation reference (cached per reference; the references of the run's
+        curriculum, so the same numbers on resume)."""
+        ref = self.eval_lines[e].reference
+        key = (e, id(ref))
+        if key not in self._baseline_cache:
+            from r2r_toolkit.training.baselines import selection_returns
+
+            self._baseline_cache[key] = selection_returns(self.plant, self.spec, ref, self.sched.n_eval_episodes,
+                                                          self.selection_rng(e))
+        return self._baseline_cache[key]
+
     def batch_stats(self) -> list[dict]:
         """Losses, gradient norms, temperature, entropy and std of every run on a fresh replay batch."""
         b = self.buffer.sample(self.diag_gen)
@@ -371,13 +399,19 @@ class FastSACTrainer:
         return self.out / self.runs[e].name
 
     def _record_eval(self, wall: float, rate: float) -> None:
-        mean, std = self.evaluate()
         stats = self.batch_stats() if self.buffer.size else [{} for _ in range(self.E)]
+        with self.sac.deployed_actor():
+            self._record_eval_deployed(wall, rate, stats)
+
+    def _record_eval_deployed(self, wall: float, rate: float, stats: list[dict]) -> None:
+        mean, std = self.evaluate()
         for e in range(self.E):
             diag = {"timesteps": self.t, **stats[e], **self.last_q_check[e], **self.terms.summary(e)}
             self.diags[e].append(diag)
+            base = self.baseline_returns(e) if self.sched.baselines else {}
             row = {"timesteps": self.t, "phase": self.phase[e] + 1, "eval_mean_reward": float(mean[e]),
-                   "eval_std_reward": float(std[e]), "wall_time_s": wall, "steps_per_s": rate}
+                   "eval_std_reward": float(std[e]), "wall_time_s": wall, "steps_per_s": rate,
+                   "lqr_eval_reward": base.get("lqr"), "feedforward_eval_reward": base.get("feedforward")}
             self.curves[e].append(row)
             better = mean[e] > self.best[e]
             if better:
@@ -403,7 +437,7 @@ class FastSACTrainer:
         return {"t": self.t, "sac": self.sac.state_dict(), "buffer": self.buffer.state_dict(),
                 "gen": [g.get_state() for g in self.gen], "lines": [x.state() for x in self.lines],
                 "eval_lines": [x.state() for x in self.eval_lines],
-                "env_rng": self.env_rng, "act_rng": self.act_rng, "eval_rng": self.eval_rng,
+                "env_rng": self.env_rng, "act_rng": self.act_rng,
                 "obs": self.obs.copy(), "phase": list(self.phase), "curves": self.curves, "best": self.best,
                 "diags": self.diags, "terms": self.terms.state(), "diag_gen": [g.get_state() for g in self.diag_gen],
                 "best_t": self.best_t, "wall": self.wall_offset, "total_timesteps": self.sched.total_timesteps}
@@ -416,7 +450,7 @@ class FastSACTrainer:
         self.buffer.load_state_dict(d["buffer"])
         for g, s in zip(self.gen, d["gen"], strict=True):
             g.set_state(s)
-        self.env_rng, self.act_rng, self.eval_rng = d["env_rng"], d["act_rng"], d["eval_rng"]
+        self.env_rng, self.act_rng = d["env_rng"], d["act_rng"]  # (older states' eval_rng: unused)
         self.obs, self.phase, self.curves = d["obs"], list(d["phase"]), d["curves"]
         for e, r in enumerate(self.runs):  # each line runs its phase's reference (as _set_phases set it)
             ref = r.curriculum.phases[self.phase[e]].reference
@@ -487,8 +521,9 @@ class FastSACTrainer:
                     "wall_time_s": self.wall_offset, "n_runs_in_batch": self.E, "bf16": bool(self.sac.hp.bf16)}
             summaries.append(summ)
             if self.out is not None:
-                save_actor(self._run_dir(e) / "last_model.pt", self.sac, e, {"timesteps": self.t}, self._tf)
-                save_numpy_actor(self._run_dir(e) / "last_actor.npz", self.sac, e, self._tf)
+                with self.sac.deployed_actor():
+                    save_actor(self._run_dir(e) / "last_model.pt", self.sac, e, {"timesteps": self.t}, self._tf)
+                    save_numpy_actor(self._run_dir(e) / "last_actor.npz", self.sac, e, self._tf)
                 atomic_write_json(self._run_dir(e) / "summary.json", summ)
         if self.out is not None:
             atomic_write_json(self.out / "summary.json", {"runs": summaries, "columns": list(CURVE_COLUMNS)})

@@ -1,0 +1,108 @@
+"""The baselines a learner is measured against during training, on its own selection episodes.
+
+A learning curve alone says whether a policy got better; beside the tuned LQR and the
+feed-forward scored on the *same* episodes (the same reference draws, initial states and noise)
+it says whether it is any good: the curve should reach the LQR and, once there, never fall below
+the feed-forward. :func:`selection_returns` gives both numbers for one set of episodes;
+:func:`curve_holds` checks that criterion on a finished curve.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Optional, Sequence
+
+import numpy as np
+
+from r2r_toolkit.plant import PlantParams
+from r2r_toolkit.task import LineTask, TaskSpec
+
+#: the baselines scored on the selection episodes: their conf/controller names
+SELECTION_BASELINES = ("lqr", "feedforward")
+
+
+def _controller(name: str, plant: PlantParams, spec: TaskSpec):
+    from omegaconf import OmegaConf
+
+    from r2r_toolkit.controllers.factory import build_controller, controller_yaml
+
+    node = OmegaConf.create(OmegaConf.to_container(controller_yaml(name), resolve=True))
+    return build_controller(node, plant, spec, name)
+
+
+def episode_returns(line: LineTask, controllers: Sequence[Any], rng: np.random.Generator) -> np.ndarray:
+    """Undiscounted return of each of ``line.n_envs`` episodes, episode i driven by ``controllers[i]``.
+
+    Parameters
+    ----------
+    line : LineTask
+        ``n_envs`` episodes at once, reset here from ``rng``.
+    controllers : sequence of Controller
+        One per episode (a controller keeps per-episode state).
+    rng : numpy.random.Generator
+        The episodes' generator (reference draws, initial states, noise).
+
+    Returns
+    -------
+    numpy.ndarray
+        (n_envs,) returns (reward per step summed over the episode, to its end or termination).
+    """
+    m = line.n_envs
+    obs = line.reset(rng)
+    for c in controllers:
+        c.reset()
+    ret, alive = np.zeros(m), np.ones(m, bool)
+    for _ in range(line.spec.max_steps):
+        act = np.stack([np.asarray(c.act(o), np.float64) for c, o in zip(controllers, obs, strict=True)])
+        res = line.step(act)
+        ret += np.where(alive, res.reward, 0.0)
+        alive &= ~(res.terminated | res.truncated)
+        obs = res.obs
+        if not alive.any():
+            break
+    return ret
+
+
+def selection_returns(plant: PlantParams, spec: TaskSpec, reference: Any, n_episodes: int,
+                      rng: np.random.Generator,
+                      names: Sequence[str] = SELECTION_BASELINES) -> dict[str, float]:
+    """Mean return of each baseline (``conf/controller/<name>``, designed for ``plant``) on the
+    ``n_episodes`` episodes that ``rng`` draws for ``reference``; every baseline sees the same
+    episodes (``rng`` is copied for each)."""
+    out = {}
+    state = rng.bit_generator.state
+    for name in names:
+        gen = np.random.default_rng()
+        gen.bit_generator.state = state
+        line = LineTask(plant, spec, reference, n_envs=int(n_episodes))
+        ctrls = [_controller(name, plant, spec) for _ in range(int(n_episodes))]
+        out[name] = float(episode_returns(line, ctrls, gen).mean())
+    return out
+
+
+def curve_holds(curve: Sequence[dict], reach: str = "lqr_eval_reward",
+                floor: str = "feedforward_eval_reward") -> dict[str, Optional[float]]:
+    """Whether a learning curve holds: once its evaluation reward first reaches the LQR's (on the
+    same episodes), no later evaluation falls below the feed-forward's.
+
+    Parameters
+    ----------
+    curve : sequence of dict
+        Rows with ``timesteps``, ``eval_mean_reward`` and the baselines' columns.
+
+    Returns
+    -------
+    dict
+        ``reached_at`` (timestep, None if never), ``worst_after`` (lowest evaluation reward from
+        then on), ``floor_at_worst`` (the feed-forward's reward on that row's episodes),
+        ``holds`` (True, False, or None where the LQR was never reached).
+    """
+    num: Callable[[Any], float] = lambda x: float("nan") if x in (None, "") else float(x)  # noqa: E731
+    rows = [r for r in curve if np.isfinite(num(r.get(reach)))]
+    start = next((i for i, r in enumerate(rows) if num(r["eval_mean_reward"]) >= num(r[reach])), None)
+    if start is None:
+        return {"reached_at": None, "worst_after": None, "floor_at_worst": None, "holds": None}
+    after = rows[start:]
+    worst = min(after, key=lambda r: num(r["eval_mean_reward"]) - num(r[floor]))
+    return {"reached_at": int(num(rows[start]["timesteps"])), "worst_after": num(worst["eval_mean_reward"]),
+            "floor_at_worst": num(worst[floor]),
+            "holds": bool(all(num(r["eval_mean_reward"]) >= num(r[floor]) for r in after))}
