@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence
 
 from hydra.core.config_store import ConfigStore
 
@@ -148,6 +148,8 @@ class CurriculumSchema:
     name: str = "three_phase"
     description: str = ""
     phases: List[PhaseSchema] = field(default_factory=lambda: [PhaseSchema()])
+    # domain randomisation of the simulated line, {E|f_b|J: [low, high]} factors; null: the design line
+    line_randomization: Optional[Dict[str, List[float]]] = None
 
 
 def register() -> None:

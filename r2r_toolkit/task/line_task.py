@@ -112,6 +112,19 @@ class LineTask:
                 raise ValueError(f"line state {k}: shape {arr.shape}, expected {cur.shape}")
             setattr(self, k, arr.astype(cur.dtype, copy=True))
 
+    def set_line(self, plant: PlantParams) -> None:
+        """Simulate ``plant`` from the next reset on (a line that differs from the design line,
+        e.g. a domain-randomised one); the feed-forward torque keeps the design line's."""
+        if plant.n_sections != self.n:
+            raise ValueError(f"set_line: plant.n_sections={plant.n_sections}: must equal the design line's {self.n}")
+        if plant.EA <= self.spec.tension_hard_limits[1]:
+            raise ValueError(f"EA={plant.EA:g} N: must exceed tension_hard_limits upper "
+                             f"{self.spec.tension_hard_limits[1]:g} N (steady state needs T < EA)")
+        if plant.dt != self.params.dt:
+            raise ValueError(f"set_line: plant.dt={plant.dt}: must equal the line's {self.params.dt} s")
+        self.params = plant
+        self.plant = Plant(plant)
+
     # ------------------------------------------------------------------ references
     def set_reference(self, reference: Reference) -> None:
         """Validate ``reference`` and use it from the next reset on."""

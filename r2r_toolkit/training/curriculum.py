@@ -7,13 +7,15 @@ three-phase curriculum (Sec. 2.5) switches at p = 0.4 and p = 0.8.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Optional, Sequence
 
+from r2r_toolkit.errors import ConfigError
 from r2r_toolkit.task import ReferenceConfigError, ReferenceDistribution
 
 
-class CurriculumError(ValueError):
+class CurriculumError(ConfigError):
     """A curriculum is malformed; the message is one line naming field and value."""
 
 
@@ -33,6 +35,43 @@ class Phase:
     reference: ReferenceDistribution
 
 
+#: line parameters a curriculum may randomise, and whether each takes one factor per roller (the web is
+#: one material: E is line-wide, as in the mismatch cases)
+RANDOMISABLE = {"E": False, "f_b": True, "J": True}
+
+
+@dataclass(frozen=True)
+class LineRandomization:
+    """Domain randomisation of the simulated line: at every training-episode reset, each factor
+    is drawn uniformly from its range (one per roller for ``f_b`` and ``J``, one for the line for
+    ``E``) and multiplies the design line's parameter. The controllers' observations, the reward
+    and the feed-forward torque keep the design line (as in the mismatch cases).
+
+    Parameters
+    ----------
+    ranges : tuple of (field, (low, high))
+        Factor ranges, each ``0 < low <= high``; fields from :data:`RANDOMISABLE`.
+    """
+
+    ranges: tuple[tuple[str, tuple[float, float]], ...]
+
+    def validate(self) -> None:
+        for key, (lo, hi) in self.ranges:
+            if key not in RANDOMISABLE:
+                raise CurriculumError(f"curriculum.line_randomization.{key}: not randomisable; "
+                                      f"allowed: {', '.join(RANDOMISABLE)}")
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+                raise CurriculumError(f"curriculum.line_randomization.{key}=[{lo}, {hi}]: "
+                                      "need finite factors 0 < low <= high")
+
+    def sample(self, rng: Any, n: int) -> dict[str, Any]:
+        """One draw: ``{field: factor or [factor per roller]}``, a ``case.line.scale``."""
+        out: dict[str, Any] = {}
+        for key, (lo, hi) in self.ranges:
+            out[key] = rng.uniform(lo, hi, n).tolist() if RANDOMISABLE[key] else float(rng.uniform(lo, hi))
+        return out
+
+
 @dataclass(frozen=True)
 class Curriculum:
     """Phases switched by training progress.
@@ -42,10 +81,13 @@ class Curriculum:
     name : str
     phases : sequence of Phase
         Ends strictly increasing, the last equal to 1.
+    line : LineRandomization or None
+        Randomise the simulated line at every training episode (all phases); None: the design line.
     """
 
     name: str
     phases: tuple[Phase, ...]
+    line: Optional[LineRandomization] = None
 
     def validate(self, tension_bounds: tuple[float, float]) -> None:
         """Raise :class:`CurriculumError` for bad ends or a distribution outside ``tension_bounds`` [N]."""
@@ -62,6 +104,8 @@ class Curriculum:
                 ph.reference.validate(tension_bounds)
             except ReferenceConfigError as err:
                 raise CurriculumError(f"curriculum.phases[{i}].{err}") from None
+        if self.line is not None:
+            self.line.validate()
         if abs(self.phases[-1].end - 1.0) > 1e-12:
             raise CurriculumError(f"curriculum.phases[{len(self.phases) - 1}].end={self.phases[-1].end}: "
                                   "the last phase must end at 1.0")
@@ -93,7 +137,20 @@ def curriculum_from_cfg(cfg: Any, tension_bounds: Optional[tuple[float, float]] 
         except (KeyError, TypeError) as err:
             raise CurriculumError(f"curriculum.phases[{i}]: {err}") from None
         phases.append(Phase(end=end, reference=ref))
-    cur = Curriculum(name=str(d.get("name", "curriculum")), phases=tuple(phases))
+    line = None
+    rand = d.get("line_randomization")
+    if rand:
+        if not isinstance(rand, dict):
+            raise CurriculumError(f"curriculum.line_randomization={rand!r}: expected a mapping field -> [low, high]")
+        ranges = []
+        for key, r in rand.items():
+            try:
+                lo, hi = (float(x) for x in r)
+            except (TypeError, ValueError):
+                raise CurriculumError(f"curriculum.line_randomization.{key}={r!r}: expected [low, high]") from None
+            ranges.append((str(key), (lo, hi)))
+        line = LineRandomization(tuple(ranges))
+    cur = Curriculum(name=str(d.get("name", "curriculum")), phases=tuple(phases), line=line)
     if tension_bounds is not None:
         cur.validate(tension_bounds)
     return cur
@@ -160,3 +217,11 @@ def make_curriculum_callback(curriculum: Curriculum, total_timesteps: int,
             return True
 
     return CurriculumCallback()
+
+
+def require_design_line(cfg: Any, learner: str) -> None:
+    """Refuse ``curriculum.line_randomization`` for a learner whose envs simulate the design line only."""
+    cur = cfg.get("curriculum") if hasattr(cfg, "get") else None
+    if cur is not None and cur.get("line_randomization"):
+        raise CurriculumError(f"curriculum.line_randomization: not supported by {learner}; "
+                              "use algo=residual_sac or algo=fast_sac")

@@ -72,7 +72,10 @@ def validate_train(cfg: Any) -> None:
     """Check the parts of a ``train`` config that its schemas cannot (one-line ConfigError)."""
     from r2r_toolkit.controllers.networks import ACTIVATIONS
 
+    from r2r_toolkit.training.curriculum import require_design_line
+
     curriculum_of(cfg)
+    require_design_line(cfg, "algo=sac (SB3)")
     a = cfg.algo
     checks = sac_hyper_checks(a) + [
         ("algo.train_freq", a.train_freq, a.train_freq >= 1, ">= 1"),

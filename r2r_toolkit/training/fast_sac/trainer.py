@@ -255,7 +255,8 @@ class FastSACTrainer:
         self.best = [-np.inf] * E
         self.best_t = [-1] * E
         self.wall_offset = 0.0
-        self.obs = np.concatenate([self.lines[e].reset(self.env_rng[e]) for e in range(E)])
+        self.line_scale: list[Optional[dict]] = [None] * E  # each run's simulated-line factors (line randomisation)
+        self.obs = np.concatenate([self._reset_line(e) for e in range(E)])
         self._eps_act = torch.zeros(E, 1, n)
         self._eps = torch.zeros(E, 2, schedule.batch_size, n)  # contiguous per run: same draws for any E
         self.last_losses: Optional[dict] = None
@@ -274,6 +275,20 @@ class FastSACTrainer:
                 if i != self.phase[e] and self.verbose:
                     print(f"[fast_sac] {r.name} step {self.t}: phase {i + 1}/{len(r.curriculum.phases)}", flush=True)
                 self.phase[e] = i
+
+    def _reset_line(self, e: int) -> np.ndarray:
+        """Start run ``e``'s next training episode: on a newly drawn line where its curriculum
+        randomises the line (the selection episodes keep the design line)."""
+        rand = self.runs[e].curriculum.line
+        if rand is not None:
+            self.line_scale[e] = rand.sample(self.env_rng[e], self.n)
+            self._apply_line(e)
+        return self.lines[e].reset(self.env_rng[e])
+
+    def _apply_line(self, e: int) -> None:
+        from r2r_toolkit.task.mismatch import simulated_line
+
+        self.lines[e].set_line(simulated_line(self.plant, self.line_scale[e]))
 
     def _actions(self) -> np.ndarray:
         E, n = self.E, self.n
@@ -320,7 +335,7 @@ class FastSACTrainer:
             finished = bool(res.terminated[0] or res.truncated[0])
             self.terms.add(e, res.terms, bool(res.terminated[0]), finished)
             if finished:
-                self.obs[e] = line.reset(self.env_rng[e])[0]
+                self.obs[e] = self._reset_line(e)[0]
             else:
                 self.obs[e] = res.obs[0]
         rew = self.learner_reward(rew)
@@ -440,7 +455,8 @@ class FastSACTrainer:
                 "env_rng": self.env_rng, "act_rng": self.act_rng,
                 "obs": self.obs.copy(), "phase": list(self.phase), "curves": self.curves, "best": self.best,
                 "diags": self.diags, "terms": self.terms.state(), "diag_gen": [g.get_state() for g in self.diag_gen],
-                "best_t": self.best_t, "wall": self.wall_offset, "total_timesteps": self.sched.total_timesteps}
+                "best_t": self.best_t, "wall": self.wall_offset, "total_timesteps": self.sched.total_timesteps,
+                "line_scale": [{} if x is None else x for x in self.line_scale]}
 
     def load_state(self, d: dict) -> None:
         if int(d["total_timesteps"]) != self.sched.total_timesteps:
@@ -457,6 +473,9 @@ class FastSACTrainer:
             self.lines[e].set_reference(ref)
             self.eval_lines[e].set_reference(ref if self.sched.eval_on == "phase" else r.curriculum.phases[-1].reference)
             self.lines[e].load_state(d["lines"][e])
+            if d.get("line_scale") and d["line_scale"][e]:
+                self.line_scale[e] = dict(d["line_scale"][e])
+                self._apply_line(e)
             self.eval_lines[e].load_state(d["eval_lines"][e])
         self.best, self.best_t, self.wall_offset = list(d["best"]), list(d["best_t"]), float(d["wall"])
         if "diags" in d:
