@@ -71,7 +71,6 @@ def sac_hyper_checks(a: Any) -> list[tuple[str, Any, bool, str]]:
 def validate_train(cfg: Any) -> None:
     """Check the parts of a ``train`` config that its schemas cannot (one-line ConfigError)."""
     from r2r_toolkit.controllers.networks import ACTIVATIONS
-
     from r2r_toolkit.training.curriculum import require_design_line
 
     curriculum_of(cfg)
