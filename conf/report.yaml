@@ -6,6 +6,10 @@ evaluate_missing: true
 baseline_overrides: []       # extra eval overrides for those runs, e.g. [case.n_episodes=3]
 main_curriculum: three_phase # whose runs are "SAC" in Tables 2-3
 episode: 0                   # which evaluation episode the trajectory figures show
+stats:                       # multi-seed statistics (rliable) of every group of >= 2 seeds
+  baselines: [lqr, mpc, pi, feedforward]  # scored on the runs' own evaluation episodes
+  reps: 2000                 # stratified-bootstrap resamples of each 95 % interval
+  seed: 0                    # numpy seed of the bootstrap: the same folders give the same numbers
 
 # The paper's Table 4, quoted as the paper's (Tables 2-3 live in conf/case/*.yaml under `paper:`).
 paper_ablation:

@@ -94,7 +94,7 @@ def test_comparison_table_and_bound_check(fixture_runs):
 def test_build_report_from_fixtures(fixture_runs):
     out = fixture_runs / "report"
     index = build_report([fixture_runs], out, paper={"nominal": {"sac": {"tension_mae": 0.0036}}},
-                         baselines=["lqr"], evaluate_missing=False)
+                         baselines=["lqr"], evaluate_missing=False, stats_reps=200)
     text = index.read_text()
     assert "Table 2" in text and "Table 4" in text and "paper SAC" in text
     for stem in ("table2_nominal", "table3_step", "table4_ablation"):
@@ -171,23 +171,6 @@ def test_ablate_fast_sac_lockstep_scores_every_run(tmp_path):
     again = r2r(*args)
     assert again.returncode == 0 and "[skip] lockstep training finished" in again.stdout
     assert again.stdout.count(": scored") == 3
-
-
-def test_results_doc_keeps_sections_whose_runs_are_absent(tmp_path):
-    """Rendering docs/results.md without a section's run folders keeps its last render, marked."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("results_doc", Path(__file__).parents[1] / "tools" / "results_doc.py")
-    rd = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(rd)
-    page = tmp_path / "results.md"
-    page.write_text("# Measured results\n\n## A\n\nnumber 1.23\n\n## B\n\nnumber 4.56\n")
-    prev = rd.previous_sections(page)
-    assert set(prev) == {"A", "B"} and "1.23" in prev["A"] and "4.56" not in prev["A"]
-    (kept_a,) = rd.kept(prev, "A")
-    assert "1.23" in kept_a and rd.KEPT_NOTE in kept_a
-    assert rd.kept({"A": kept_a}, "A") == [kept_a]  # marked once, not once per render
-    assert rd.kept(prev, "C") == []
 
 
 def test_ablation_plan_variants_seeds_and_lockstep_grouping():

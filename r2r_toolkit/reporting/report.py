@@ -13,6 +13,7 @@ from typing import Any, Optional, Sequence
 
 from r2r_toolkit.reporting.figures import diagnostics_figure, learning_curve, trajectory_figures
 from r2r_toolkit.reporting.runs import EvalRun, discover, load_trajectories
+from r2r_toolkit.reporting.stats import BASELINES, DEFAULT_REPS, DEFAULT_SEED, group_runs, seed_report
 from r2r_toolkit.reporting.tables import (
     CURRICULUM_LABELS,
     TABLE2_METRICS,
@@ -103,7 +104,9 @@ def _paper_of(table: Table, mapping: dict[str, str]) -> dict[str, str]:
 def build_report(paths: Sequence[Path], out_dir: Path, paper: Optional[dict] = None,
                  baselines: Sequence[str] = ("mpc", "lqr"), evaluate_missing: bool = True,
                  baseline_overrides: Sequence[str] = (),
-                 main_curriculum: str = "three_phase", episode: int = 0) -> Path:
+                 main_curriculum: str = "three_phase", episode: int = 0,
+                 stats_baselines: Sequence[str] = BASELINES, stats_reps: int = DEFAULT_REPS,
+                 stats_seed: int = DEFAULT_SEED, stats_min_seeds: int = 2) -> Path:
     """Write the report for the result folders under ``paths`` into ``out_dir``; return index.md.
 
     Parameters
@@ -121,6 +124,15 @@ def build_report(paths: Sequence[Path], out_dir: Path, paper: Optional[dict] = N
         Extra ``eval`` overrides for those evaluations (e.g. ``case.n_episodes=3``).
     main_curriculum : str
         Curriculum whose runs are "SAC" in Tables 2-3 (the paper's proposal).
+    stats_baselines : sequence of str
+        Controllers beside the multi-seed statistics (:mod:`r2r_toolkit.reporting.stats`),
+        scored on the runs' own evaluation episodes (with the harness where no folder has them
+        and ``evaluate_missing``).
+    stats_reps, stats_seed : int
+        Bootstrap resamples and numpy seed of those statistics' intervals.
+    stats_min_seeds : int
+        Fewest seeds a group (an ablation variant, else a learner and curriculum) needs to be in
+        them; the groups with fewer are named in a note.
     """
     paper = paper or {}
     out_dir = Path(out_dir)
@@ -170,11 +182,34 @@ def build_report(paths: Sequence[Path], out_dir: Path, paper: Optional[dict] = N
     md += ["", "## Tables", ""]
     for t in (t2, t3, t4):
         md += [t.to_markdown(), ""]
-    for folder, info in find_ablations(paths):
+    ablations = find_ablations(paths)
+    for folder, info in ablations:
         inside = [r for r in scored if folder in r.path.resolve().parents]
         tv = variant_table(inside, info)
         _save_table(tv, tdir, f"ablation_{info['ablation']}")
         md += [f"Ablation folder `{folder}`:", "", tv.to_markdown(), ""]
+
+    def stats_label(r) -> str:
+        """An ablation's variant as ``<ablation>:<variant>`` (names recur across ablations)."""
+        for folder, info in ablations:
+            if r.variant and folder in r.path.resolve().parents:
+                return f"{info['ablation']}:{r.variant}"
+        return r.variant or r.group
+
+    groups = group_runs(scored, stats_label)
+    several = {k: v for k, v in groups.items() if len(v) >= stats_min_seeds}
+    few = [f"{k} ({len(v)} seed{'s' if len(v) != 1 else ''})" for k, v in groups.items() if k not in several]
+    sr = seed_report(several, tdir, fdir, title="Multi-seed statistics: IQM and mean over seeds, 95 % bootstrap "
+                     "intervals (rliable), baselines on the same episodes", baselines=stats_baselines,
+                     baseline_dir=out_dir / "baselines", evals=evals, evaluate_missing=evaluate_missing,
+                     reps=stats_reps, seed=stats_seed,
+                     notes=[f"left out, fewer than {stats_min_seeds} seeds: {', '.join(few)}"] if few else [])
+    if sr is not None:
+        md += ["## Multi-seed statistics", "", sr.markdown]
+        if sr.figures:
+            md += ["Performance profiles over seeds (fraction of runs whose error is at most the threshold "
+                   "tau; bands: 95 % bootstrap; dashed: baselines):", "", f"![](figures/{sr.figures[0].name})"]
+        md += [""]
 
     md += ["## Figures", ""]
     if train:
