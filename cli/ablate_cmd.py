@@ -28,15 +28,15 @@ def paper_numbers(cfg: Any = None) -> dict:
 
 
 def ablate_job(cfg: Any) -> str:
-    """One sweep job: skip a finished run, resume an interrupted one, record a failure.
+    """One sweep job of any learner: skip a finished run, resume an interrupted one, record a failure.
 
-    Returns ``"skipped"``, ``"done"`` or ``"failed"``; a failure never raises, so the other
-    runs of the sweep go on.
+    The run's learner (``algo._target_``) trains it, says whether it has a checkpoint to resume
+    from and scores it on ``final_eval.cases``. Returns ``"skipped"``, ``"done"`` or ``"failed"``;
+    a failure never raises, so the other runs of the sweep go on.
     """
     from hydra.core.hydra_config import HydraConfig
 
-    from r2r_toolkit.training.checkpoint import latest_checkpoint
-    from r2r_toolkit.training.sac import train
+    from r2r_toolkit.training.learners import learner_for
 
     out = Path(HydraConfig.get().runtime.output_dir)
     label = f"{cfg.curriculum.name} seed {cfg.seed}"
@@ -45,11 +45,12 @@ def ablate_job(cfg: Any) -> str:
         return "skipped"
     (out / "failed.json").unlink(missing_ok=True)
     try:
-        if latest_checkpoint(out) is not None:
+        learner = learner_for(cfg.algo)
+        if learner.resume_point(out) is not None:
             print(f"[resume] {label} from {out}", flush=True)
-            train(OmegaConf.merge(cfg, {"resume": str(out)}))
+            learner.train(OmegaConf.merge(cfg, {"resume": str(out)}), run_dir=str(out))
         else:
-            train(cfg, run_dir=str(out))
+            learner.train(cfg, run_dir=str(out))
         return "done"
     except KeyboardInterrupt:
         raise
@@ -65,29 +66,31 @@ def ablate_job(cfg: Any) -> str:
 ABLATION_SEEDS = [42, 43, 44]
 
 
-def ablate_fast_job(cfg: Any) -> list[str]:
-    """``r2r ablate algo=fast_sac``: every curriculum x seed trained in lockstep in one process,
-    then each run's best actor scored on the test cases like every other controller.
+def ablate_lockstep_job(cfg: Any) -> list[str]:
+    """A lockstep learner's sweep job (``r2r ablate algo=fast_sac``): every curriculum x seed
+    trained in one process, then each member's best model scored on the test cases like every
+    other controller.
 
     Rerunning skips the training when it finished (resumes it from its last checkpoint
-    otherwise) and scores only the runs not yet scored.
+    otherwise) and scores only the members not yet scored.
     """
     from hydra.core.hydra_config import HydraConfig
 
-    from r2r_toolkit.training.fast_sac.run import finalize_runs, train_fast_sac
+    from r2r_toolkit.training.learners import learner_for
 
+    learner = learner_for(cfg.algo)
     out = Path(HydraConfig.get().runtime.output_dir)
     seeds = [int(s) for s in (cfg.algo.get("seeds") or ABLATION_SEEDS)]
     curricula = [str(c) for c in (cfg.algo.get("curricula") or [cfg.curriculum.name])]
     cfg = OmegaConf.merge(cfg, {"algo": {"seeds": seeds, "curricula": curricula}})
-    lock = out / "fast_sac_lockstep"
+    lock = out / f"{cfg.algo.name}_lockstep"
     if (lock / "summary.json").is_file():
         print(f"[skip] lockstep training finished in {lock}", flush=True)
-    elif (lock / "checkpoints" / "latest.json").is_file():
-        train_fast_sac(OmegaConf.merge(cfg, {"resume": str(lock)}), finalize=False)
+    elif learner.resume_point(lock) is not None:
+        learner.train_members(OmegaConf.merge(cfg, {"resume": str(lock)}), str(lock))
     else:
-        train_fast_sac(cfg, run_dir=str(lock), finalize=False)
-    return finalize_runs(cfg, lock)  # prints one status line per run
+        learner.train_members(cfg, str(lock))
+    return learner.score_members(cfg, lock)  # prints one status line per member
 
 
 @dataclass
@@ -97,7 +100,7 @@ class AblationJob:
     variant: str
     overrides: list[str]
     multirun: bool
-    fast: bool
+    fast: bool  # a lockstep learner's job (:func:`ablate_lockstep_job`), else :func:`ablate_job`
 
 
 @dataclass
@@ -129,6 +132,14 @@ def _values(ov) -> list[str]:
     return list(ov.sweep_string_iterator()) if ov.is_sweep_override() else [ov.get_value_element_as_str()]
 
 
+def _seed(text: str) -> Any:
+    """A ``seed=`` value of the command line: its integer, else the text (refused by check_seeds)."""
+    try:
+        return int(text)
+    except ValueError:
+        return text
+
+
 def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
     """Turn an ``r2r ablate`` command line into Hydra jobs.
 
@@ -137,8 +148,9 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
     overrides apply to every job, after the variant's; ``seed=...`` (or ``algo.seeds=[...]``)
     replaces the ablation's seeds, and a variant that sets a key the command line sets to another
     value is left out (``curriculum=vanilla`` keeps only the ablation's vanilla variant). With a
-    fast_sac learner a variant's seeds train in lockstep in one job (one job for all variants
-    when they differ only in the curriculum); otherwise each variant is a multirun over seeds.
+    lockstep learner (fast_sac, residual_sac) whose members pay in one process a variant's seeds
+    train in lockstep in one job (one job for all variants when they differ only in the
+    curriculum), else one job per seed; any other learner's variant is a multirun over seeds.
     """
     from r2r_toolkit.config import ConfigError, compose
 
@@ -147,24 +159,23 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
         parsed = _parse(user)
     except Exception as err:  # Hydra's parser errors are multi-line
         raise ConfigError(f"bad override: {str(err).splitlines()[0]}") from None
-    plain = [o.input_line for o in parsed if not o.is_sweep_override() and not o.key_or_group.startswith("hydra")]
-    from r2r_toolkit.config import group_options
+    # hydra/launcher=... stays in: composing it refuses an unknown or uninstalled launcher now
+    plain = [o.input_line for o in parsed if not o.is_sweep_override() and not o.key_or_group.startswith("hydra.")]
+    from r2r_cli.checks import check_choices, check_seeds, check_value_types
 
-    for o in parsed:
-        if o.key_or_group == "ablation" and o.get_value_element_as_str() not in group_options("ablation"):
-            raise ConfigError(f"ablation={o.get_value_element_as_str()}: unknown choice; valid: "
-                              f"{', '.join(group_options('ablation'))}")
+    check_choices(parsed)  # every group choice, those of a sweep (curriculum=three_phase,nope) too
     cfg = compose("ablate", plain)
+    check_value_types("ablate", [o for o in parsed if not o.is_sweep_override()], cfg)
     ab = cfg.ablation
     user_keys = {o.key_or_group: o for o in parsed}
-    seeds = [int(s) for s in ab.seeds]
+    seeds = check_seeds("ablation.seeds", ab.seeds) if ab.seeds else []
     rest = list(user)
     if "seed" in user_keys:
-        seeds = [int(v) for v in _values(user_keys["seed"])]
+        seeds = check_seeds("seed", [_seed(v) for v in _values(user_keys["seed"])], each="seed")
         rest = [o for o, p in zip(user, parsed, strict=True) if p.key_or_group != "seed"]
         user_keys.pop("seed")  # consumed: the plan sets the seeds
     elif cfg.algo.get("seeds"):
-        seeds = [int(s) for s in cfg.algo.seeds]
+        seeds = check_seeds("algo.seeds", cfg.algo.seeds)
     if not seeds:
         raise ConfigError("ablation.seeds=[]: give at least one seed")
     variants: dict[str, list[str]] = {}
@@ -185,6 +196,8 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
         user_keys.pop(k)
     only = cfg.get("only")
     if only is not None:
+        if not isinstance(only, str) and not OmegaConf.is_list(only):
+            raise ConfigError(f"only={only!r}: must be a variant name or a list of them ({', '.join(ab.variants)})")
         only = [str(o) for o in (only if not isinstance(only, str) else [only])]
         unknown = [o for o in only if o not in ab.variants]
         if unknown:
@@ -221,12 +234,11 @@ def ablation_plan(overrides: Sequence[str]) -> AblationPlan:
                                       + [f"seed={seeds[0]}"]))
         except ConfigError as err:
             raise ConfigError(f"variant {name}: {err}") from None
-    from r2r_toolkit.training.fast_sac.run import lockstep_pays
     from r2r_toolkit.training.learners import learner_for
 
     algos = {name: composed(v).algo for name, v in variants.items()}
     fast = {name: learner_for(a).lockstep for name, a in algos.items()}
-    together = {name: fast[name] and lockstep_pays(a) for name, a in algos.items()}
+    together = {name: learner_for(a).in_one_process(a) for name, a in algos.items()}
     only_curricula = all(len(v) == 1 and v[0].startswith("curriculum=") for v in variants.values())
     seeds_list = "[" + ",".join(str(s) for s in seeds) + "]"
     if all(together.values()) and only_curricula:
@@ -263,8 +275,9 @@ def failed_members(folder: Path) -> list[str]:
 
 
 def summarise_variants(folder: Path) -> Optional[str]:
-    """The table of every variant of an ablation folder (Markdown; also .tex and .csv), or None
-    where the folder holds no ``ablation.json``."""
+    """The table of every variant of an ablation folder (Markdown; also .tex and .csv), mean ± std
+    over seeds, then their IQM and mean with bootstrap intervals beside the baselines
+    (:func:`summarise_seed_stats`); None where the folder holds no ``ablation.json``."""
     import pandas as pd
 
     from r2r_toolkit.reporting import discover
@@ -273,14 +286,52 @@ def summarise_variants(folder: Path) -> Optional[str]:
     info = _read_ablation(folder)
     if info is None:
         return None
-    runs, _ = discover([folder])
+    runs, evals = discover([folder])
     table = variant_table(runs, info)
     stem = f"ablation_{info['ablation']}"
     md = table.to_markdown()
     (folder / f"{stem}.md").write_text(md)
     (folder / f"{stem}.tex").write_text(table.to_latex())
     pd.DataFrame(table.to_records()).to_csv(folder / f"{stem}.csv", index=False)
-    return md
+    try:
+        stats = summarise_seed_stats(folder, info, runs, evals)
+    except Exception as err:  # the sweep's runs and its table stand: say why the statistics are missing
+        stats = f"seed statistics not computed: {type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}\n"
+    return md + ("\n" + stats if stats else "")
+
+
+def summarise_seed_stats(folder: Path, info: dict, runs: Sequence[Any], evals: Sequence[Any] = (),
+                         baselines: Optional[Sequence[str]] = None) -> Optional[str]:
+    """IQM and mean over seeds with 95 % bootstrap intervals (rliable) of every variant, the
+    baselines (LQR, MPC, PI, feed-forward) scored by the harness on the same episodes beside them.
+
+    Writes ``stats_<ablation>.md|csv`` and ``performance_profile_<ablation>.png|pdf`` into the
+    folder and the baselines' evaluations under ``<folder>/baselines/`` (reused when the command
+    runs again). A run belongs to the variant its config records (the curriculum, for the runs of
+    one lockstep job over curricula). Returns the Markdown, or None where no variant has a score.
+    """
+    from r2r_toolkit.reporting.stats import BASELINES, group_runs, seed_report
+
+    names = list(info.get("variants") or {})
+
+    def variant(r) -> Optional[str]:
+        if r.variant in names:
+            return r.variant
+        return r.curriculum if r.variant is None and r.curriculum in names else None
+
+    groups = group_runs(runs, variant)
+    groups = {n: groups[n] for n in names if n in groups}  # the ablation's order
+    absent = [n for n in names if n not in groups]
+    report = seed_report(groups, folder, folder, stem=f"stats_{info['ablation']}",
+                         figure_stem=f"performance_profile_{info['ablation']}",
+                         title=f"Ablation '{info['ablation']}' over seeds: IQM and mean, 95 % bootstrap intervals "
+                               "(rliable), baselines on the same episodes",
+                         baselines=BASELINES if baselines is None else baselines, baseline_dir=folder / "baselines",
+                         evals=evals, notes=[f"no scored run yet: {', '.join(absent)}"] if absent else [])
+    if report is None:
+        return None
+    fig = f"\nPerformance profiles: {report.figures[0]}\n" if report.figures else ""
+    return report.markdown + fig
 
 
 def _read_ablation(folder: Path) -> Optional[dict]:
@@ -320,9 +371,20 @@ def run_report(cfg: Any) -> Path:
     for p in paths:
         if not p.exists():
             raise ConfigError(f"runs={p}: no such folder")
+    from r2r_toolkit.reporting.stats import BASELINES, DEFAULT_REPS, DEFAULT_SEED
+
+    stats = cfg.get("stats") or {}
+    stats_baselines = stats.get("baselines", list(BASELINES))
+    if isinstance(stats_baselines, str) or not all(isinstance(b, str) for b in stats_baselines):
+        raise ConfigError(f"stats.baselines={stats_baselines}: must be a list of controller names")
+    reps, seed = stats.get("reps", DEFAULT_REPS), stats.get("seed", DEFAULT_SEED)
+    for key, val, least in (("stats.reps", reps, 1), ("stats.seed", seed, 0)):
+        if isinstance(val, bool) or not isinstance(val, int) or val < least:
+            raise ConfigError(f"{key}={val}: must be an integer >= {least}")
     index = build_report(paths, Path(cfg.out), paper_numbers(cfg), baselines=list(cfg.baselines),
                          evaluate_missing=bool(cfg.evaluate_missing),
                          baseline_overrides=list(cfg.baseline_overrides), main_curriculum=str(cfg.main_curriculum),
-                         episode=int(cfg.episode))
+                         episode=int(cfg.episode), stats_baselines=list(stats_baselines), stats_reps=int(reps),
+                         stats_seed=int(seed))
     print(f"report written to {index}", flush=True)
     return index

@@ -24,8 +24,8 @@ def options_from_cfg(cfg):
         check_int("bound.iterations", d["iterations"], 1)
     if d.get("rise_horizon") is not None:  # null: to the end of the episode (the bound)
         check_int("bound.rise_horizon", d["rise_horizon"], 1)
-    if d.get("max_run_up") is not None:  # null: every run-up the horizon allows (the bound)
-        check_int("bound.max_run_up", d["max_run_up"], 0)
+    if d.get("max_run_up") is not None:  # null: every run-up the horizon allows (the bound); 0 searches none
+        check_int("bound.max_run_up", d["max_run_up"], 1)
     m = d.get("torque_margin", 0.0)
     if isinstance(m, bool) or not isinstance(m, (int, float)) or not math.isfinite(m) or m < 0:
         raise ConfigError(f"bound.torque_margin={m!r}: must be a finite number >= 0")
@@ -39,6 +39,10 @@ def options_from_cfg(cfg):
                  for x in lims)
         if not ok or not lims:
             raise ConfigError(f"bound.adjacent_limits={list(lims)}: each must be null or a finite limit > 0 N")
+        if len(set(lims)) != len(lims):  # each limit is one variant of the result, named by its limit
+            from r2r_cli.checks import shown
+
+            raise ConfigError(f"bound.adjacent_limits={shown(lims)}: each limit at most once")
         d["adjacent_limits"] = tuple(None if x is None else float(x) for x in lims)
     return BoundOptions(**d)
 

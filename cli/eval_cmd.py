@@ -54,18 +54,12 @@ def run_tune(cfg: Any) -> dict:
 
     import pandas as pd
     from hydra.core.hydra_config import HydraConfig
+    from r2r_cli.checks import tune_grid
 
     from r2r_toolkit.evaluation.results import _atomic
 
     name = str(HydraConfig.get().runtime.choices["controller"])
-    grids = cfg.get("grids") or {}
-    if name not in grids:
-        raise ConfigError(f"controller={name}: no tuning grid; grids exist for {', '.join(grids)}")
-    grid = OmegaConf.to_container(grids[name], resolve=True)
-    for key in grid:
-        if key not in cfg.controller:
-            raise ConfigError(f"grids.{name}.{key}: not a parameter of controller {name}; "
-                              f"parameters: {', '.join(k for k in cfg.controller if not k.startswith('_'))}")
+    grid = tune_grid(cfg, name)  # checked before the job too (r2r_cli.checks.check_tune)
     OmegaConf.set_struct(cfg, False)
     cfg.case.n_episodes = int(cfg.episodes)
     rows = []

@@ -51,6 +51,8 @@ def _split_multirun(args: list[str]) -> tuple[list[str], bool]:
 def eval_(ctx: typer.Context) -> None:
     """Score controllers on a seeded test case; write metrics.json, CSV, npz and figures.
 
+    A training run: controller=sac checkpoint=<run dir> (any SAC learner: sac, fast_sac,
+    residual_sac; controller.model=last for its last model), controller=ppo for algo=ppo.
     Examples: r2r eval case=nominal controller=lqr;  r2r eval controller=lqr,mpc,pi -m;
     r2r eval case=step "controllers=\\[lqr,mpc,pi,feedforward]"
     """
@@ -76,10 +78,14 @@ def tune(ctx: typer.Context) -> None:
 
 @app.command(context_settings=HYDRA_ARGS)
 def train(ctx: typer.Context) -> None:
-    """Train SB3 SAC with a curriculum; checkpoints, learning curve, best model, final scores.
+    """Train a learner with a curriculum; checkpoints, learning curve, best model, final scores.
 
+    Learners (algo=, conf/algo/): sac (SB3 SAC, the paper's, the default), fast_sac (the same SAC,
+    batched: seeds x curricula in lockstep), residual_sac (the fast SAC with the aids that make it
+    learn this line), ppo (rsl-rl PPO on the batched torch line).
     Examples: r2r train curriculum=three_phase seed=43;  r2r train -m seed=42,43,44;
-    r2r train algo.total_timesteps=20000 algo.net_arch=[64,64];  r2r train resume=<run dir>
+    r2r train algo.total_timesteps=20000 algo.net_arch=[64,64];  r2r train algo=residual_sac seed=43;
+    r2r train algo=ppo algo.max_iterations=50;  r2r train resume=<run dir>
     """
     from r2r_cli.hydra_app import hydra_output_dir, locked, run_hydra
     from r2r_cli.train_cmd import prepare_train_overrides, run_train
@@ -120,13 +126,14 @@ def ablate(ctx: typer.Context) -> None:
 
     The default, ablation=curriculum, is the paper's Table 4. Finished runs are skipped and
     interrupted ones resumed when the same command runs again; a failed run is reported and the
-    others go on.
+    others go on. Every learner (algo=sac | fast_sac | residual_sac | ppo) trains the members.
     Examples: r2r ablate;  r2r ablate preset=quick seed=42;  r2r ablate ablation=warmup;
-    r2r ablate algo=fast_sac (the nine runs in lockstep);  r2r ablate hydra/launcher=parallel
+    r2r ablate algo=fast_sac (the nine runs in lockstep);  r2r ablate algo=ppo;
+    r2r ablate hydra/launcher=parallel
     """
     from r2r_cli.ablate_cmd import (
-        ablate_fast_job,
         ablate_job,
+        ablate_lockstep_job,
         ablation_plan,
         failed_members,
         summarise_sweep,
@@ -151,7 +158,7 @@ def ablate(ctx: typer.Context) -> None:
         with run_lock(plan.folder, "ablate"):
             atomic_write_json(plan.folder / "ablation.json", plan.record())
             for job in plan.jobs:
-                task = ablate_fast_job if job.fast else ablate_job
+                task = ablate_lockstep_job if job.fast else ablate_job
                 run_hydra("ablate", task, job.overrides, multirun=job.multirun)
             if plan.name == "curriculum":
                 typer.echo(summarise_sweep(plan.folder))
@@ -206,6 +213,29 @@ def zoo(json_out: bool = typer.Option(False, "--json", help="print the full card
             typer.echo("  ".join("-" * w for w in widths))
     for r in rows:
         typer.echo(f"zoo:{r['name']}: {r['description']}")
+
+
+@app.command()
+def reproduce(
+    experiment: str = typer.Argument("", help="a manifest of conf/experiment/ (its file name), or all"),
+    list_only: bool = typer.Option(False, "--list", help="list the experiments and whether their runs exist"),
+    render_only: bool = typer.Option(False, "--render-only", help="run nothing; absent runs are said so"),
+    dry_run: bool = typer.Option(False, "--dry-run", help="print the commands it would run, run nothing"),
+    runs: str = typer.Option("", "--runs", envvar="R2R_RUNS",
+                             help="root of the run folders (<root>/<experiment>/<run>); default runs/experiments"),
+    out: str = typer.Option("", "--out", help="write the Markdown here instead of printing it"),
+) -> None:
+    """Run an experiment's missing commands (conf/experiment/<name>.yaml), then render its section.
+
+    Each command is printed before it runs; one whose run folder holds its completion markers
+    (metrics.json and run.json for eval, bounds.json for bound, summary.json or the manifest's
+    `done` files for train) is skipped. Run it from the repository root.
+    Examples: r2r reproduce --list;  r2r reproduce baselines;  r2r reproduce all --dry-run;
+    r2r reproduce all --render-only --out docs/results.md;  R2R_RUNS=/data/r2r r2r reproduce mismatch
+    """
+    from r2r_cli.reproduce_cmd import run_reproduce
+
+    run_reproduce(experiment, list_only, render_only, dry_run, runs, out)
 
 
 def main() -> None:

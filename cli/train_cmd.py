@@ -1,4 +1,4 @@
-"""``r2r train`` and ``r2r export``: SB3 SAC training runs with curricula; policy export."""
+"""``r2r train`` and ``r2r export``: training runs of any learner (conf/algo/) with curricula; policy export."""
 
 from __future__ import annotations
 
@@ -67,6 +67,9 @@ def common_train_checks(cfg: Any) -> None:
             raise ConfigError(f"algo.ent_coef={ent!r}: must be 'auto', 'auto_<initial value > 0>' or a number > 0")
     if "device" in a and re.fullmatch(DEVICE_PATTERN, str(a.device)) is None:
         raise ConfigError(f"algo.device={a.device!r}: must be cpu, cuda, cuda:<index>, mps or auto")
+    from r2r_cli.checks import check_train_options
+
+    check_train_options(cfg)  # counts, switches, a CUDA device only where there is one, algo.seeds / curricula
     fe = cfg.get("final_eval")
     if fe is not None:
         if not isinstance(fe.get("enabled", True), bool):
@@ -93,10 +96,12 @@ def validate_any_train(cfg: Any) -> None:
 
 
 def check_resume_dir(run_dir: Any) -> None:
-    """Read what a resume will read (config.yaml, latest.json, the state) and refuse a broken one."""
+    """Read what a resume will read (config.yaml, then its learner's checkpoint) and refuse a broken one."""
     from pathlib import Path
 
     from omegaconf import OmegaConf
+
+    from r2r_toolkit.training.learners import learner_for
 
     run_dir = Path(run_dir)
     try:
@@ -105,22 +110,9 @@ def check_resume_dir(run_dir: Any) -> None:
         raise ConfigError(f"resume={run_dir}: config.yaml unreadable ({str(err).splitlines()[0]})") from None
     if not OmegaConf.is_dict(saved) or "algo" not in saved:
         raise ConfigError(f"resume={run_dir}: config.yaml is not a training config (no algo)")
-    name = str(saved.algo.get("name", "sac"))
-    if name == "sac":
-        from r2r_toolkit.training.checkpoint import latest_checkpoint, load_state
-
-        ckpt = latest_checkpoint(run_dir)
-        if ckpt is None:
-            raise ConfigError(f"resume={run_dir}: no complete checkpoint in {run_dir / 'checkpoints'}")
-        load_state(ckpt)
-    elif name == "fast_sac":
-        from r2r_toolkit.training.safe_state import inside, load_state, read_json
-
-        root = run_dir / "checkpoints"
-        if (root / "latest.json").is_file():
-            doc = read_json(root / "latest.json", "checkpoints/latest.json")
-            folder = inside(root, doc.get("folder") if isinstance(doc, dict) else None, f"{root / 'latest.json'}: folder")
-            load_state(folder / "state.npz")
+    if learner_for(saved.algo).resume_point(run_dir) is None:
+        raise ConfigError(f"resume={run_dir}: no complete checkpoint in {run_dir / 'checkpoints'} "
+                          "(start a new run instead)")
 
 
 def _learner(cfg: Any):

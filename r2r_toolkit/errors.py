@@ -1,7 +1,11 @@
 """The toolkit's user-facing error, a leaf every layer may import.
 
 A :class:`ConfigError` carries one line that names the field, the value and what is allowed; the
-CLI prints it as ``error: <message>`` and exits with code 2.
+CLI prints it as ``error: <message>`` and exits with code 2. It is the one root of every
+configuration error: each layer's own (``PlantConfigError``, ``TaskConfigError``,
+``ReferenceConfigError``, ``CaseLineError``, ``ControllerConfigError``, ``CurriculumError``,
+``ZooError``, ``CheckpointError``, ...) subclasses it, so ``except ConfigError`` catches them all.
+It subclasses :class:`ValueError`, so an ``except ValueError`` written before keeps working.
 """
 
 from __future__ import annotations

@@ -179,3 +179,147 @@ def test_bad_input_is_one_error_line(files, tmp_path, monkeypatch, line, field):
     assert field in lines[0], lines[0]
     assert "Traceback" not in err
     assert not (tmp_path / "out" / "summary.json").exists() and not (files.parent / "outside").exists()
+
+
+# One row per class of bad input (issue 24): (command and overrides, the start of the one error
+# line). Each is refused before any work: the jobs are stubbed (exit 99 if one ever started).
+CLASSES = {
+    "wrong type, typed field": [
+        ("plant plant.dt=abc", "plant.dt='abc': must be a number"),
+        ("eval case=nominal controller=lqr case.n_episodes=x", "case.n_episodes='x': must be an integer"),
+        ("eval case.noise=maybe", "case.noise='maybe': must be true or false"),
+        ("eval plant.dt=null", "plant.dt=null: must not be null"),
+        ("train algo.net_arch=5", "algo.net_arch=5: must be a list"),
+        ("train algo.net_arch=[a]", "algo.net_arch[0]='a': must be an integer"),
+    ],
+    "wrong type, untyped key": [
+        ("train checkpoint.keep=abc", "checkpoint.keep='abc': must be an integer (its default is 2)"),
+        ("train progress_bar=maybe", "progress_bar='maybe': must be true or false (its default is true)"),
+        ("train algo=fast_sac algo.batch_size=abc", "algo.batch_size='abc': must be an integer (its default is 256)"),
+        ("train algo=ppo algo.num_envs=abc", "algo.num_envs='abc': must be an integer (its default is 512)"),
+        ("ablate algo=fast_sac algo.tau=abc", "algo.tau='abc': must be a number (its default is 0.005)"),
+    ],
+    "wrong type in a sweep": [
+        ("eval -m case.n_episodes=1,x", "case.n_episodes='x': must be an integer"),
+        ("train -m seed=1,abc", "seed='abc': must be an integer (its default is 42)"),
+        ("ablate seed=42,abc", "seed='abc': must be an integer >= 0"),
+    ],
+    "count or index out of range": [
+        ("train checkpoint.keep=-1", "checkpoint.keep=-1: must be an integer >= 1"),
+        ("train eval.seed=-1", "eval.seed=-1: must be an integer >= 0"),
+        ("bound bound.max_run_up=0", "bound.max_run_up=0: must be an integer >= 1"),
+        ("train algo=ppo algo.actor.hidden_dims=[0]", "algo.actor.hidden_dims=[0]: must be one or more layer widths"),
+        ("ablate seed=42,-1", "seed=-1: must be an integer >= 0"),
+    ],
+    "list of the wrong size or with repeats": [
+        ("bound bound.adjacent_limits=[null,null]", "bound.adjacent_limits=[null, null]: each limit at most once"),
+        ("eval task.tension_hard_limits=[1]", "task.tension_hard_limits=[1]: must be two finite numbers [low, high]"),
+        ("train algo=fast_sac algo.seeds=[]", "algo.seeds=[]: must be a non-empty list of integer seeds >= 0"),
+        ("train algo=fast_sac algo.seeds=[1,1]", "algo.seeds=[1, 1]: names a seed twice"),
+        ("ablate seed=42,42", "seed=[42, 42]: names a seed twice"),
+        ("ablate only=5", "only=5: must be a variant name or a list of them"),
+        ("train algo=ppo algo.critic.hidden_dims=[]", "algo.critic.hidden_dims=[]: must be one or more layer widths"),
+    ],
+    "unknown choice": [
+        ("eval hydra/launcher=nope", "hydra/launcher=nope: unknown choice; valid: basic,"),
+        ("train -m hydra/launcher=nope seed=1,2", "hydra/launcher=nope: unknown choice"),
+        ("ablate hydra/launcher=nope", "hydra/launcher=nope: unknown choice"),
+        ("ablate curriculum=three_phase,nope", "curriculum=nope: unknown choice; valid: "),
+        ("eval controllers=[lqr,nope]", "controllers: 'nope' is not a controller; valid: "),
+        ("train algo=fast_sac algo.curricula=[vanilla,nope]", "algo.curricula: 'nope' is not a curriculum"),
+        ("report runs=[{d}/nomean] out={d}/rep baselines=[nope]", "baselines: 'nope' is not a controller"),
+        ("eval controller=sac checkpoint=zoo:nope", "checkpoint=zoo:nope: unknown zoo policy"),
+    ],
+    "unknown key": [
+        ("eval plant.nope=1", "plant.nope: unknown key; keys there: name, n_sections,"),
+        ("tune controller=pi grids.pi.nope=[1]", "grids.pi.nope: unknown key; keys there: kp, ki, kv"),
+        ("train -m seed=1,2 nope=1", "nope: unknown key; keys there: plant, task, algo,"),
+    ],
+    "bad tuning grid": [
+        ("tune controller=lqr grids.lqr.q_tension=[]", "grids.lqr.q_tension=[]: must be a non-empty list of finite numbers"),
+        ("tune controller=lqr grids.lqr=null", "grids.lqr=null: must map parameters of controller lqr"),
+        ("tune -m controller=lqr,pi grids.pi.kp=[]", "grids.pi.kp=[]: must be a non-empty list"),
+    ],
+    "CUDA asked for without CUDA": [
+        ("train algo.device=cuda", "algo.device='cuda': CUDA is not available on this machine; use cpu (or auto)"),
+        ("train algo=ppo algo.device=cuda:0", "algo.device='cuda:0': CUDA is not available on this machine"),
+        ("train algo=fast_sac +algo.device=cuda", "algo.device='cuda': CUDA is not available on this machine"),
+        ("eval controller=sac checkpoint=zoo:three_phase_s43 controller.device=cuda",
+         "controller.device='cuda': CUDA is not available on this machine"),
+    ],
+}
+CLASS_ROWS = [(cls, line, start) for cls, rows in CLASSES.items() for line, start in rows]
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Stub every command's work (a bad input must be refused before it) and hide CUDA."""
+    import torch
+    from r2r_cli import ablate_cmd, bound_cmd, eval_cmd, plant_cmd, train_cmd
+
+    def started(*_args, **_kwargs):
+        raise SystemExit(99)
+
+    for module, names in ((train_cmd, ["run_train", "run_export"]), (eval_cmd, ["run_eval", "run_tune"]),
+                          (bound_cmd, ["run_bound"]), (plant_cmd, ["print_plant"]),
+                          (ablate_cmd, ["run_report", "ablate_job", "ablate_lockstep_job"])):
+        for name in names:
+            monkeypatch.setattr(module, name, started, raising=False)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+
+
+@pytest.mark.parametrize("cls,line,start", CLASS_ROWS, ids=[f"{c}: {line}" for c, line, _ in CLASS_ROWS])
+def test_each_class_of_bad_input_is_one_error_line(files, tmp_path, monkeypatch, no_work, cls, line, start):
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    monkeypatch.delenv("R2R_DEBUG", raising=False)
+    args = line.format(d=files).split()
+    if args[0] in ("train", "eval", "tune", "bound", "export"):
+        args.append(f"hydra.run.dir={tmp_path / 'out'}")
+    if args[0] == "ablate":
+        args.append(f"ablate_dir={tmp_path / 'abl'}")
+    code, err = run_cli(args)
+    lines = err.strip().splitlines()
+    assert code == 2, (code, err[-800:])
+    assert len(lines) == 1 and lines[0].startswith(f"error: {start}"), err[-800:]
+    assert "Traceback" not in err and not (tmp_path / "abl").exists()
+
+
+def test_an_uninstalled_launcher_plugin_is_refused_before_the_ablation(files, tmp_path, no_work):
+    try:
+        import hydra_plugins.hydra_submitit_launcher  # noqa: F401
+        pytest.skip("the submitit launcher is installed here")
+    except ImportError:
+        pass
+    code, err = run_cli(["ablate", "hydra/launcher=slurm", f"ablate_dir={tmp_path / 'abl'}"])
+    assert code == 2 and err.strip() == ("error: hydra/launcher=slurm: needs the config "
+                                         "hydra/launcher/submitit_slurm, which is not installed (a Hydra plugin: "
+                                         "see conf/hydra/launcher/slurm.yaml)"), err
+    assert not (tmp_path / "abl").exists()
+
+
+def test_every_configuration_error_derives_from_config_error():
+    from r2r_toolkit.controllers.factory import ControllerConfigError
+    from r2r_toolkit.errors import CheckpointError, ConfigError
+    from r2r_toolkit.plant import PlantConfigError
+    from r2r_toolkit.task import ReferenceConfigError, TaskConfigError
+    from r2r_toolkit.task.mismatch import CaseLineError
+    from r2r_toolkit.training.curriculum import CurriculumError
+    from r2r_toolkit.zoo import ZooError
+
+    assert issubclass(ConfigError, ValueError)  # `except ValueError` written before still catches them
+    for cls in (TaskConfigError, ReferenceConfigError, CurriculumError, ControllerConfigError, PlantConfigError,
+                CaseLineError, ZooError, CheckpointError):
+        assert issubclass(cls, ConfigError), cls
+
+
+def test_a_cuda_device_is_taken_where_there_is_one_and_its_index_checked(monkeypatch):
+    import torch
+    from r2r_cli.checks import check_device
+
+    from r2r_toolkit.errors import ConfigError
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 1)
+    assert check_device("algo.device", "cuda") == "cuda" and check_device("algo.device", "cuda:0") == "cuda:0"
+    with pytest.raises(ConfigError, match=r"^algo.device='cuda:1': this machine has 1 CUDA device\(s\): cuda:0..cuda:0$"):
+        check_device("algo.device", "cuda:1")

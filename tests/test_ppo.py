@@ -168,7 +168,13 @@ def test_r2r_eval_controller_ppo(tmp_path):
     import subprocess
     import sys
 
+    from r2r_toolkit.plant import PlantParams
+    from r2r_toolkit.task import TaskSpec
+
     train_ppo(_cfg("algo.eval_episodes=0"), tmp_path / "run")
+    plant, spec = PlantParams(), TaskSpec()  # controller.model=best|last: policy.pt | policy_last.pt
+    assert PPOPolicyController(plant, spec, tmp_path / "run").path.name == "policy.pt"
+    assert PPOPolicyController(plant, spec, tmp_path / "run", model="last").path.name == "policy_last.pt"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     env.pop("R2R_DEBUG", None)
     base = [sys.executable, "-m", "r2r_cli.main", "eval", "case=nominal", "controller=ppo", "case.n_episodes=2",

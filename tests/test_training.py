@@ -40,7 +40,10 @@ def test_run_switches_phases_at_40_and_80_percent(tiny_run):
     assert summary["switches"] == [[240, 2], [480, 3]]
     curve = pd.read_csv(out / "learning_curve.csv")
     assert list(curve.columns) == ["timesteps", "phase", "eval_mean_reward", "eval_std_reward", "wall_time_s",
-                                   "steps_per_s"]
+                                   "steps_per_s", "lqr_eval_reward", "feedforward_eval_reward"]
+    # the baselines on the same selection episodes: one value per phase, the LQR above the feed-forward
+    assert (curve["lqr_eval_reward"] > curve["feedforward_eval_reward"]).all()
+    assert curve.groupby("phase")["lqr_eval_reward"].nunique().eq(1).all()
     assert curve["timesteps"].tolist() == [150, 300, 450, 600]
     assert curve["phase"].tolist() == [1, 2, 2, 3]
 
@@ -83,6 +86,24 @@ def test_checkpoint_loads_in_learned_controller(tiny_run):
         np.testing.assert_allclose(a, expected, rtol=0, atol=1e-7)
     with pytest.raises(ConfigError, match="no such file or run dir"):
         SB3PolicyController(plant, task, checkpoint=str(out / "missing"))
+
+
+def test_controller_sac_scores_the_best_or_the_last_model(tiny_run):
+    """``controller=sac controller.model=best|last`` on an SB3 run dir, and the learner's own choice."""
+    from r2r_toolkit.controllers.factory import build_controller
+    from r2r_toolkit.training.learners import SB3SAC
+
+    out, _ = tiny_run
+    paths = {}
+    for model in ("best", "last"):
+        cfg = compose("eval", ["controller=sac", f"checkpoint={out}", f"controller.model={model}"])
+        ctrl = build_controller(cfg.controller, plant_from_cfg(cfg.plant), task_from_cfg(cfg.task), "sac")
+        paths[model] = ctrl.path
+        assert SB3SAC.evaluation(out, model) == ("sac", ctrl.path)
+    assert paths == {"best": out / "best_model.zip", "last": out / "last_model.zip"}
+    # the final scores of the run went through its learner: the best model
+    scores = json.loads((out / "final_scores.json").read_text())
+    assert all(res["model"] == str(out / "best_model.zip") for res in scores.values())
 
 
 def test_r2r_eval_scores_a_run_dir(tiny_run, tmp_path):

@@ -2,6 +2,7 @@
 #   r2r ablate                              # SB3 SAC, the paper's budget
 #   r2r ablate algo=fast_sac                # the same runs with the fast SAC (algo.lockstep=true: in one process)
 #   r2r ablate algo=residual_sac            # the curricula with the learner that works
+#   r2r ablate algo=ppo                     # rsl-rl PPO: one run per job, scored and tabled like the others
 name: curriculum
 description: "Training strategy (paper Table 4): three-phase curriculum vs domain randomisation vs vanilla"
 base: []                 # overrides applied to every variant

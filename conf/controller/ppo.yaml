@@ -3,3 +3,4 @@
 _target_: r2r_toolkit.controllers.ppo_policy.PPOPolicyController
 _partial_: true
 checkpoint: ${checkpoint}
+model: best      # best (policy.pt: the best-validation iterate with algo.keep_best) | last (policy_last.pt)

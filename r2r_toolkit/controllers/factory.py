@@ -7,11 +7,12 @@ from typing import Any
 from omegaconf import OmegaConf
 
 from r2r_toolkit.controllers.base import Controller
+from r2r_toolkit.errors import ConfigError
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import TaskSpec
 
 
-class ControllerConfigError(ValueError):
+class ControllerConfigError(ConfigError):
     """A controller option is missing or not allowed (one-line message)."""
 
 

@@ -21,6 +21,8 @@ from r2r_toolkit.task import TaskSpec, local_observation
 
 PathLike = Union[str, Path]
 POLICY_FILE, POLICY_META = "policy.pt", "policy.json"
+#: the policy file of a PPO run dir, by ``model``: the kept (best-validation) iterate, or the last
+POLICY_FILES = {"best": POLICY_FILE, "last": "policy_last.pt"}
 
 
 class PPOConfigError(ConfigError):
@@ -54,6 +56,32 @@ def load_weights_only(path: Path, map_location: Optional[str] = "cpu") -> dict:
         raise PPOConfigError(f"checkpoint {path}: expected a dict, got {type(d).__name__}")
     return d
 
+
+def resolve_policy(checkpoint: Optional[PathLike], model: str = "best") -> Path:
+    """The policy file of ``checkpoint``: a ``.pt`` itself, or a PPO run dir's ``model`` policy.
+
+    Parameters
+    ----------
+    checkpoint : str or Path
+        A PPO run dir or one of its policy files.
+    model : str
+        ``best``: ``policy.pt`` (the best-validation iterate with ``algo.keep_best``, else the
+        last); ``last``: ``policy_last.pt``.
+
+    Raises
+    ------
+    ConfigError
+        One line: no checkpoint, an unknown ``model``, or no such file.
+    """
+    if str(model) not in POLICY_FILES:
+        raise ConfigError(f"controller.model={model!r}: must be {' or '.join(POLICY_FILES)}")
+    if checkpoint is None or str(checkpoint) in ("", "None", "null"):
+        raise ConfigError("checkpoint=None: give checkpoint=<PPO run dir or its policy.pt>")
+    p = Path(str(checkpoint)).expanduser()
+    p = p / POLICY_FILES[str(model)] if p.is_dir() else p
+    if not p.is_file():
+        raise ConfigError(f"checkpoint={str(p)!r}: no such file (train with algo=ppo first)")
+    return p
 
 
 class PlainActor(torch.nn.Module):
@@ -107,10 +135,13 @@ class PPOPolicyController(Controller):
     plant, spec
         As for every :class:`Controller`.
     checkpoint : str or Path
-        A PPO run folder or its ``policy.pt``; ``policy.json`` beside it names the view. A
+        A PPO run folder or one of its policy files (:func:`resolve_policy`); its ``.json``
+        (``policy.json`` for ``policy.pt``, else ``policy.json`` beside it) names the view. A
         per-roller policy applies one shared network to each roller's local observation, so it
         runs on a line of any length. ``conf/controller/ppo.yaml`` passes ``${checkpoint}``:
         ``r2r eval controller=ppo checkpoint=<run dir>``.
+    model : str
+        ``best`` (``policy.pt``) or ``last`` (``policy_last.pt``) of a run folder.
 
     Notes
     -----
@@ -125,18 +156,15 @@ class PPOPolicyController(Controller):
 
     name = "ppo"
 
-    def __init__(self, plant: PlantParams, spec: TaskSpec, checkpoint: Optional[PathLike] = None) -> None:
+    def __init__(self, plant: PlantParams, spec: TaskSpec, checkpoint: Optional[PathLike] = None,
+                 model: str = "best") -> None:
         super().__init__(plant, spec)
-        if checkpoint is None or str(checkpoint) in ("", "None", "null"):
-            raise ValueError("checkpoint=None: give checkpoint=<PPO run dir or its policy.pt>")
-        p = Path(str(checkpoint)).expanduser()
-        p = p / POLICY_FILE if p.is_dir() else p
-        if not p.is_file():
-            raise FileNotFoundError(f"checkpoint={str(p)!r}: no such file (train with algo=ppo first)")
-        if not p.with_name(POLICY_META).is_file():
+        p = self.path = resolve_policy(checkpoint, model)
+        meta = p.with_suffix(".json") if p.with_suffix(".json").is_file() else p.with_name(POLICY_META)
+        if not meta.is_file():
             raise FileNotFoundError(f"checkpoint={str(p)!r}: no {POLICY_META} beside it (not a PPO export)")
         try:
-            self.meta = json.loads(p.with_name(POLICY_META).read_text())
+            self.meta = json.loads(meta.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as err:
             raise PPOConfigError(f"checkpoint={str(p)!r}: {POLICY_META} is not JSON ({err})") from None
         if not isinstance(self.meta, dict):

@@ -12,13 +12,15 @@ from typing import Sequence, Union
 
 import numpy as np
 
+from r2r_toolkit.errors import ConfigError
+
 Scalar = Union[float, int]
 PerElement = Union[Scalar, Sequence[float], np.ndarray]
 
 INTEGRATORS = ("euler", "rk4")
 
 
-class PlantConfigError(ValueError):
+class PlantConfigError(ConfigError):
     """A plant parameter is out of its allowed range (message names field and value)."""
 
 

@@ -1,8 +1,10 @@
 """Find and load result folders: training runs (``r2r train``) and evaluations (``r2r eval``).
 
-A training run folder holds ``config.yaml``, ``learning_curve.csv`` and, once finished,
-``summary.json`` and ``final_scores.json``; an evaluation folder holds ``metrics.json`` and
-``run.json`` (and ``trajectories.npz``).
+A training run folder holds ``config.yaml``, the evaluation curve its learner names
+(:attr:`~r2r_toolkit.training.learners.Learner.curve_file`: ``learning_curve.csv`` for
+``algo=sac``, ``curve.csv`` for a fast SAC member, ``eval_curve.csv`` for ``algo=ppo``) and, once
+finished, ``summary.json`` and ``final_scores.json``; an evaluation folder holds ``metrics.json``
+and ``run.json`` (and ``trajectories.npz``).
 """
 
 from __future__ import annotations
@@ -14,7 +16,6 @@ from typing import Iterable, Optional
 
 import numpy as np
 
-CURVE_FILES = ("learning_curve.csv", "curve.csv")  # algo=sac | algo=fast_sac
 PAPER_LEARNERS = ("sac", "fast_sac")  # algo labels of the paper's SAC recipe
 
 
@@ -27,7 +28,7 @@ class TrainingRun:
     seed: int
     total_timesteps: int
     phase_ends: list[float]
-    curve: object  # pandas.DataFrame of learning_curve.csv
+    curve: object  # pandas.DataFrame of its evaluation curve: timesteps [env steps], eval_mean_reward
     summary: Optional[dict] = None
     scores: dict[str, dict] = field(default_factory=dict)  # case -> metric -> {mean, std, n}
     variant: Optional[str] = None  # the ablation variant that made it (r2r ablate), if any
@@ -111,14 +112,22 @@ def load_training_run(path: Path) -> Optional[TrainingRun]:
     import pandas as pd
     from omegaconf import OmegaConf
 
+    from r2r_toolkit.errors import ConfigError
+    from r2r_toolkit.training.learners import learner_for
+
     path = Path(path)
-    curve_file = next((path / n for n in CURVE_FILES if (path / n).is_file()), None)
-    if not (path / "config.yaml").is_file() or curve_file is None:
+    if not (path / "config.yaml").is_file():
         return None
     cfg = OmegaConf.load(path / "config.yaml")
-    if "curriculum" not in cfg or "algo" not in cfg:
+    if not OmegaConf.is_dict(cfg) or "curriculum" not in cfg or "algo" not in cfg:
         return None
-    curve = pd.read_csv(curve_file)
+    try:
+        trainer = learner_for(cfg.algo)
+    except ConfigError as err:
+        raise ConfigError(f"runs: {path / 'config.yaml'}: {err}") from None
+    curve = trainer.read_curve(path)
+    if curve is None:  # not a run's own folder (a lockstep run's top folder, Hydra's .hydra/)
+        return None
     summary = _read_json(path / "summary.json")
     scores = {}
     for case, res in (_read_json(path / "final_scores.json") or {}).items():
@@ -128,7 +137,7 @@ def load_training_run(path: Path) -> Optional[TrainingRun]:
     variant = cfg.get("ablation_variant")
     learner = str(cfg.algo.get("label") or cfg.algo.get("name") or "sac")
     diag = pd.read_csv(path / "diagnostics.csv") if (path / "diagnostics.csv").is_file() else None
-    return TrainingRun(path, str(cfg.curriculum.name), int(cfg.seed), int(cfg.algo.total_timesteps), ends, curve,
+    return TrainingRun(path, str(cfg.curriculum.name), int(cfg.seed), trainer.total_timesteps(cfg.algo), ends, curve,
                        summary, scores, None if variant is None else str(variant), learner, diag,
                        None if cfg.get("preset_label") is None else str(cfg.preset_label))
 

@@ -86,6 +86,26 @@ def seeded(seed: int) -> Iterator[None]:
         absl.setLevel(level)
 
 
+def _rliable():
+    """``(library, metrics)`` of rliable, imported without absl's handler on the root logger.
+
+    Importing absl (rliable logs through it) creates a handler bound to the ``sys.stderr`` of that
+    moment; where that stream is later closed (a test's capture, a redirected CLI), the next
+    ``logging`` reconfiguration (Hydra's, at every command) flushes it and the process dies. The
+    handler is pointed at the process's own stderr instead."""
+    import sys
+
+    from rliable import library, metrics
+
+    try:
+        import absl.logging
+
+        absl.logging.get_absl_handler().python_handler.stream = sys.__stderr__ or sys.stderr
+    except (ImportError, AttributeError):  # pragma: no cover - rliable depends on absl
+        pass
+    return library, metrics
+
+
 def _finite(values: Sequence[Optional[float]]) -> np.ndarray:
     arr = np.asarray([np.nan if v is None else float(v) for v in values], dtype=float)
     return arr[np.isfinite(arr)]
@@ -121,7 +141,7 @@ def interval_estimates(scores: Any, reps: int = DEFAULT_REPS, seed: int = DEFAUL
     ValueError
         On an empty or non-finite ``scores``, ``reps`` < 1 or ``confidence`` outside (0, 1).
     """
-    from rliable import library, metrics
+    library, metrics = _rliable()
 
     arr = np.asarray(scores, dtype=float)
     if arr.ndim == 1:
@@ -325,9 +345,9 @@ def performance_profiles(scores: Scores, out_dir: Path, stem: str = "performance
     list of Path
         The PNG and PDF, or ``[]`` where no variant has a finite score of those metrics.
     """
-    from rliable import library
-
     from r2r_toolkit.reporting.figures import COLORS, _plt, _save
+
+    library, _ = _rliable()
 
     panels = []
     for case in dict.fromkeys(c for cases in scores.values() for c in cases):

@@ -15,13 +15,14 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from r2r_toolkit.errors import ConfigError
 from r2r_toolkit.plant import PlantParams
 
 #: plant fields a case may scale, and whether they take one factor per element
 SCALABLE = {"E": False, "A": False, "R": True, "J": True, "f_b": True, "L": True}
 
 
-class CaseLineError(ValueError):
+class CaseLineError(ConfigError):
     """A ``case.line`` or ``case.disturbance`` entry is not allowed (one-line message)."""
 
 

@@ -13,8 +13,10 @@ from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
 
+from r2r_toolkit.errors import ConfigError
 
-class ReferenceConfigError(ValueError):
+
+class ReferenceConfigError(ConfigError):
     """A reference or distribution is out of its allowed range."""
 
 

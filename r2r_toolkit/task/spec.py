@@ -4,14 +4,27 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from r2r_toolkit.errors import ConfigError
+
 ACTION_MODES = ("residual", "absolute")
 NOISE_MODES = ("torque", "action")
 EFFORT_SIGNALS = ("smoothed", "raw")
 VIOLATION_MODES = ("hinge", "count")
 
 
-class TaskConfigError(ValueError):
+class TaskConfigError(ConfigError):
     """A task option is out of its allowed range (message names field and value)."""
+
+
+def _check_pair(name: str, value: object) -> None:
+    """Raise :class:`TaskConfigError` unless ``value`` is two finite numbers ``[low, high]``."""
+    import math
+
+    ok = isinstance(value, (tuple, list)) and len(value) == 2 and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in value)
+    if not ok:
+        shown = list(value) if isinstance(value, (tuple, list)) else value
+        raise TaskConfigError(f"{name}={shown!r}: must be two finite numbers [low, high]")
 
 
 @dataclass(frozen=True)
@@ -119,6 +132,10 @@ class TaskSpec:
         ]:
             if value not in allowed:
                 raise TaskConfigError(f"{name}={value!r}: must be one of {', '.join(allowed)}")
+        for name, value in (("reward.tension_bounds", self.reward.tension_bounds),
+                            ("tension_hard_limits", self.tension_hard_limits),
+                            ("velocity_hard_limits", self.velocity_hard_limits)):
+            _check_pair(name, value)
         lo, hi = self.reward.tension_bounds
         if not lo < hi:
             raise TaskConfigError(f"reward.tension_bounds=[{lo}, {hi}]: need lower < upper")

@@ -79,6 +79,40 @@ def selection_returns(plant: PlantParams, spec: TaskSpec, reference: Any, n_epis
     return out
 
 
+class ControllerAsSB3Policy:
+    """A toolkit controller behind SB3's ``predict`` (one controller per env of a VecEnv), so
+    ``evaluate_policy`` scores it on exactly the episodes it scores the learner on."""
+
+    def __init__(self, controllers: Sequence[Any]) -> None:
+        self.controllers = list(controllers)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(obs)
+        if episode_start is not None:
+            for c, start in zip(self.controllers, np.asarray(episode_start).reshape(-1), strict=True):
+                if start:
+                    c.reset()
+        act = np.stack([np.asarray(c.act(o), np.float32) for c, o in zip(self.controllers, obs, strict=True)])
+        return act, None
+
+
+def sb3_selection_returns(eval_env: Any, seed: int, n_episodes: int,
+                          names: Sequence[str] = SELECTION_BASELINES) -> dict[str, float]:
+    """Mean return of each baseline on an SB3 VecEnv's selection episodes (the env re-seeded with
+    ``seed`` first, as the learner's evaluation does)."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    line = eval_env.get_attr("line")[0]
+    out = {}
+    for name in names:
+        eval_env.seed(seed)
+        ctrls = [_controller(name, line.design_params, line.spec) for _ in range(eval_env.num_envs)]
+        rewards, _ = evaluate_policy(ControllerAsSB3Policy(ctrls), eval_env, n_eval_episodes=n_episodes,
+                                     deterministic=True, return_episode_rewards=True)
+        out[name] = float(np.mean(rewards))
+    return out
+
+
 def curve_holds(curve: Sequence[dict], reach: str = "lqr_eval_reward",
                 floor: str = "feedforward_eval_reward") -> dict[str, Optional[float]]:
     """Whether a learning curve holds: once its evaluation reward first reaches the LQR's (on the

@@ -95,6 +95,16 @@ def make_callbacks(run_dir: Path, record: RunRecord, curriculum_cb, eval_env, to
             super().__init__()
             self.last_eval = record.curve[-1]["timesteps"] if record.curve else 0
             self.last_wall, self.last_steps = record.wall_time(), self.last_eval
+            self._baselines: dict = {}
+
+        def baselines(self) -> dict:
+            """LQR and feed-forward on this phase's selection episodes (scored once per phase)."""
+            from r2r_toolkit.training.baselines import sb3_selection_returns
+
+            phase = curriculum_cb.phase
+            if phase not in self._baselines:
+                self._baselines[phase] = sb3_selection_returns(eval_env, eval_seed, n_eval_episodes)
+            return self._baselines[phase]
 
         def evaluate(self) -> None:
             eval_env.seed(eval_seed)  # the same episodes at every evaluation of a phase
@@ -103,9 +113,11 @@ def make_callbacks(run_dir: Path, record: RunRecord, curriculum_cb, eval_env, to
             mean, std = float(np.mean(rewards)), float(np.std(rewards))
             wall = record.wall_time()
             rate = (self.num_timesteps - self.last_steps) / max(wall - self.last_wall, 1e-9)
+            base = self.baselines()
             row = {"timesteps": int(self.num_timesteps), "phase": curriculum_cb.phase + 1,
                    "eval_mean_reward": mean, "eval_std_reward": std, "wall_time_s": round(wall, 3),
-                   "steps_per_s": round(rate, 3)}
+                   "steps_per_s": round(rate, 3), "lqr_eval_reward": base["lqr"],
+                   "feedforward_eval_reward": base["feedforward"]}
             record.curve.append(row)
             write_curve(run_dir / "learning_curve.csv", record.curve)
             self.logger.record("eval/mean_reward", mean)

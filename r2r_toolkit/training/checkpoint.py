@@ -193,3 +193,22 @@ def load_state(folder: PathLike) -> dict[str, Any]:
     if not isinstance(state, dict):
         raise CheckpointError(f"{Path(folder) / STATE_FILE}: expected a dict of training state")
     return state
+
+
+def resume_point(run_dir: PathLike) -> Optional[Path]:
+    """What resuming an ``algo=sac`` run reads: its newest complete checkpoint, state loaded.
+
+    Returns
+    -------
+    Path or None
+        The checkpoint folder, or None when the run has none yet.
+
+    Raises
+    ------
+    CheckpointError
+        One line: ``latest.json`` or ``state.npz`` is malformed, or names a path outside the run.
+    """
+    ckpt = latest_checkpoint(run_dir)
+    if ckpt is not None:
+        load_state(ckpt)
+    return ckpt

@@ -29,10 +29,10 @@ def load_sac(checkpoint: Union[str, Path], device: str = "cpu"):
 
     Nothing in the zip is unpickled (:mod:`r2r_toolkit.controllers.sb3_weights`).
     """
-    from r2r_toolkit.controllers.learned import resolve_checkpoint
+    from r2r_toolkit.controllers.learned import SB3_MODELS, resolve_checkpoint
     from r2r_toolkit.controllers.sb3_weights import load_policy
 
-    return load_policy(resolve_checkpoint(checkpoint), device=device)
+    return load_policy(resolve_checkpoint(checkpoint, layouts=(SB3_MODELS,)), device=device)
 
 
 def torch_actor(model):
@@ -136,7 +136,7 @@ def export_policy(checkpoint: Union[str, Path, None], out_dir: Optional[Union[st
 
     import torch
 
-    from r2r_toolkit.controllers.learned import resolve_checkpoint
+    from r2r_toolkit.controllers.learned import SB3_MODELS, resolve_checkpoint
     from r2r_toolkit.errors import ConfigError
 
     if isinstance(n_verify, bool) or not isinstance(n_verify, int) or n_verify < 1:
@@ -145,7 +145,7 @@ def export_policy(checkpoint: Union[str, Path, None], out_dir: Optional[Union[st
         raise ConfigError(f"atol={atol!r}: must be a finite number >= 0")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"seed={seed!r}: must be an integer >= 0")
-    src = resolve_checkpoint(checkpoint)
+    src = resolve_checkpoint(checkpoint, layouts=(SB3_MODELS,))
     model = load_sac(src)
     out = Path(out_dir) if out_dir else (src.parent / "export")
     out.mkdir(parents=True, exist_ok=True)

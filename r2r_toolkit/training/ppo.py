@@ -493,11 +493,41 @@ def latest_rsl_rl_checkpoint(run_dir: PathLike) -> Optional[Path]:
     return max(found)[1] if found else None
 
 
+def resume_point(run_dir: PathLike) -> Optional[Path]:
+    """What resuming a PPO run reads: its newest rsl-rl checkpoint, with the resume state in it.
+
+    Returns
+    -------
+    Path or None
+        ``checkpoints/model_<iteration>.pt``, or None when the run has none yet.
+
+    Raises
+    ------
+    PPOConfigError
+        One line: the checkpoint is outside the run, not a plain weights file, or holds no resume state.
+    """
+    run_dir = Path(run_dir)
+    ckpt = latest_rsl_rl_checkpoint(run_dir)
+    if ckpt is None:
+        return None
+    ckpt = inside(run_dir, str(ckpt.relative_to(run_dir)), "PPO checkpoint")
+    if (load_weights_only(ckpt).get("infos") or {}).get("r2r") is None:
+        raise PPOConfigError(f"resume={run_dir}: {ckpt.name} holds no resume state")
+    return ckpt
+
+
+def total_env_steps(algo: Any) -> int:
+    """Line steps of a run: ``max_iterations * num_steps_per_env * num_envs`` (the curriculum's budget)."""
+    return int(algo["max_iterations"]) * int(algo["num_steps_per_env"]) * int(algo["num_envs"])
+
+
 def validate_ppo(cfg: Any) -> None:
     """Check a composed ``algo=ppo`` config before any work starts (raises a one-line error)."""
     from r2r_toolkit.config import task_from_cfg, to_plain, validate
+    from r2r_toolkit.training.curriculum import require_design_line
 
     validate(cfg)
+    require_design_line(cfg, "algo=ppo")
     algo = to_plain(cfg["algo"])
     _check_algo(algo)
     rsl_rl_train_cfg(algo, 1, "unused.csv")

@@ -1,8 +1,10 @@
 """Final scores of a training run on the test cases, through the evaluation harness.
 
-The run's best model (else its last) is scored exactly as ``r2r eval controller=sac
-checkpoint=<run dir> case=<case>`` would score it: the harness's seeded rollouts and metrics on
-the run's own plant and task. Result files go to ``<run dir>/final_eval/<case>/``.
+The run's learner (:mod:`r2r_toolkit.training.learners`) names the controller and the model file
+(best, else last; or ``model="last"``), and the model is scored exactly as ``r2r eval
+controller=<its controller> checkpoint=<run dir> case=<case>`` would score it: the harness's
+seeded rollouts and metrics on the run's own plant and task. Result files go to
+``<run dir>/final_eval/<case>/``; results are labelled ``sac`` (the learned policy) whatever the learner.
 """
 
 from __future__ import annotations
@@ -26,11 +28,37 @@ def case_node(name: str):
 
 
 def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str], n_episodes: Optional[int] = None,
-                     controller: str = "sac") -> dict[str, Any]:
-    """Score the run's best model on each case (``n_episodes``: None keeps the case's count).
+                     controller: Optional[str] = None, model: str = "best") -> dict[str, Any]:
+    """Score a run's model on each case, as its learner (``cfg.algo``) says to load it.
 
-    ``controller`` is the conf/controller config that loads it (``sac`` for SB3 models,
-    ``numpy_policy`` for numpy actors); results are labelled ``sac`` either way.
+    Parameters
+    ----------
+    run_dir : Path
+        The run (a lockstep learner: one member's folder).
+    cfg : DictConfig
+        The run's config (``plant``, ``task``, ``algo``).
+    cases : sequence of str
+        ``conf/case`` names.
+    n_episodes : int, optional
+        Episodes per case; None keeps the case's count.
+    controller : str, optional
+        A ``conf/controller`` entry to load the learner's model file with; None: the learner's own.
+    model : str
+        ``best`` or ``last``.
+
+    Returns
+    -------
+    dict
+        As :func:`score_model`.
+    """
+    from r2r_toolkit.training.learners import learner_for
+
+    return learner_for(cfg.algo).score(run_dir, cfg, cases, n_episodes, model=model, controller=controller)
+
+
+def score_model(run_dir: Path, cfg: Any, cases: Sequence[str], controller: str, checkpoint: Path,
+                n_episodes: Optional[int] = None) -> dict[str, Any]:
+    """Score the model file ``checkpoint`` with ``conf/controller/<controller>`` on each case.
 
     Returns
     -------
@@ -39,24 +67,22 @@ def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str], n_episodes: 
         ``{case: {"error": message}}`` for a case the harness could not score.
     """
     from r2r_toolkit.controllers.factory import load_controller_node
-    from r2r_toolkit.controllers.learned import resolve_checkpoint
     from r2r_toolkit.evaluation import evaluate
     from r2r_toolkit.evaluation.results import format_table, write_results
 
-    model = resolve_checkpoint(run_dir) if controller == "sac" else Path(run_dir)
     out: dict[str, Any] = {}
     for case in cases:
         try:
             root = OmegaConf.create({"plant": OmegaConf.to_container(cfg.plant, resolve=True),
                                      "task": OmegaConf.to_container(cfg.task, resolve=True),
-                                     "case": case_node(case), "checkpoint": str(model), "controllers": None})
+                                     "case": case_node(case), "checkpoint": str(checkpoint), "controllers": None})
             if n_episodes is not None:
                 root.case.n_episodes = int(n_episodes)
             root.controller = load_controller_node(root, controller)
             ev = evaluate(root, names=["sac"])
             files = write_results(ev, Path(run_dir) / "final_eval" / case, OmegaConf.to_yaml(root, resolve=True))
             print(format_table(ev), flush=True)
-            out[case] = {"model": str(model), "summary": ev.summary["sac"],
+            out[case] = {"model": str(checkpoint), "summary": ev.summary["sac"],
                          "files": {k: str(v) for k, v in files.items()}}
         except Exception as err:  # a run's artefacts stay valid; the error is recorded
             out[case] = {"error": f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"}

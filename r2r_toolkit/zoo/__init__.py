@@ -17,11 +17,13 @@ import json
 from pathlib import Path
 from typing import Optional
 
+from r2r_toolkit.errors import ConfigError
+
 ZOO_DIR = Path(__file__).parent / "policies"
 PREFIX = "zoo:"
 
 
-class ZooError(ValueError):
+class ZooError(ConfigError):
     """An unknown or broken zoo entry (one-line message)."""
 
 
