@@ -83,6 +83,21 @@ def common_train_checks(cfg: Any) -> None:
                 raise ConfigError(f"final_eval.cases: {c!r} is not a case; valid: {', '.join(valid)}")
         if fe.get("n_episodes") is not None:
             check_int("final_eval.n_episodes", fe.n_episodes, 1)
+        models = fe.get("models") or []
+        if isinstance(models, str) or not models or any(str(m) not in ("best", "last") for m in models) \
+                or len(set(map(str, models))) != len(models):
+            raise ConfigError(f"final_eval.models={list(models) if not isinstance(models, str) else models!r}: "
+                              "must be a non-empty list of best and/or last, each once")
+        from r2r_toolkit.controllers.factory import controller_options
+
+        known = controller_options()
+        bases = fe.get("baselines") or []
+        if isinstance(bases, str):
+            raise ConfigError(f"final_eval.baselines={bases!r}: must be a list of controller names")
+        for b in bases:
+            if str(b) not in known or str(b) in ("sac", "sac_last"):
+                raise ConfigError(f"final_eval.baselines: {b!r} is not a baseline controller; valid: "
+                                  f"{', '.join(c for c in known if c not in ('sac', 'numpy_policy', 'ppo', 'zoo'))}")
 
 
 def validate_any_train(cfg: Any) -> None:

@@ -1,5 +1,6 @@
 # `r2r train`: a learner (algo=, conf/algo/) trained with a curriculum, e.g.
-#   r2r train curriculum=three_phase seed=43      # algo=sac: SB3 SAC on the centralised env (the paper's)
+#   r2r train curriculum=three_phase seed=43      # residual_sac (the default): 100k steps, best and last models beside LQR and MPC
+#   r2r train algo=sac curriculum=three_phase seed=43   # the paper's recipe: SB3 SAC on the centralised env, 500k steps
 #   r2r train -m seed=42,43,44
 #   r2r train algo=fast_sac seed=43               # the same SAC, batched (algo.seeds x algo.curricula in lockstep)
 #   r2r train algo=residual_sac seed=43           # the fast SAC with the aids that make it learn this line
@@ -8,7 +9,7 @@
 defaults:
   - plant: three_section
   - task: paper
-  - algo: sac
+  - algo: residual_sac   # the learner that learns this line; algo=sac is the paper's recipe (SB3 SAC)
   - curriculum: three_phase
   - _self_
   - preset: paper     # budget preset (conf/preset/): paper | quick; applied after this file
@@ -27,9 +28,11 @@ checkpoint:              # the SAC learners' checkpoints (algo=ppo: algo.save_in
   freq: 10000            # env steps between full checkpoints (model, buffer, state)
   keep: 2                # most recent checkpoints kept
 final_eval:
-  enabled: true          # score the best model on the test cases through the evaluation harness (every learner)
+  enabled: true          # score the run's models on the test cases through the evaluation harness (every learner)
   cases: [nominal, step] # conf/case/<name>.yaml
   n_episodes: null       # null: the case's own count (10, the paper's)
+  models: [best, last]   # best (chosen on the selection episodes) and last model, labelled sac and sac_last
+  baselines: [lqr, mpc]  # conf/controller entries scored in the same evaluations (the same episodes)
 
 hydra:
   run:

@@ -72,9 +72,9 @@ def test_any_phase_list_from_config():
 
 def test_validate_train_names_field():
     with pytest.raises(ConfigError, match=r"algo.gamma=1.5"):
-        validate_train(compose("train", ["algo.gamma=1.5"]))
+        validate_train(compose("train", ["algo=sac", "algo.gamma=1.5"]))
     with pytest.raises(ConfigError, match=r"curriculum.phases\[2\].end=0.9"):
-        validate_train(compose("train", ["curriculum.phases.2.end=0.9"]))
+        validate_train(compose("train", ["algo=sac", "curriculum.phases.2.end=0.9"]))
 
 
 def test_cli_bad_curriculum_exits_2():

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.parametrize("algo,name,controller,curve,lockstep,steps", [
     ("sac", "SB3SAC", "sac", "learning_curve.csv", False, 500_000),
     ("fast_sac", "FastSAC", "sac", "curve.csv", True, 500_000),
-    ("residual_sac", "FastSAC", "sac", "curve.csv", True, 500_000),
+    ("residual_sac", "FastSAC", "sac", "curve.csv", True, 100_000),
     ("ppo", "RslRlPPO", "ppo", "eval_curve.csv", False, 30 * 128 * 512),
 ])
 def test_each_algo_entry_names_its_learner_and_what_it_owns(algo, name, controller, curve, lockstep, steps, tmp_path):
@@ -189,6 +189,13 @@ def test_controller_sac_scores_a_fast_and_residual_sac_run_dir(fast_runs):
     # the run's own final scores went through the same learner: its best actor, on the cases asked
     scores = json.loads((one / "three_phase_s7" / "final_scores.json").read_text())
     assert set(scores) == {"nominal"} and scores["nominal"]["model"].endswith("three_phase_s7/best_actor.npz")
+    # best and last model and the baselines, all scored in the same evaluation (the same episodes)
+    nominal = scores["nominal"]
+    assert nominal["models"]["last"]["model"].endswith("three_phase_s7/last_actor.npz")
+    assert set(nominal["baselines"]) == {"lqr", "mpc"}
+    assert nominal["summary"] == nominal["models"]["best"]["summary"]
+    check = json.loads((one / "three_phase_s7" / "curve_check.json").read_text())
+    assert set(check) == {"reached_at", "worst_after", "floor_at_worst", "holds"}
     # a member folder of the lockstep run scores directly; the lockstep run dir names its members
     member, _ = _sac_controller(fast_runs / "two" / "three_phase_s2", "controller.model=last")
     assert member.path.name == "last_actor.npz"

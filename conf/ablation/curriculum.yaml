@@ -5,7 +5,7 @@
 #   r2r ablate algo=ppo                     # rsl-rl PPO: one run per job, scored and tabled like the others
 name: curriculum
 description: "Training strategy (paper Table 4): three-phase curriculum vs domain randomisation vs vanilla"
-base: []                 # overrides applied to every variant
+base: [algo=sac]        # the paper's recipe (overrides applied to every variant; algo=... on the command line wins)
 seeds: [42, 43, 44]
 variants:                # variant name -> the overrides that make it
   three_phase: [curriculum=three_phase]

@@ -31,6 +31,7 @@ actor_learning_rate: null # Adam step of actor and temperature; null: learning_r
 init_ent_coef: 1.0        # initial temperature alpha (SB3 auto: 1)
 init_log_std: 0.0         # initial bias of the actor's log-std head (SB3: 0, std 1 before tanh)
 eval_on: phase            # evaluation episodes (and the best model) on: phase (the current one, the paper's) | final (the last phase throughout)
+selection_episodes: null   # selection episodes per evaluation; null: eval.n_episodes (5, the paper's)
 actor_starts: 0           # env steps before the actor's first update (critic burn-in from learning_starts on)
 warmup: uniform           # warm-up actions: uniform in [-1, 1]^N | gaussian (std warmup_std, around zero residual)
 warmup_std: 0.1

@@ -14,6 +14,7 @@ defaults:
 
 name: fast_sac
 label: residual_sac
+total_timesteps: 100000   # env steps: about 5 min on one core (docs/results.md, residual_sac_fresh_seeds)
 net_arch: [64, 64]
 bf16: false               # fp32: a bf16 Q of ~10 has a 0.06 ulp, coarser than the differences fine control is worth
 learning_starts: 5000
@@ -23,6 +24,9 @@ warmup: gaussian
 warmup_std: 0.1
 reward_scale: 10.0
 reward_transform: symlog
+eval_on: final            # select on the target distribution: the same fixed episodes at every evaluation (eval_on=phase
+                          # changes the episodes with each phase, so the best model is the one met in the easiest phase)
+selection_episodes: 20    # 20 fixed selection episodes (a third carry a reference step)
 anchor: deploy            # the deployed policy gives zero residual on the reference (the feed-forward holds it exactly)
 obs_transform:
   tension_error: 0.05     # N: a 5 mN error is 0.1 at the network's input

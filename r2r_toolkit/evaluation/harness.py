@@ -60,8 +60,11 @@ def controller_names(cfg: Any) -> list[str]:
     return [str(cfg.get("controller_name") or "controller")]
 
 
-def evaluate(cfg: Any, names: list[str] | None = None) -> Evaluation:
-    """Run every controller of ``cfg`` on its case (same seeds) and compute the metrics."""
+def evaluate(cfg: Any, names: list[str] | None = None, nodes: dict[str, Any] | None = None) -> Evaluation:
+    """Run every controller of ``cfg`` on its case (same seeds) and compute the metrics.
+
+    ``nodes`` gives the controller node of a name that is not a ``conf/controller`` entry (e.g.
+    two models of one run, labelled apart)."""
     from r2r_toolkit.controllers.factory import build_controller, load_controller_node
 
     names = names or controller_names(cfg)
@@ -70,7 +73,12 @@ def evaluate(cfg: Any, names: list[str] | None = None) -> Evaluation:
     windows = dict(cfg.case.get("metrics") or {})
     trajs, per_ep, summ = {}, {}, {}
     for name in names:
-        node = cfg.controller if (len(names) == 1 and not cfg.get("controllers")) else load_controller_node(cfg, name)
+        if nodes and name in nodes:
+            node = nodes[name]
+        elif len(names) == 1 and not cfg.get("controllers"):
+            node = cfg.controller
+        else:
+            node = load_controller_node(cfg, name)
         ctrl = build_controller(node, plant, task, name)
         tr = rollout(env, ctrl, int(cfg.case.n_episodes), int(cfg.case.seed))
         trajs[name] = tr

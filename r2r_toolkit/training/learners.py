@@ -166,8 +166,9 @@ class Learner:
         fe = cfg.get("final_eval")
         if fe is None or not bool(fe.get("enabled", True)):
             return None
-        n = fe.get("n_episodes")
-        scores = self.score(run_dir, cfg, [str(c) for c in fe.cases], None if n is None else int(n))
+        from r2r_toolkit.training.scoring import final_scores
+
+        scores = final_scores(run_dir, cfg)
         atomic_write_json(run_dir / "final_scores.json", scores)
         return scores
 

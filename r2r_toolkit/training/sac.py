@@ -271,14 +271,14 @@ def summary_line(s: dict[str, Any]) -> str:
 
 
 def final_scores(run_dir: Path, cfg: Any) -> dict[str, Any]:
-    """Score the run's best model on ``cfg.final_eval.cases`` through the evaluation harness.
+    """Score the run's models (``final_eval.models``) beside ``final_eval.baselines`` on
+    ``final_eval.cases`` through the evaluation harness (:func:`~r2r_toolkit.training.scoring.final_scores`).
 
     Writes ``final_scores.json``; a case the harness cannot score is recorded with its error
     (the run's artefacts stay valid and ``r2r eval controller=sac checkpoint=<run dir>`` scores it).
     """
-    from r2r_toolkit.training.scoring import score_checkpoint
+    from r2r_toolkit.training.scoring import final_scores as score_run
 
-    n = cfg.final_eval.get("n_episodes")
-    results = score_checkpoint(run_dir, cfg, list(cfg.final_eval.cases), None if n is None else int(n))
+    results = score_run(run_dir, cfg)
     atomic_write_json(run_dir / "final_scores.json", results)
     return results

@@ -87,3 +87,83 @@ def score_model(run_dir: Path, cfg: Any, cases: Sequence[str], controller: str, 
         except Exception as err:  # a run's artefacts stay valid; the error is recorded
             out[case] = {"error": f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"}
     return out
+
+
+#: how the final table labels each model of a run
+MODEL_LABELS = {"best": "sac", "last": "sac_last"}
+
+
+def final_scores(run_dir: Path, cfg: Any) -> dict[str, Any]:
+    """The run's final scores as its ``final_eval`` asks: each of ``final_eval.models`` (best,
+    last) and each of ``final_eval.baselines`` (e.g. LQR, MPC) on each of ``final_eval.cases``,
+    all in one evaluation per case (the same seeded episodes for every controller).
+
+    Returns
+    -------
+    dict
+        ``{case: {"model": best model file, "summary": the best model's metrics, "models":
+        {best|last: {"model", "summary"}}, "baselines": {name: summary}, "files": {...}}}``,
+        ``{case: {"error": message}}`` where a case could not be scored. Where the run's curve
+        carries the baselines, :func:`~r2r_toolkit.training.baselines.curve_holds` of it goes to
+        ``<run dir>/curve_check.json`` (and is printed).
+    """
+    from r2r_toolkit.controllers.factory import load_controller_node
+    from r2r_toolkit.evaluation import evaluate
+    from r2r_toolkit.evaluation.results import format_table, write_results
+    from r2r_toolkit.training.learners import learner_for
+
+    fe = cfg.final_eval
+    learner = learner_for(cfg.algo)
+    models = [str(m) for m in (fe.get("models") or ["best"])]
+    baselines = [str(b) for b in (fe.get("baselines") or [])]
+    n = fe.get("n_episodes")
+    out: dict[str, Any] = {}
+    for case in [str(c) for c in fe.cases]:
+        try:
+            root = OmegaConf.create({"plant": OmegaConf.to_container(cfg.plant, resolve=True),
+                                     "task": OmegaConf.to_container(cfg.task, resolve=True),
+                                     "case": case_node(case), "checkpoint": None, "controllers": None})
+            if n is not None:
+                root.case.n_episodes = int(n)
+            nodes, files = {}, {}
+            for m in models:
+                controller, checkpoint = learner.evaluation(run_dir, m)
+                root.checkpoint = str(checkpoint)
+                node = load_controller_node(root, controller)
+                node = OmegaConf.create(OmegaConf.to_container(node, resolve=True))
+                nodes[MODEL_LABELS[m]], files[m] = node, checkpoint
+            for b in baselines:
+                nodes[b] = load_controller_node(root, b)
+            ev = evaluate(root, names=list(nodes), nodes=nodes)
+            written = write_results(ev, Path(run_dir) / "final_eval" / case, OmegaConf.to_yaml(root, resolve=True))
+            print(format_table(ev), flush=True)
+            first = models[0]
+            out[case] = {"model": str(files[first]), "summary": ev.summary[MODEL_LABELS[first]],
+                         "models": {m: {"model": str(files[m]), "summary": ev.summary[MODEL_LABELS[m]]} for m in models},
+                         "baselines": {b: ev.summary[b] for b in baselines},
+                         "files": {k: str(v) for k, v in written.items()}}
+        except Exception as err:  # a run's artefacts stay valid; the error is recorded
+            out[case] = {"error": f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"}
+    curve = _curve_check(learner, run_dir)
+    if curve is not None:
+        from r2r_toolkit.training.checkpoint import atomic_write_json
+
+        atomic_write_json(Path(run_dir) / "curve_check.json", curve)
+    return out
+
+
+def _curve_check(learner: Any, run_dir: Path) -> Optional[dict]:
+    """:func:`curve_holds` of the run's curve, where it carries the baselines' columns."""
+    from r2r_toolkit.training.baselines import curve_holds
+
+    try:
+        df = learner.read_curve(run_dir)
+    except Exception:
+        return None
+    if df is None or "lqr_eval_reward" not in getattr(df, "columns", []):
+        return None
+    res = curve_holds(df.to_dict("records"))
+    verdict = {True: "holds", False: "falls below the feed-forward", None: "never reached the LQR"}[res["holds"]]
+    print(f"learning curve on the selection episodes: reached the LQR at {res['reached_at']}; "
+          f"lowest evaluation after {res['worst_after']} (feed-forward {res['floor_at_worst']}): {verdict}", flush=True)
+    return res

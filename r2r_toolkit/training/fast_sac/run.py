@@ -97,6 +97,8 @@ def validate_fast_sac(cfg: Any) -> None:
     for key in ("warmup_std", "reward_scale", "init_ent_coef"):
         v = a.get(key, 1.0)
         checks.append((f"algo.{key}", v, _positive(v), "a positive number"))
+    ee = a.get("selection_episodes")
+    checks.append(("algo.selection_episodes", ee, ee is None or _int_at_least(ee, 1), "null or an integer >= 1"))
     ap = a.get("actor_polyak")
     checks.append(("algo.actor_polyak", ap, ap is None or (_positive(ap) and float(ap) <= 1.0), "null or in (0, 1]"))
     alr = a.get("actor_learning_rate")
@@ -191,7 +193,7 @@ def trainer_from_cfg(cfg: Any, out_dir: Optional[Path]) -> FastSACTrainer:
     sched = Schedule(total_timesteps=int(a.total_timesteps), learning_starts=int(a.learning_starts),
                      actor_starts=int(a.get("actor_starts", 0)), eval_on=str(a.get("eval_on", "phase")),
                      batch_size=int(a.batch_size), buffer_size=int(a.buffer_size), eval_freq=int(cfg.eval.freq),
-                     n_eval_episodes=int(cfg.eval.n_episodes), eval_seed=int(cfg.eval.seed),
+                     n_eval_episodes=int(a.get("selection_episodes") or cfg.eval.n_episodes), eval_seed=int(cfg.eval.seed),
                      baselines=bool(cfg.eval.get("baselines", True)),
                      checkpoint_freq=int(cfg.checkpoint.freq), keep=int(cfg.checkpoint.keep))
     fields = {f.name for f in dataclasses.fields(SACHyper)}
@@ -229,12 +231,11 @@ def finalize_runs(cfg: Any, out: Path) -> list[str]:
     from omegaconf import OmegaConf
 
     from r2r_toolkit.training.checkpoint import atomic_write_json, atomic_write_text
-    from r2r_toolkit.training.scoring import score_checkpoint
+    from r2r_toolkit.training.scoring import final_scores
 
     a = cfg.algo
     seeds = [int(s) for s in (a.get("seeds") or [cfg.seed])]
     curricula = [str(c) for c in (a.get("curricula") or [cfg.curriculum.name])]
-    n = cfg.final_eval.get("n_episodes")
     status = []
     for cur in curricula:
         for seed in seeds:
@@ -252,7 +253,7 @@ def finalize_runs(cfg: Any, out: Path) -> list[str]:
                 status.append(f"[skip] {label}: scored")
                 continue
             try:
-                scores = score_checkpoint(run, run_cfg, list(cfg.final_eval.cases), None if n is None else int(n))
+                scores = final_scores(run, run_cfg)
                 atomic_write_json(run / "final_scores.json", scores)
                 status.append(f"[done] {label}")
             except Exception as err:  # one run's failure does not sink the others
