@@ -127,6 +127,7 @@ def seeds_table(spec: TableSpec, refs: Sequence[RunRef], baselines: Sequence[Run
         seed_scores,
         stats_markdown,
         stats_table,
+        with_model_groups,
     )
 
     train, _ = discover([ref.folder for ref in refs])
@@ -136,9 +137,9 @@ def seeds_table(spec: TableSpec, refs: Sequence[RunRef], baselines: Sequence[Run
         return "*The run folders hold no scored run (final_scores.json).*\n"
     evals = [ev for ev in (load_eval_run(b.folder) for b in baselines) if ev is not None]
     wanted = list(spec.metrics) or [f"{c}:{m}" for s in scores.values() for c, ms in s.items() for m in ms]
-    vb, notes = group_baselines({k: groups[k] for k in scores}, list(spec.controllers or BASELINES), None, evals,
+    vb, notes = group_baselines(with_model_groups(groups, scores), list(spec.controllers or BASELINES), None, evals,
                                 evaluate_missing=False, metrics=wanted)
-    seeds = [f"{k}: seeds {[r.seed for r in groups[k]]}" for k in scores]
+    seeds = [f"{k}: seeds {[r.seed for r in groups[k]]}" for k in scores if k in groups]
     table = stats_table(scores, variant_baselines=vb)
     return stats_markdown(table, spec.title or "Multi-seed statistics (rliable)", ["; ".join(seeds), *notes])
 

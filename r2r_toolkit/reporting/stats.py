@@ -407,7 +407,7 @@ def performance_profiles(scores: Scores, out_dir: Path, stem: str = "performance
 # --------------------------------------------------------------------------- scores of run folders
 
 
-def case_metrics(run: TrainingRun, case: str) -> Optional[dict[str, dict]]:
+def case_metrics(run: TrainingRun, case: str, model: str = "best") -> Optional[dict[str, dict]]:
     """A run's scores on one test case.
 
     Parameters
@@ -416,6 +416,8 @@ def case_metrics(run: TrainingRun, case: str) -> Optional[dict[str, dict]]:
         A training run folder (:func:`r2r_toolkit.reporting.runs.load_training_run`).
     case : str
         A ``conf/case`` name.
+    model : {"best", "last"}
+        The run's model (its final evaluation scores both where ``final_eval.models`` asked).
 
     Returns
     -------
@@ -425,12 +427,23 @@ def case_metrics(run: TrainingRun, case: str) -> Optional[dict[str, dict]]:
         ``final_eval/<case>/metrics.json`` (its ``sac`` entry: the learned policy), else the
         summary in ``final_scores.json``; None where the run has neither.
     """
+    entry = MODEL_ENTRIES[model]
     f = Path(run.path) / "final_eval" / case / "metrics.json"
     if f.is_file():
         d = read_metrics(f)
         if d:
-            return d.get("sac", next(iter(d.values())))
+            if model != "best":
+                return d.get(entry)
+            return d.get(entry, next(iter(d.values())))
+    if model != "best":
+        return None
     return run.scores.get(case)
+
+
+#: the harness's label of each model of a run in its final evaluation (training/scoring.py)
+MODEL_ENTRIES = {"best": "sac", "last": "sac_last"}
+#: the suffix of a group's name for its runs' last models
+LAST_SUFFIX = ", last model"
 
 
 def run_cases(run: TrainingRun) -> list[str]:
@@ -473,7 +486,8 @@ def default_metrics(cases: Sequence[str]) -> list[str]:
     return [f"{c}:{m}" for c in cases for m in CASE_METRICS.get(c, OTHER_CASE_METRICS)]
 
 
-def seed_scores(groups: Mapping[str, Sequence[TrainingRun]], metrics: Optional[Sequence[str]] = None) -> dict:
+def seed_scores(groups: Mapping[str, Sequence[TrainingRun]], metrics: Optional[Sequence[str]] = None,
+                models: Sequence[str] = ("best", "last")) -> dict:
     """Per-seed scores of grouped runs, the input of :func:`stats_table`.
 
     Parameters
@@ -496,14 +510,27 @@ def seed_scores(groups: Mapping[str, Sequence[TrainingRun]], metrics: Optional[S
     for name, rs in groups.items():
         cases = list(dict.fromkeys(c for r in rs for c in run_cases(r)))
         wanted = [m.split(":", 1) for m in (metrics or default_metrics(cases))]
-        per_run = [{c: case_metrics(r, c) or {} for c in cases} for r in rs]
-        for case, metric in wanted:
-            if case not in cases:
-                continue
-            found = [pr.get(case, {}).get(metric) for pr in per_run]
-            vals = [float("nan") if m is None or m.get("mean") is None else float(m["mean"]) for m in found]
-            if any(m is not None for m in found):  # undefined for every seed: still a row (n = 0)
-                out.setdefault(name, {}).setdefault(case, {})[metric] = vals
+        for model in models:
+            per_run = [{c: case_metrics(r, c, model) or {} for c in cases} for r in rs]
+            if model != "best" and not all(any(pr.values()) for pr in per_run):
+                continue  # a group's last models only where every run was scored with its last model
+            key = name if model == "best" else name + LAST_SUFFIX
+            for case, metric in wanted:
+                if case not in cases:
+                    continue
+                found = [pr.get(case, {}).get(metric) for pr in per_run]
+                vals = [float("nan") if m is None or m.get("mean") is None else float(m["mean"]) for m in found]
+                if any(m is not None for m in found):  # undefined for every seed: still a row (n = 0)
+                    out.setdefault(key, {}).setdefault(case, {})[metric] = vals
+    return out
+
+
+def with_model_groups(groups: Mapping[str, Sequence[TrainingRun]], scores: Mapping[str, Any]) -> dict:
+    """``groups`` with each ``<name>, last model`` key of ``scores`` mapped to its group's runs."""
+    out = {k: v for k, v in groups.items() if k in scores}
+    for k in scores:
+        if k.endswith(LAST_SUFFIX) and k[:-len(LAST_SUFFIX)] in groups:
+            out[k] = groups[k[:-len(LAST_SUFFIX)]]
     return out
 
 
@@ -705,11 +732,11 @@ def seed_report(groups: Mapping[str, Sequence[TrainingRun]], table_dir: Path, fi
     scores = seed_scores(groups, metrics)
     if not scores:
         return None
-    vb, bnotes = group_baselines({k: v for k, v in groups.items() if k in scores}, baselines, baseline_dir, evals,
+    vb, bnotes = group_baselines(with_model_groups(groups, scores), baselines, baseline_dir, evals,
                                  evaluate_missing, metrics or [f"{c}:{m}" for s in scores.values()
                                                                for c, ms in s.items() for m in ms])
     table = stats_table(scores, variant_baselines=vb, reps=reps, seed=seed)
-    seeds = [f"{k}: seeds {[r.seed for r in groups[k]]}" for k in scores]
+    seeds = [f"{k}: seeds {[r.seed for r in groups[k]]}" for k in scores if k in groups]
     all_notes = [*notes, "; ".join(seeds), *bnotes]
     md = stats_markdown(table, title, all_notes, reps=reps, seed=seed)
     figs = performance_profiles(scores, Path(figure_dir), figure_stem, variant_baselines=vb, reps=reps, seed=seed)

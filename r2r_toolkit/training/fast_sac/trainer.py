@@ -54,7 +54,15 @@ from r2r_toolkit.training.fast_sac.sac import BatchedSAC, SACHyper
 from r2r_toolkit.training.safe_state import CheckpointError, dumps_state, inside, load_state, read_json
 
 WARMUPS = ("uniform", "gaussian")
-REWARD_TRANSFORMS = ("linear", "symlog")
+REWARD_TRANSFORMS = ("linear", "symlog", "sqrt")
+#: the value-rescaling of Pohlen et al. (2018, Ape-X DQfD; MuZero's h): h(x) = sign(x) (sqrt(|x| + 1) - 1) + eps x
+SQRT_EPS = 1e-3
+
+
+def sqrt_transform(x: np.ndarray) -> np.ndarray:
+    """``sign(x) (sqrt(|x| + 1) - 1) + 1e-3 x``: slope 1/2 at 0, growing as sqrt(|x|) (on this
+    line's quadratic reward, as the tension error itself) far off."""
+    return np.sign(x) * (np.sqrt(np.abs(x) + 1.0) - 1.0) + SQRT_EPS * x
 
 
 @dataclass(frozen=True)
@@ -125,10 +133,12 @@ class LearnerAids:
     reward_scale : float
         Rewards are multiplied by it before they enter the replay buffer (the task's reward,
         the evaluation returns and the metrics are unchanged).
-    reward_transform : {"linear", "symlog"}
-        What the critic regresses on: ``reward_scale * r`` or ``symlog(reward_scale * r)``,
-        linear where ``|reward_scale * r| << 1`` and logarithmic for the quadratic penalties of
-        far-off states (see :mod:`r2r_toolkit.controllers.obs_transform` for symlog).
+    reward_transform : {"linear", "symlog", "sqrt"}
+        What the critic regresses on: ``reward_scale * r``, ``symlog(reward_scale * r)`` (linear
+        where ``|reward_scale * r| << 1``, logarithmic for the quadratic penalties of far-off
+        states; see :mod:`r2r_toolkit.controllers.obs_transform`) or :func:`sqrt_transform` of it
+        (the square-root value rescaling: far off, it grows as the tension error does, where
+        symlog grows as its logarithm).
     warmup : {"uniform", "gaussian"}
         Actions of the ``learning_starts`` warm-up steps: uniform in [-1, 1]^N (SB3, the paper)
         or ``clip(N(0, warmup_std^2))``, residuals around the feed-forward torque.
@@ -308,6 +318,8 @@ class FastSACTrainer:
         a = self.aids
         if a.reward_transform == "symlog":
             return symlog(rew.astype(np.float64) * a.reward_scale).astype(np.float32)
+        if a.reward_transform == "sqrt":
+            return sqrt_transform(rew.astype(np.float64) * a.reward_scale).astype(np.float32)
         if a.reward_scale != 1.0:
             return (rew * np.float32(a.reward_scale)).astype(np.float32)
         return rew
