@@ -143,3 +143,14 @@ def test_curve_holds():
     assert curve_holds(rows([-9, -1, 1]))["holds"] is None  # never reached the LQR
     assert curve_holds([{"timesteps": 1, "eval_mean_reward": 1.0, "lqr_eval_reward": "",
                          "feedforward_eval_reward": ""}])["holds"] is None  # no baselines scored
+
+
+def test_sqrt_transform_is_odd_linear_near_zero_and_grows_as_a_square_root():
+    from r2r_toolkit.training.fast_sac.trainer import sqrt_transform
+
+    x = np.array([-1e6, -3.0, -1e-6, 0.0, 1e-6, 3.0, 1e6])
+    h = sqrt_transform(x)
+    np.testing.assert_allclose(h, -h[::-1])
+    assert h[3] == 0.0 and h[4] == pytest.approx(0.5e-6 * (1 + 2e-3), rel=1e-6)  # slope 1/2 + eps at 0
+    assert h[5] == pytest.approx(1.0 + 3e-3)
+    assert h[6] == pytest.approx(np.sqrt(1e6 + 1) - 1 + 1e3)

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Install the toolkit into .venv and run the main job at the quick budget: the baselines and the
-# zoo's learned controller (zoo:three_phase_s43, residual_sac) on both test cases, a small
-# curriculum x seed SAC ablation (a pipeline check: minutes of training, not a result), and the
-# reproduction report built from them. The same pipeline at the paper's budget is `r2r ablate`.
+# Install the toolkit into .venv and run the main job on a sensible default: train one seed of the
+# default learner (residual_sac) from scratch at a short budget (50k env steps, about 3 minutes on
+# one core), score its best and last models beside the zoo's policy and the baselines on both test
+# cases, and build the reproduction report from them. The full budget is `r2r train seed=S`
+# (100k steps); the paper's recipe is `r2r train algo=sac`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 python3 -m venv .venv
@@ -12,8 +13,10 @@ python -m pip install -q -e ".[dev]"
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 r2r plant
 r2r zoo
-r2r eval case=nominal "controllers=[zoo,lqr,mpc,pi,feedforward]" hydra.run.dir=runs/quickstart/eval_nominal
-r2r eval case=step "controllers=[zoo,lqr,mpc,pi,feedforward]" hydra.run.dir=runs/quickstart/eval_step
-r2r ablate preset=quick seed=42 ablate_dir=runs/quickstart/ablate
+r2r train seed=1 algo.total_timesteps=50000 progress_bar=false hydra.run.dir=runs/quickstart/train
+for case in nominal step; do
+  r2r eval case=$case "controllers=[sac,zoo,lqr,mpc,pi,feedforward]" checkpoint=runs/quickstart/train \
+      hydra.run.dir=runs/quickstart/eval_$case
+done
 r2r report "runs=[runs/quickstart]" out=runs/quickstart/report "baselines=[zoo,lqr,mpc,pi]"
 echo "report: runs/quickstart/report/index.md"
