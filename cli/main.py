@@ -224,6 +224,7 @@ def reproduce(
     runs: str = typer.Option("", "--runs", envvar="R2R_RUNS",
                              help="root of the run folders (<root>/<experiment>/<run>); default runs/experiments"),
     out: str = typer.Option("", "--out", help="write the Markdown here instead of printing it"),
+    jobs: int = typer.Option(1, "--jobs", help="commands run at once (independent runs; at most the cores)"),
 ) -> None:
     """Run an experiment's missing commands (conf/experiment/<name>.yaml), then render its section.
 
@@ -235,7 +236,7 @@ def reproduce(
     """
     from r2r_cli.reproduce_cmd import run_reproduce
 
-    run_reproduce(experiment, list_only, render_only, dry_run, runs, out)
+    run_reproduce(experiment, list_only, render_only, dry_run, runs, out, jobs)
 
 
 def main() -> None:

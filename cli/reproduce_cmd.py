@@ -67,7 +67,8 @@ def _write(out: str, text: str) -> None:
     tmp.replace(path)
 
 
-def run_reproduce(name: str, list_only: bool, render_only: bool, dry: bool, runs: str, out: str) -> None:
+def run_reproduce(name: str, list_only: bool, render_only: bool, dry: bool, runs: str, out: str,
+                  jobs: int = 1) -> None:
     """The ``r2r reproduce`` command (its options as in ``cli/main.py``)."""
     from r2r_cli.hydra_app import fail
 
@@ -86,7 +87,10 @@ def run_reproduce(name: str, list_only: bool, render_only: bool, dry: bool, runs
         if dry:
             typer.echo(dry_run(experiments, root))
             return
-        failures = [] if render_only else [f for e in experiments for f in reproduce(e, root, echo=typer.echo)]
+        if jobs < 1:
+            fail(f"reproduce: --jobs={jobs}: must be an integer >= 1")
+        failures = [] if render_only else [f for e in experiments
+                                           for f in reproduce(e, root, echo=typer.echo, jobs=jobs)]
         text = render(experiments, root, name == "all", out or None)
     except ConfigError as err:
         fail(str(err))

@@ -1,27 +1,57 @@
-# residual_sac (conf/algo/residual_sac.yaml) on fresh seeds: one `r2r train` per seed, scored on
-# both test cases at the end, summarised over the seeds (IQM and mean, rliable intervals) beside
-# the baselines scored on the same episodes.
-# The lead fills the seeds: edit the list below (every entry with {seed} is repeated per seed;
-# quote such entries: YAML reads a bare {...} as a mapping).
-seeds: [101, 102]
-title: "residual_sac on fresh seeds: three-phase curriculum, 500k steps per seed"
+# The default learner (residual_sac, conf/algo/residual_sac.yaml: 100k env steps, three-phase
+# curriculum, selection on 20 fixed episodes of the final phase) on fresh seeds, drawn at random
+# once development was done (python3 -c "import secrets; print(sorted(secrets.randbelow(10**6) for _
+# in range(10)))" on 2026-12-17; the tuning seeds were 7, 8 and 10). Each seed is one `r2r train`,
+# its best and last models scored at the end beside LQR, MPC, PI and the feed-forward in the same
+# evaluations (the same seeded episodes), on both test cases and on every mismatch and disturbance
+# case; the table is IQM and mean over the seeds with rliable's 95 % stratified-bootstrap intervals.
+#   R2R_RUNS=/data/r2r r2r reproduce residual_sac_fresh_seeds --jobs 2
+seeds: [87427, 218826, 258119, 464280, 527975, 563650, 606077, 653118, 869021, 885993]
+title: "residual_sac on 10 fresh seeds: the default `r2r train`, 100k steps per seed"
 description: >
-  Each seed is one lockstep job of the residual_sac learner (the fast SAC with the aids that make
-  it learn this line, docs/sac_diagnosis.md) at the paper's budget of 500k env steps; its best
-  model (by the evaluation reward during training, as the paper selects) is scored on both test
-  cases, 10 episodes each. The baselines are scored by the same harness on the same episodes.
+  Seeds 87427, 218826, 258119, 464280, 527975, 563650, 606077, 653118, 869021 and 885993, drawn at
+  random after development (tuning seeds: 7, 8, 10). Each seed is `r2r train seed=S` (the default
+  learner, residual_sac, 100k env steps, the three-phase curriculum, selection on 20 fixed episodes
+  of the final phase), scored at the end: its best model and its last, beside the baselines,
+  10 episodes per case, the same seeded episodes for every controller. Rows `..., last model` are the
+  last models. The baselines' columns are the same controllers on the same episodes (deterministic:
+  one value each).
 runs:
   - name: "s{seed}"
-    command: OMP_NUM_THREADS=1 r2r train algo=residual_sac curriculum=three_phase seed={seed} algo.total_timesteps=500000
+    command: >-
+      OMP_NUM_THREADS=1 r2r train seed={seed} progress_bar=false
+      final_eval.baselines=[lqr,mpc,pi,feedforward]
+      final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
     done: ["three_phase_s{seed}/final_scores.json"]
   - name: baselines_nominal
     command: r2r eval case=nominal "controllers=[lqr,mpc,pi,feedforward]" figures=false
   - name: baselines_step
     command: r2r eval case=step "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_ea_low
+    command: r2r eval case=mismatch_ea_low "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_ea_high
+    command: r2r eval case=mismatch_ea_high "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_fb_low
+    command: r2r eval case=mismatch_fb_low "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_fb_high
+    command: r2r eval case=mismatch_fb_high "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_j_low
+    command: r2r eval case=mismatch_j_low "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_j_high
+    command: r2r eval case=mismatch_j_high "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_per_roller
+    command: r2r eval case=mismatch_per_roller "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_load_disturbance
+    command: r2r eval case=load_disturbance "controllers=[lqr,mpc,pi,feedforward]" figures=false
 tables:
   - kind: seeds
     runs: ["s{seed}"]
     baselines: [baselines_nominal, baselines_step]
-    metrics: [nominal:tension_mae, nominal:tension_rmse, nominal:episode_reward, step:step_mae, step:rise_time,
+    metrics: [nominal:tension_mae, nominal:episode_reward, step:step_mae, step:episode_reward, step:rise_time,
               step:settling_time]
-    title: "residual_sac over seeds, best models, 10 episodes per case"
+    title: "The test cases: residual_sac over 10 fresh seeds, best and last models, 10 episodes per case"
+  - kind: seeds
+    runs: ["s{seed}"]
+    baselines: [baselines_mismatch_ea_low, baselines_mismatch_ea_high, baselines_mismatch_fb_low, baselines_mismatch_fb_high, baselines_mismatch_j_low, baselines_mismatch_j_high, baselines_mismatch_per_roller, baselines_load_disturbance]
+    metrics: [mismatch_ea_low:tension_mae_s2, mismatch_ea_low:tension_mae, mismatch_ea_high:tension_mae_s2, mismatch_ea_high:tension_mae, mismatch_fb_low:tension_mae_s2, mismatch_fb_low:tension_mae, mismatch_fb_high:tension_mae_s2, mismatch_fb_high:tension_mae, mismatch_j_low:tension_mae_s2, mismatch_j_low:tension_mae, mismatch_j_high:tension_mae_s2, mismatch_j_high:tension_mae, mismatch_per_roller:tension_mae_s2, mismatch_per_roller:tension_mae, load_disturbance:tension_mae_s2, load_disturbance:tension_mae]
+    title: "Mismatch and disturbance cases: section-2 MAE and line MAE (N), the same runs"

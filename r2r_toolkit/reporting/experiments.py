@@ -578,21 +578,32 @@ def run_step(step: Step, runner: Runner = subprocess_runner) -> Optional[str]:
 
 
 def reproduce(exp: Experiment, root: Path, runner: Runner = subprocess_runner,
-              echo: Callable[[str], None] = print) -> list[str]:
-    """Run the unfinished commands of ``exp`` in order (each printed first); return the failures.
+              echo: Callable[[str], None] = print, jobs: int = 1) -> list[str]:
+    """Run the unfinished commands of ``exp`` (each printed first); return the failures.
 
-    A failed command is reported and the next one runs (the runs of a manifest are independent).
+    A failed command is reported and the others run (the runs of a manifest are independent).
+    ``jobs`` > 1 runs that many commands at once (each its own process; give each one torch
+    thread, ``OMP_NUM_THREADS=1``, and no more jobs than cores), in manifest order.
     """
+    from concurrent.futures import ThreadPoolExecutor
+
+    if int(jobs) < 1:
+        raise ConfigError(f"reproduce: jobs={jobs}: must be an integer >= 1")
     steps = plan(exp, root)
-    failures = []
+    todo = []
     for i, step in enumerate(steps, 1):
         tag = f"[reproduce] {exp.name} {i}/{len(steps)} {step.run.name}"
         if step.finished:
             echo(f"{tag}: finished ({', '.join(step.run.done)} present), skipped")
-            continue
+        else:
+            todo.append((tag, step))
+
+    def one(item: tuple[str, Step]) -> Optional[str]:
+        tag, step = item
         echo(f"{tag}: $ {step.display}")
         err = run_step(step, runner)
-        if err:
-            echo(f"{tag}: failed: {err}")
-            failures.append(err)
-    return failures
+        echo(f"{tag}: failed: {err}" if err else f"{tag}: done")
+        return err
+
+    with ThreadPoolExecutor(max_workers=int(jobs)) as pool:
+        return [err for err in pool.map(one, todo) if err]
