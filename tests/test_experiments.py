@@ -132,6 +132,25 @@ def test_finished_runs_are_skipped_and_the_others_run(tmp_path):
     assert reproduce(exp, tmp_path, fake, lines.append) == [] and len(calls) == 1  # all finished now
 
 
+def test_jobs_run_commands_at_once(tmp_path):
+    """With jobs=2 the two unfinished commands run at the same time (each waits for the other)."""
+    import threading
+
+    exp = parse_experiment("demo", manifest())
+    both = threading.Barrier(2, timeout=10)
+
+    def fake(env, argv, folder, stdout):
+        both.wait()  # raises BrokenBarrierError (a failure) if the other never starts alongside
+        case = next(a.split("=")[1] for a in argv if a.startswith("case="))
+        write_eval(folder, case, {"lqr": {"tension_mae": {"mean": 1.0, "std": 0.0}}})
+        return 0
+
+    assert reproduce(exp, tmp_path, fake, lambda s: None, jobs=2) == []
+    assert all(s.finished for s in plan(exp, tmp_path))
+    with pytest.raises(ConfigError, match="jobs=0"):
+        reproduce(exp, tmp_path, fake, lambda s: None, jobs=0)
+
+
 def test_failed_or_markerless_command_is_reported(tmp_path):
     exp = parse_experiment("demo", manifest())
     fails = reproduce(exp, tmp_path, lambda env, argv, folder, stdout: 3, lambda s: None)
