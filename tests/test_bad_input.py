@@ -241,7 +241,7 @@ CLASSES = {
         ("tune -m controller=lqr,pi grids.pi.kp=[]", "grids.pi.kp=[]: must be a non-empty list"),
     ],
     "CUDA asked for without CUDA": [
-        ("train algo.device=cuda", "algo.device='cuda': CUDA is not available on this machine; use cpu (or auto)"),
+        ("train algo=sac algo.device=cuda", "algo.device='cuda': CUDA is not available on this machine; use cpu (or auto)"),
         ("train algo=ppo algo.device=cuda:0", "algo.device='cuda:0': CUDA is not available on this machine"),
         ("train algo=fast_sac +algo.device=cuda", "algo.device='cuda': CUDA is not available on this machine"),
         ("eval controller=sac checkpoint=zoo:three_phase_s43 controller.device=cuda",

@@ -44,6 +44,7 @@ def test_tiny_run_end_to_end(tmp_path, view):
     assert sorted(p.name for p in (tmp_path / "checkpoints").glob("model_*.pt")) == ["model_0.pt", "model_1.pt"]
     ckpt = torch.load(tmp_path / "checkpoints" / "model_1.pt", weights_only=False)
     assert ckpt["iter"] == 1 and "actor_state_dict" in ckpt
+    assert not list(tmp_path.rglob("*.diff")) and not list(tmp_path.rglob("*.tmp"))  # only our atomic writes
     meta = json.loads((tmp_path / "policy.json").read_text())
     assert meta["view"] == view
     assert np.isfinite(s["eval"]["ppo_mean_episode_reward"])
@@ -91,12 +92,12 @@ def _runner_from_run(cfg, run_dir, checkpoint):
     """A fresh rsl-rl runner with the run's checkpoint loaded (as a user would resume it)."""
     from r2r_toolkit.config import plant_from_cfg, task_from_cfg, to_plain
     from r2r_toolkit.envs.rsl_rl_env import R2RVecEnv
-    from r2r_toolkit.training.ppo import _runner_class, rsl_rl_train_cfg
+    from r2r_toolkit.training.ppo import rsl_rl_train_cfg, runner_class
 
     c = to_plain(cfg)
     env = R2RVecEnv(num_envs=8, view=c["algo"]["view"], seed=11, plant=plant_from_cfg(c["plant"]),
                     task=task_from_cfg(c["task"]))
-    runner = _runner_class()(env, rsl_rl_train_cfg(c["algo"], 1, str(run_dir / "unused.csv")), log_dir=None)
+    runner = runner_class()(env, rsl_rl_train_cfg(c["algo"], 1, str(run_dir / "unused.csv")), log_dir=None)
     runner.load(str(run_dir / "checkpoints" / checkpoint))
     return env, runner
 
@@ -257,5 +258,9 @@ def test_fixed_and_floored_std(tmp_path):
         dist.log_std_param.fill_(np.log(0.01))
     dist.update(torch.zeros(5, 3))
     assert torch.allclose(dist.std, torch.tensor(0.04))
-    with pytest.raises(PPOConfigError, match="algo.actor.learn_std='no'"):
-        train_ppo(_cfg("algo.actor.learn_std=no"), tmp_path / "bad")
+    from r2r_toolkit.config import ConfigError
+
+    with pytest.raises(ConfigError, match="algo.actor.learn_std='maybe': must be true or false"):
+        _cfg("algo.actor.learn_std=maybe")  # a typed field: refused when the config is composed
+    with pytest.raises(PPOConfigError, match="algo.actor.learn_std='no'"):  # a plain dict is checked too
+        rsl_rl_train_cfg({**algo, "actor": {**algo["actor"], "learn_std": "no"}}, 1, str(tmp_path / "c.csv"))

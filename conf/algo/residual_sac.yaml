@@ -7,21 +7,20 @@
 #   - the warm-up stays near the operating point: Gaussian residuals (std 0.1) around the
 #     feed-forward; the deployed policy is anchored (zero residual on the reference).
 # The plant, the task's observation and reward, the noise, the metrics and the cases are the task's.
+# Only what differs from algo=fast_sac is here (the rest: FastSACOptions, r2r_toolkit/config/algos.py).
 #   r2r train algo=residual_sac curriculum=three_phase seed=43
 defaults:
   - fast_sac
   - _self_
 
-name: fast_sac
 label: residual_sac
 total_timesteps: 100000   # env steps: about 5 min on one core (docs/results.md, residual_sac_fresh_seeds)
 net_arch: [64, 64]
 bf16: false               # fp32: a bf16 Q of ~10 has a 0.06 ulp, coarser than the differences fine control is worth
 learning_starts: 5000
-init_ent_coef: 1.0       # SB3's start (alpha_0 1, std 1): with the compressed critic reward it measured
-init_log_std: 0.0         # better than a narrow start (alpha_0 0.01, std 0.135): ablation=residual_v1
-warmup: gaussian
-warmup_std: 0.1
+# init_ent_coef and init_log_std stay SB3's start (alpha_0 1, std 1): with the compressed critic reward it
+# measured better than a narrow start (alpha_0 0.01, std 0.135): ablation=residual_v1
+warmup: gaussian          # std warmup_std (0.1, fast_sac's)
 reward_scale: 10.0
 reward_transform: symlog
 eval_on: final            # select on the target distribution: the same fixed episodes at every evaluation (eval_on=phase

@@ -99,7 +99,25 @@ def _validation(cause: Any, key: str) -> str:
         allowed = f"must be a {found.group(1)} mapping" if found else msg
     where = "" if not key or full_key.startswith(key) else f"{key}: "
     value = getattr(cause, "value", None)
-    return f"{where}{full_key}={'null' if value is None else repr(value)}: {allowed}"
+    return f"{where}{full_key}={'null' if value is None else repr(value)}: {allowed}{_its_default(cause)}"
+
+
+def _its_default(cause: Any) -> str:
+    """`` (its default is <value>)``: the composed value the override would have replaced, where
+    that is one plain value (the schema's default, or the group file's)."""
+    from omegaconf import ValueNode
+
+    node = getattr(cause, "child_node", None)
+    if not isinstance(node, ValueNode) or node._is_missing() or node._is_interpolation():
+        return ""
+    value = node._value()
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    elif value is None or isinstance(value, (int, float, str)):
+        text = "null" if value is None else repr(value)
+    else:
+        return ""
+    return f" (its default is {text})"
 
 
 def _unknown_key(cause: Any) -> str:

@@ -4,16 +4,22 @@ They give every config group its typed fields, so a misspelt key or a value of t
 fails when Hydra composes the config. Range checks (N >= 1, EA > T, L > 0, ...) live in the
 dataclasses of the plant and task, and :func:`r2r_toolkit.config.validate` runs them right after
 composition, so a bad value stops the command with a one-line message before any work starts.
+
+Each schema is derived from the dataclass that states its defaults once: the plant's and the
+task's (:class:`~r2r_toolkit.plant.PlantParams`, :class:`~r2r_toolkit.task.TaskSpec`) and the
+learners' options (:mod:`r2r_toolkit.config.algos`), so the group files hold only names.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, get_type_hints
 
 from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, OmegaConf
 
+from r2r_toolkit.config.algos import FastSACOptions, PPOOptions, SB3SACOptions
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import RewardSpec, TaskSpec
 
@@ -102,32 +108,37 @@ class CaseSchema:
     disturbance: Any = None  # [{roller, torque [N m], time [s], duration [s] | null}]: unmeasured load torques
 
 
-@dataclass
-class SacSchema:
-    """Stable-Baselines3 SAC hyper-parameters (paper Sec. 2.4-2.5 and appendix)."""
+def learner_schema(options: type, name: str, target: Any = MISSING, algo_name: Any = MISSING,
+                   label: Any = MISSING) -> type:
+    """A Hydra schema of an ``algo`` node: ``_target_``, ``name`` and ``label``, then the fields and
+    defaults of the options dataclass ``options`` (:mod:`r2r_toolkit.config.algos`, one place per default).
 
-    _target_: str = "r2r_toolkit.training.learners.SB3SAC"  # the learner class (validate + train)
-    name: str = "sac"
-    label: str = "sac"  # how tables name this learner
-    total_timesteps: int = 500_000  # env steps per seed
-    learning_rate: float = 3e-4  # Adam, actor, critics and temperature
-    gamma: float = 0.99
-    tau: float = 0.005  # Polyak factor of the target critics
-    batch_size: int = 256
-    buffer_size: int = 1_000_000
-    learning_starts: int = 10_000  # uniform random actions in [-1, 1]^N before the first update
-    train_freq: int = 1  # env steps between updates
-    gradient_steps: int = 1  # updates per env step
-    ent_coef: str = "auto"  # automatic temperature tuning
-    target_entropy: Optional[float] = None  # None: -N (minus the action dimension), as the paper
-    net_arch: List[int] = field(default_factory=lambda: [256, 256, 256])  # actor and both critics
-    activation: str = "elu"  # elu | relu | tanh
-    ortho_init: bool = True  # orthogonal init of every Linear layer, biases zero
-    hidden_gain: float = 1.4142135623730951  # orthogonal gain of hidden layers (sqrt 2)
-    actor_out_gain: float = 0.01  # mean and log-std heads
-    critic_out_gain: float = 1.0  # Q outputs
-    n_envs: int = 1  # parallel training envs (DummyVecEnv)
-    device: str = "cpu"  # cpu | cuda | auto
+    ``MISSING`` (the default) leaves a header field to the ``conf/algo`` file that names the learner.
+    """
+    hints = get_type_hints(options)
+    header = [("_target_", str, field(default=target)),  # the learner (validate + train)
+              ("name", str, field(default=algo_name)),
+              ("label", str, field(default=label))]  # how tables name this learner
+    body = []
+    for f in dataclasses.fields(options):
+        default = (field(default=f.default) if f.default is not dataclasses.MISSING
+                   else field(default_factory=f.default_factory))
+        body.append((f.name, hints[f.name], default))
+    return dataclasses.make_dataclass(name, header + body)
+
+
+#: ``algo=sac``: Stable-Baselines3 SAC (:class:`~r2r_toolkit.config.algos.SB3SACOptions`); conf/algo/sac.yaml holds nothing
+SacSchema = learner_schema(SB3SACOptions, "SacSchema", "r2r_toolkit.training.learners.SB3SAC", "sac", "sac")
+#: ``algo=fast_sac`` and what extends it (:class:`~r2r_toolkit.config.algos.FastSACOptions`)
+FastSacSchema = learner_schema(FastSACOptions, "FastSacSchema")
+#: ``algo=ppo`` (:class:`~r2r_toolkit.config.algos.PPOOptions`)
+PpoSchema = learner_schema(PPOOptions, "PpoSchema")
+
+
+def algo_defaults(options: type) -> dict:
+    """The defaults of an options dataclass as a plain nested dict (e.g. to complete a saved run's
+    ``algo`` node written before a field existed)."""
+    return OmegaConf.to_container(OmegaConf.structured(options))
 
 
 @dataclass
@@ -153,10 +164,13 @@ class CurriculumSchema:
 
 
 def register() -> None:
-    """Store the schemas as ``<group>/base_<group>`` so group files can extend them."""
+    """Store the schemas as ``<group>/base_<group>`` (the learners': ``algo/base_<learner>``; ``algo/base_algo``
+    is SB3 SAC's) so group files can extend them."""
     cs = ConfigStore.instance()
     cs.store(group="plant", name="base_plant", node=PlantSchema)
     cs.store(group="task", name="base_task", node=TaskSchema)
     cs.store(group="case", name="base_case", node=CaseSchema)
     cs.store(group="algo", name="base_algo", node=SacSchema)
+    cs.store(group="algo", name="base_fast_sac", node=FastSacSchema)
+    cs.store(group="algo", name="base_ppo", node=PpoSchema)
     cs.store(group="curriculum", name="base_curriculum", node=CurriculumSchema)

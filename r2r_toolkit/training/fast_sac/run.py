@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 from typing import Any, Optional
 
 from r2r_toolkit.controllers.obs_transform import ObservationTransform, reference_anchor
 from r2r_toolkit.training.fast_sac import kernels
-from r2r_toolkit.training.fast_sac.sac import ENGINES, SACHyper
+from r2r_toolkit.training.fast_sac.sac import ENGINES
 from r2r_toolkit.training.fast_sac.trainer import (
     REWARD_TRANSFORMS,
     WARMUPS,
@@ -36,7 +35,7 @@ def lockstep_pays(algo: Any) -> bool:
     no AMX, fp32), so on a CPU one run per process is faster, and separate processes also use every
     core (``hydra/launcher=parallel``).
     """
-    mode = str(algo.get("lockstep", "auto")).lower()
+    mode = str(algo.lockstep).lower()
     if mode != "auto":
         return mode == "true"
     return str(algo.get("device", "cpu")).startswith("cuda")
@@ -66,6 +65,17 @@ def resume_point(run_dir: Any) -> Optional[Path]:
     return folder
 
 
+def saved_with_defaults(saved: Any) -> Any:
+    """A saved run's config with the ``algo`` options it lacks (written before they existed) at
+    their defaults (:class:`~r2r_toolkit.config.algos.FastSACOptions`: off, as such a run trained)."""
+    from omegaconf import OmegaConf
+
+    from r2r_toolkit.config.algos import FastSACOptions
+    from r2r_toolkit.config.schema import algo_defaults
+
+    return OmegaConf.merge({"algo": algo_defaults(FastSACOptions)}, saved)
+
+
 def validate_fast_sac(cfg: Any) -> None:
     """Check an ``algo=fast_sac`` train config; raise a one-line ``ConfigError`` naming the field."""
     from r2r_toolkit.config import ConfigError, group_options
@@ -78,43 +88,36 @@ def validate_fast_sac(cfg: Any) -> None:
         ("algo.optimizer_impl", a.optimizer_impl, a.optimizer_impl in ("fused", "foreach", "default"),
          "fused, foreach or default"),
         ("algo.engine", a.engine, a.engine in ENGINES, " or ".join(ENGINES)),
-        ("algo.elu_kernel", a.get("elu_kernel", "auto"), a.get("elu_kernel", "auto") in kernels.CHOICES,
-         " or ".join(kernels.CHOICES)),
-        ("algo.amx", a.get("amx", "auto"), a.get("amx", "auto") in kernels.AMX_CHOICES,
-         " or ".join(kernels.AMX_CHOICES)),
+        ("algo.elu_kernel", a.elu_kernel, a.elu_kernel in kernels.CHOICES, " or ".join(kernels.CHOICES)),
+        ("algo.amx", a.amx, a.amx in kernels.AMX_CHOICES, " or ".join(kernels.AMX_CHOICES)),
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(int(h) >= 1 for h in a.net_arch),
          "one or more positive widths"),
-        ("algo.warmup", a.get("warmup", "uniform"), a.get("warmup", "uniform") in WARMUPS, " or ".join(WARMUPS)),
-        ("algo.anchor", a.get("anchor", "off"), str(a.get("anchor", "off")).lower() in ANCHORS,
-         " or ".join(ANCHORS[:3])),
-        ("algo.eval_on", a.get("eval_on", "phase"), a.get("eval_on", "phase") in ("phase", "final"), "phase or final"),
-        ("algo.lockstep", a.get("lockstep", "auto"), str(a.get("lockstep", "auto")).lower() in LOCKSTEP_MODES,
-         " or ".join(LOCKSTEP_MODES)),
-        ("algo.bf16", a.get("bf16", False), a.get("bf16", False) in (True, False, "auto"), "true, false or auto"),
-        ("algo.reward_transform", a.get("reward_transform", "linear"),
-         a.get("reward_transform", "linear") in REWARD_TRANSFORMS, " or ".join(REWARD_TRANSFORMS)),
+        ("algo.warmup", a.warmup, a.warmup in WARMUPS, " or ".join(WARMUPS)),
+        ("algo.anchor", a.anchor, str(a.anchor).lower() in ANCHORS, " or ".join(ANCHORS[:3])),
+        ("algo.eval_on", a.eval_on, a.eval_on in ("phase", "final"), "phase or final"),
+        ("algo.lockstep", a.lockstep, str(a.lockstep).lower() in LOCKSTEP_MODES, " or ".join(LOCKSTEP_MODES)),
+        ("algo.bf16", a.bf16, a.bf16 in (True, False, "auto"), "true, false or auto"),
+        ("algo.reward_transform", a.reward_transform, a.reward_transform in REWARD_TRANSFORMS,
+         " or ".join(REWARD_TRANSFORMS)),
     ]
     for key in ("warmup_std", "reward_scale", "init_ent_coef"):
-        v = a.get(key, 1.0)
-        checks.append((f"algo.{key}", v, _positive(v), "a positive number"))
-    ee = a.get("selection_episodes")
+        checks.append((f"algo.{key}", a[key], _positive(a[key]), "a positive number"))
+    ee = a.selection_episodes
     checks.append(("algo.selection_episodes", ee, ee is None or _int_at_least(ee, 1), "null or an integer >= 1"))
-    ap = a.get("actor_polyak")
+    ap = a.actor_polyak
     checks.append(("algo.actor_polyak", ap, ap is None or (_positive(ap) and float(ap) <= 1.0), "null or in (0, 1]"))
-    alr = a.get("actor_learning_rate")
+    alr = a.actor_learning_rate
     checks.append(("algo.actor_learning_rate", alr, alr is None or _positive(alr), "null or a positive number"))
-    checks.append(("algo.init_log_std", a.get("init_log_std", 0.0), _finite(a.get("init_log_std", 0.0)),
-                   "a finite number"))
-    checks.append(("algo.actor_starts", a.get("actor_starts", 0), _int_at_least(a.get("actor_starts", 0), 0),
-                   "an integer >= 0"))
+    checks.append(("algo.init_log_std", a.init_log_std, _finite(a.init_log_std), "a finite number"))
+    checks.append(("algo.actor_starts", a.actor_starts, _int_at_least(a.actor_starts, 0), "an integer >= 0"))
     for key in ("tension_error", "velocity_error"):
-        v = (a.get("obs_transform") or {}).get(key)
+        v = (a.obs_transform or {}).get(key)
         checks.append((f"algo.obs_transform.{key}", v, v is None or _positive(v), "null or a positive number [its unit]"))
     for name, value, ok, allowed in checks:
         if not ok:
             raise ConfigError(f"{name}={value}: must be {allowed}")
     known = set(group_options("curriculum"))
-    for n in a.get("curricula") or []:
+    for n in a.curricula or []:
         if n not in known:
             raise ConfigError(f"algo.curricula: unknown curriculum {n!r}; allowed: {', '.join(sorted(known))}")
     try:
@@ -155,19 +158,18 @@ def resolve_bf16(value: Any) -> bool:
 
 
 def aids_from_cfg(cfg: Any) -> LearnerAids:
-    """The :class:`LearnerAids` of an ``algo`` node (absent keys: the paper's run)."""
+    """The :class:`LearnerAids` of an ``algo`` node (fast_sac's defaults: none of them, the paper's run)."""
     from r2r_toolkit.config import plant_from_cfg, task_from_cfg
 
     a = cfg.algo
-    ot = a.get("obs_transform") or {}
+    ot = a.obs_transform or {}
     te, ve = ot.get("tension_error"), ot.get("velocity_error")
     tf = None
     if te is not None or ve is not None:
         tf = ObservationTransform.for_task(task_from_cfg(cfg.task), plant_from_cfg(cfg.plant).n_sections,
                                            None if te is None else float(te), None if ve is None else float(ve))
-    return LearnerAids(obs_transform=tf, reward_scale=float(a.get("reward_scale", 1.0)),
-                       reward_transform=str(a.get("reward_transform", "linear")),
-                       warmup=str(a.get("warmup", "uniform")), warmup_std=float(a.get("warmup_std", 0.1)))
+    return LearnerAids(obs_transform=tf, reward_scale=float(a.reward_scale), reward_transform=str(a.reward_transform),
+                       warmup=str(a.warmup), warmup_std=float(a.warmup_std))
 
 
 def runs_from_cfg(cfg: Any) -> list[RunSpec]:
@@ -177,8 +179,8 @@ def runs_from_cfg(cfg: Any) -> list[RunSpec]:
 
     bounds = task_from_cfg(cfg.task).reward.tension_bounds
     a = cfg.algo
-    seeds = [int(s) for s in (a.get("seeds") or [cfg.seed])]
-    names = list(a.get("curricula") or [])
+    seeds = [int(s) for s in (a.seeds or [cfg.seed])]
+    names = list(a.curricula or [])
     curricula = ([curriculum_from_cfg(compose("train", [f"curriculum={n}"]).curriculum, bounds) for n in names]
                  if names else [curriculum_from_cfg(cfg.curriculum, bounds)])
     return [RunSpec(s, c) for c in curricula for s in seeds]
@@ -191,16 +193,15 @@ def trainer_from_cfg(cfg: Any, out_dir: Optional[Path]) -> FastSACTrainer:
     a = cfg.algo
     plant, spec = plant_from_cfg(cfg.plant), task_from_cfg(cfg.task)
     sched = Schedule(total_timesteps=int(a.total_timesteps), learning_starts=int(a.learning_starts),
-                     actor_starts=int(a.get("actor_starts", 0)), eval_on=str(a.get("eval_on", "phase")),
+                     actor_starts=int(a.actor_starts), eval_on=str(a.eval_on),
                      batch_size=int(a.batch_size), buffer_size=int(a.buffer_size), eval_freq=int(cfg.eval.freq),
-                     n_eval_episodes=int(a.get("selection_episodes") or cfg.eval.n_episodes), eval_seed=int(cfg.eval.seed),
+                     n_eval_episodes=int(a.selection_episodes or cfg.eval.n_episodes), eval_seed=int(cfg.eval.seed),
                      baselines=bool(cfg.eval.get("baselines", True)),
                      checkpoint_freq=int(cfg.checkpoint.freq), keep=int(cfg.checkpoint.keep))
-    fields = {f.name for f in dataclasses.fields(SACHyper)}
-    kw = {k: a[k] for k in HYPER_KEYS if k in a and k in fields}
-    kw["init_log_alpha"] = math.log(float(a.get("init_ent_coef", 1.0)))
-    kw["bf16"] = resolve_bf16(a.get("bf16", False))
-    anchor = str(a.get("anchor", "off")).lower()
+    kw = {k: a[k] for k in HYPER_KEYS}
+    kw["init_log_alpha"] = math.log(float(a.init_ent_coef))
+    kw["bf16"] = resolve_bf16(a.bf16)
+    anchor = str(a.anchor).lower()
     if anchor in ("train", "deploy", "true"):
         kw["anchor"] = reference_anchor(plant.n_sections)
         kw["anchor_in_training"] = anchor != "deploy"
@@ -234,8 +235,8 @@ def finalize_runs(cfg: Any, out: Path) -> list[str]:
     from r2r_toolkit.training.scoring import final_scores
 
     a = cfg.algo
-    seeds = [int(s) for s in (a.get("seeds") or [cfg.seed])]
-    curricula = [str(c) for c in (a.get("curricula") or [cfg.curriculum.name])]
+    seeds = [int(s) for s in (a.seeds or [cfg.seed])]
+    curricula = [str(c) for c in (a.curricula or [cfg.curriculum.name])]
     status = []
     for cur in curricula:
         for seed in seeds:
@@ -279,7 +280,7 @@ def train_fast_sac(cfg: Any, run_dir: Optional[str] = None, finalize: bool = Tru
     torch.set_num_threads(int(cfg.get("torch_threads", 1)))
     if cfg.get("resume"):
         out = Path(str(cfg.resume))
-        cfg = OmegaConf.merge(OmegaConf.load(out / "config.yaml"), {"resume": str(out)})
+        cfg = OmegaConf.merge(saved_with_defaults(OmegaConf.load(out / "config.yaml")), {"resume": str(out)})
     else:
         if run_dir is None:
             from hydra.core.hydra_config import HydraConfig

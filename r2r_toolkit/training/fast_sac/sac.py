@@ -35,15 +35,18 @@ from typing import Optional, Sequence
 
 import torch
 
+from r2r_toolkit.config.algos import FastSACOptions
 from r2r_toolkit.training.fast_sac import engine, manual
 from r2r_toolkit.training.fast_sac.nets import BatchedMLP, squashed_gaussian
 
 ENGINES = ("manual", "autograd")
+_OPTIONS = FastSACOptions()  # the values of the options below are stated there once (algo=fast_sac's defaults)
 
 
 @dataclass(frozen=True)
 class SACHyper:
-    """Hyper-parameters of the update (the paper's values by default).
+    """Hyper-parameters of the update (the paper's values by default: those of ``algo=fast_sac``,
+    :class:`~r2r_toolkit.config.algos.FastSACOptions`, stated there once with units).
 
     Parameters
     ----------
@@ -65,13 +68,15 @@ class SACHyper:
     target_entropy : float or None
         ``None``: ``-act_dim``.
     init_log_alpha : float
-        Initial log-temperature (SB3 ``ent_coef="auto"``: log 1 = 0).
+        Initial log-temperature: ``log(algo.init_ent_coef)`` (SB3 ``ent_coef="auto"``: log 1 = 0).
     init_log_std : float
         Initial bias of the actor's log-std head (SB3: 0, a pre-tanh std of 1).
     hidden_gain, actor_out_gain, critic_out_gain : float
         Orthogonal-init gains.
     bf16 : bool
-        Run the network arithmetic under CPU bfloat16 autocast (weights and Adam stay fp32).
+        Run the network arithmetic under CPU bfloat16 autocast (weights and Adam stay fp32). The
+        resolved choice (fp32 here by default); ``algo.bf16=auto`` picks it per CPU
+        (:func:`r2r_toolkit.training.fast_sac.run.resolve_bf16`).
     optimizer_impl : {"fused", "foreach", "default"}
         Which ``torch.optim.Adam`` implementation steps the parameters.
     engine : {"manual", "autograd"}
@@ -105,27 +110,27 @@ class SACHyper:
 
     obs_dim: int
     act_dim: int
-    net_arch: tuple[int, ...] = (256, 256, 256)
-    activation: str = "elu"
-    learning_rate: float = 3e-4
-    actor_learning_rate: Optional[float] = None
-    gamma: float = 0.99
-    tau: float = 0.005
-    target_entropy: Optional[float] = None
-    init_log_alpha: float = 0.0
-    init_log_std: float = 0.0
-    hidden_gain: float = math.sqrt(2.0)
-    actor_out_gain: float = 0.01
-    critic_out_gain: float = 1.0
+    net_arch: tuple[int, ...] = tuple(_OPTIONS.net_arch)
+    activation: str = _OPTIONS.activation
+    learning_rate: float = _OPTIONS.learning_rate
+    actor_learning_rate: Optional[float] = _OPTIONS.actor_learning_rate
+    gamma: float = _OPTIONS.gamma
+    tau: float = _OPTIONS.tau
+    target_entropy: Optional[float] = _OPTIONS.target_entropy
+    init_log_alpha: float = math.log(_OPTIONS.init_ent_coef)
+    init_log_std: float = _OPTIONS.init_log_std
+    hidden_gain: float = _OPTIONS.hidden_gain
+    actor_out_gain: float = _OPTIONS.actor_out_gain
+    critic_out_gain: float = _OPTIONS.critic_out_gain
     bf16: bool = False
-    optimizer_impl: str = "fused"
-    engine: str = "manual"
-    elu_kernel: str = "auto"
-    amx: str = "auto"
+    optimizer_impl: str = _OPTIONS.optimizer_impl
+    engine: str = _OPTIONS.engine
+    elu_kernel: str = _OPTIONS.elu_kernel
+    amx: str = _OPTIONS.amx
     adam_eps: float = field(default=1e-8)
     anchor: Optional[tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]] = None
     anchor_in_training: bool = True
-    actor_polyak: Optional[float] = None
+    actor_polyak: Optional[float] = _OPTIONS.actor_polyak
 
     @property
     def entropy_target(self) -> float:

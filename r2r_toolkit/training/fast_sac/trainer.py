@@ -34,6 +34,7 @@ from typing import Any, Optional, Sequence
 import numpy as np
 import torch
 
+from r2r_toolkit.config.algos import FastSACOptions
 from r2r_toolkit.controllers.obs_transform import ObservationTransform, symlog
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import LineTask, TaskSpec
@@ -108,14 +109,14 @@ class Schedule:
         Env steps between checkpoints (0: none) and how many are kept.
     """
 
-    total_timesteps: int = 500_000
-    learning_starts: int = 10_000
-    actor_starts: int = 0
-    batch_size: int = 256
-    buffer_size: int = 1_000_000
+    total_timesteps: int = FastSACOptions.total_timesteps  # the algo=fast_sac defaults, stated there once
+    learning_starts: int = FastSACOptions.learning_starts
+    actor_starts: int = FastSACOptions.actor_starts
+    batch_size: int = FastSACOptions.batch_size
+    buffer_size: int = FastSACOptions.buffer_size
     eval_freq: int = 5_000
     n_eval_episodes: int = 5
-    eval_on: str = "phase"
+    eval_on: str = FastSACOptions.eval_on
     eval_seed: int = 100_000
     baselines: bool = True
     checkpoint_freq: int = 10_000
@@ -147,10 +148,10 @@ class LearnerAids:
     """
 
     obs_transform: Optional[ObservationTransform] = None
-    reward_scale: float = 1.0
-    reward_transform: str = "linear"
-    warmup: str = "uniform"
-    warmup_std: float = 0.1
+    reward_scale: float = FastSACOptions.reward_scale  # the algo=fast_sac defaults, stated there once
+    reward_transform: str = FastSACOptions.reward_transform
+    warmup: str = FastSACOptions.warmup
+    warmup_std: float = FastSACOptions.warmup_std
 
     def __post_init__(self) -> None:
         if self.reward_transform not in REWARD_TRANSFORMS:

@@ -1,0 +1,156 @@
+"""The learners' options (``conf/algo``): one dataclass per learner, each default stated here once.
+
+These are the ``algo`` nodes' fields, with their units. :mod:`r2r_toolkit.config.schema` derives
+the Hydra schemas from them (``algo/base_algo``, ``algo/base_fast_sac``, ``algo/base_ppo``: the
+fields plus ``_target_``, ``name`` and ``label``), so a ``conf/algo`` file names its learner and
+holds nothing else, and the training code's own dataclasses take their defaults from here:
+:class:`~r2r_toolkit.training.fast_sac.sac.SACHyper`, :class:`~r2r_toolkit.training.fast_sac.trainer.Schedule`
+and :class:`~r2r_toolkit.training.fast_sac.trainer.LearnerAids` (the training layer sits above
+this one, so the values live here and flow up).
+
+Fields that take a bool or a string (``bf16``, ``lockstep``, ``anchor``) are typed ``Any``:
+the value stays what was given (``true`` stays a bool); the learner's validation checks it.
+
+This module imports nothing heavy (no torch).
+"""
+
+from dataclasses import dataclass, field
+from typing import Any, List, Optional
+
+
+@dataclass
+class PaperSAC:
+    """SAC as the paper trains it (Sec. 2.4-2.5 and appendix): ``algo=sac`` (SB3) and the fast
+    SAC (``algo=fast_sac``, the same update step for step) share these values."""
+
+    total_timesteps: int = 500_000  # env steps per run
+    learning_rate: float = 3e-4  # Adam step size of the actor, the critics and the temperature
+    gamma: float = 0.99  # discount
+    tau: float = 0.005  # Polyak factor of the target critics, every update
+    batch_size: int = 256  # transitions per update
+    buffer_size: int = 1_000_000  # replay capacity [transitions] (per run)
+    learning_starts: int = 10_000  # env steps of uniform random actions in [-1, 1]^N before the first update
+    target_entropy: Optional[float] = None  # None: -N (minus the action dimension), as the paper
+    net_arch: List[int] = field(default_factory=lambda: [256, 256, 256])  # hidden widths of the actor and both critics
+    activation: str = "elu"  # elu | relu | tanh
+    hidden_gain: float = 1.4142135623730951  # orthogonal init gain of the hidden layers (sqrt 2)
+    actor_out_gain: float = 0.01  # orthogonal init gain of the actor's mean and log-std heads
+    critic_out_gain: float = 1.0  # orthogonal init gain of the Q outputs
+
+
+@dataclass
+class SB3SACOptions(PaperSAC):
+    """``algo=sac``: Stable-Baselines3 SAC with the paper's values."""
+
+    train_freq: int = 1  # env steps between updates
+    gradient_steps: int = 1  # updates per env step
+    ent_coef: str = "auto"  # automatic temperature tuning ("auto", "auto_<initial value>" or a number)
+    ortho_init: bool = True  # orthogonal init of every Linear layer, biases zero
+    n_envs: int = 1  # parallel training envs (DummyVecEnv)
+    device: str = "cpu"  # cpu | cuda | auto
+
+
+@dataclass
+class ObsTransformOptions:
+    """The networks' view of the error features: ``symlog(error / unit)``; None: unchanged."""
+
+    tension_error: Optional[float] = None  # N
+    velocity_error: Optional[float] = None  # m/s
+
+
+@dataclass
+class FastSACOptions(PaperSAC):
+    """``algo=fast_sac``: the paper's SAC in the batched trainer, E runs in lockstep.
+
+    The first block is how the update is computed (the same numbers either way, up to bf16);
+    the second what the learner owns around the update: all off by default (the paper's run),
+    ``algo=residual_sac`` sets them.
+    """
+
+    bf16: Any = "auto"  # bfloat16 network arithmetic (weights and Adam stay fp32): auto (where the CPU has AMX-BF16) | true | false
+    optimizer_impl: str = "fused"  # fused | foreach | default (torch.optim.Adam; with the C kernels: one C call per network)
+    engine: str = "manual"  # manual (hand-written MLP backward, bf16 weight copies) | autograd (same numbers)
+    elu_kernel: str = "auto"  # manual engine's C kernels (fused ELU, small steps): auto (where a C compiler is found) | c | eager
+    amx: str = "auto"  # manual engine, bf16: hidden layers on Intel AMX (same bits as torch.bmm): auto | on | off
+    seeds: Optional[List[int]] = None  # seeds run in lockstep; None: [seed]
+    curricula: Optional[List[str]] = None  # conf/curriculum names crossed with seeds; None: [curriculum]
+    lockstep: Any = "auto"  # r2r ablate: members in one process: auto (only on CUDA) | true | false
+    # --- what the learner owns around the update
+    actor_learning_rate: Optional[float] = None  # Adam step size of the actor and temperature; None: learning_rate
+    init_ent_coef: float = 1.0  # initial temperature alpha (SB3 auto: 1)
+    init_log_std: float = 0.0  # initial bias of the actor's log-std head (SB3: 0, std 1 before tanh)
+    eval_on: str = "phase"  # evaluation episodes (and the best model) on: phase (the current one, the paper's) | final (the last phase)
+    selection_episodes: Optional[int] = None  # selection episodes per evaluation; None: eval.n_episodes (5, the paper's)
+    actor_starts: int = 0  # env steps before the actor's first update (critic burn-in from learning_starts on)
+    warmup: str = "uniform"  # warm-up actions: uniform in [-1, 1]^N | gaussian (std warmup_std, around zero residual)
+    warmup_std: float = 0.1  # std of the Gaussian warm-up actions (normalised action units)
+    reward_scale: float = 1.0  # the critic's reward: reward_scale * r ...
+    reward_transform: str = "linear"  # ... linear | symlog | sqrt (of reward_scale * r)
+    anchor: Any = "off"  # off | train (actor mean m(s) - m(s on its reference), trained so) | deploy (the saved policy only)
+    actor_polyak: Optional[float] = None  # deployed actor = Polyak average (avg += actor_polyak (actor - avg)); None: the live actor
+    obs_transform: Optional[ObsTransformOptions] = field(default_factory=ObsTransformOptions)
+
+
+@dataclass
+class PPONetOptions:
+    """An rsl-rl ``MLPModel`` (the critic; the actor adds its distribution)."""
+
+    hidden_dims: List[int] = field(default_factory=lambda: [128, 128])  # hidden widths
+    activation: str = "elu"  # torch.nn activation, by rsl-rl's name
+    obs_normalization: bool = True  # empirical normaliser: needed, tension errors are ~1e-3 of the raw obs scale
+
+
+@dataclass
+class PPOActorOptions(PPONetOptions):
+    """The actor: an MLP with a Gaussian over the normalised action."""
+
+    init_std: float = 0.05  # Gaussian std of the normalised action (fixed 0.05 beat a learned 0.02 at every scoring)
+    learn_std: bool = False  # false: the std stays at init_std for the whole run (true: learned, starting there)
+    min_std: Optional[float] = None  # floor of the learned std (None: none; rsl-rl clamps it in each forward)
+    output_gain: float = 0.01  # scale of the initial mean head (0.01: starts at feed-forward only)
+
+
+@dataclass
+class PPOAlgorithmOptions:
+    """``rsl_rl.algorithms.PPO`` arguments."""
+
+    learning_rate: float = 1e-4  # Adam step size (3e-5 learns slower and no better; 3e-4 drifts off feed-forward)
+    num_learning_epochs: int = 5  # passes over each rollout
+    num_mini_batches: int = 4  # mini-batches per pass
+    clip_param: float = 0.2  # PPO ratio clip
+    gamma: float = 0.99  # discount
+    lam: float = 0.95  # GAE lambda
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.0
+    max_grad_norm: float = 1.0
+    use_clipped_value_loss: bool = True
+    schedule: str = "fixed"  # fixed | adaptive (KL-driven: with std 0.02 it raised the rate to 1e-2 and diverged)
+    desired_kl: Optional[float] = 0.01  # the adaptive schedule's KL target
+
+
+@dataclass
+class PPOOptions:
+    """``algo=ppo``: rsl-rl PPO on the batched torch line.
+
+    Env steps of a run = ``max_iterations * num_steps_per_env * num_envs`` (line steps; the
+    per-roller view has N agents per line).
+    """
+
+    view: str = "centralised"  # centralised (one policy for the line) | per_roller (shared, N agents per line)
+    local_ratio: float = 0.0  # per_roller: weight of each roller's own reward share, in [0, 1]
+    num_envs: int = 512  # lines simulated at once
+    num_steps_per_env: int = 128  # rollout length per line per iteration [steps] (32/64: noisier updates, ended lower)
+    max_iterations: int = 30  # PPO iterations (30 x 128 x 512 = 1.97 M line steps)
+    device: str = "cpu"  # cpu | cuda | cuda:0 ...
+    dtype: str = "float32"  # plant state: float32 | float64
+    torch_threads: int = 1  # torch.set_num_threads (CPU)
+    save_interval: int = 20  # iterations between checkpoints (the last is always saved)
+    init_at_random_ep_len: bool = True  # stagger the first episodes so resets spread over time
+    eval_episodes: int = 10  # nominal-case episodes scored at the end (0: skip)
+    eval_interval: int = 3  # iterations between scorings of the deterministic policy on the case (0: never); eval_curve.csv
+    lr_final: Optional[float] = None  # schedule fixed: rate reached linearly at the last iteration (None: constant; 1e-5 did not help)
+    keep_best: bool = True  # policy.pt = the scoring with the best validation score (other seeds); policy_last.pt = last
+    verbose: bool = False  # print rsl-rl's per-iteration report
+    actor: PPOActorOptions = field(default_factory=PPOActorOptions)
+    critic: PPONetOptions = field(default_factory=PPONetOptions)
+    algorithm: PPOAlgorithmOptions = field(default_factory=PPOAlgorithmOptions)
