@@ -58,7 +58,7 @@ def main() -> None:
         from r2r_toolkit.config import compose
         from r2r_toolkit.training.sac import build_model, make_vec_env
 
-        cfg = compose("train", ["verbose=0"])
+        cfg = compose("train", ["algo=sac", "verbose=0"])
         model = build_model(cfg, make_vec_env(cfg, None), seed=0)
     obs = np.random.default_rng(0).uniform(-1, 1, model.observation_space.shape).astype(np.float32)
     actor = torch_actor(model)

@@ -49,7 +49,7 @@ def main() -> None:
 
     arch = "[" + args.net_arch + "]"
     warm = 2000
-    cfg = compose("train", [f"algo.net_arch={arch}", f"algo.learning_starts={warm}", f"algo.device={args.device}",
+    cfg = compose("train", ["algo=sac", f"algo.net_arch={arch}", f"algo.learning_starts={warm}", f"algo.device={args.device}",
                             "verbose=0"])
     vec = make_vec_env(cfg, None)
     model = build_model(cfg, vec, seed=0)
