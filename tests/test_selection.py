@@ -154,3 +154,16 @@ def test_sqrt_transform_is_odd_linear_near_zero_and_grows_as_a_square_root():
     assert h[3] == 0.0 and h[4] == pytest.approx(0.5e-6 * (1 + 2e-3), rel=1e-6)  # slope 1/2 + eps at 0
     assert h[5] == pytest.approx(1.0 + 3e-3)
     assert h[6] == pytest.approx(np.sqrt(1e6 + 1) - 1 + 1e3)
+
+
+@pytest.mark.parametrize("case", ["mismatch_fb_high", "mismatch_per_roller", "load_disturbance", "step"])
+def test_final_scores_compose_a_case_as_r2r_eval_does(case):
+    """A case that extends another (a mismatch case extends the step case) keeps what it extends:
+    the final scores run the episodes `r2r eval case=<case>` runs."""
+    from r2r_toolkit.config import compose
+    from r2r_toolkit.training.scoring import case_node
+
+    node = case_node(case)
+    assert node == compose("eval", [f"case={case}"]).case
+    if case.startswith("mismatch"):
+        assert [s["value"] for s in node.reference.steps] == [20.0, 40.0] and node.line.scale

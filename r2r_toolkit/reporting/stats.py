@@ -628,8 +628,11 @@ def group_baselines(groups: Mapping[str, Sequence[TrainingRun]], controllers: Se
     cache: dict[str, dict[str, dict]] = {}
     eval_keys = [(ev, _eval_key(ev)) for ev in evals]
     wanted = set(metrics) if metrics else None
+    wanted_cases = None if wanted is None else {m.split(":", 1)[0] for m in wanted}
     for name, rs in groups.items():
         for case in dict.fromkeys(c for r in rs for c in run_cases(r)):
+            if wanted_cases is not None and case not in wanted_cases:
+                continue
             cfgs = [Path(r.path) / "final_eval" / case / "config.yaml" for r in rs if case in run_cases(r)]
             keys = {episode_key(c) if c.is_file() else None for c in cfgs}
             found: dict[str, dict] = {}
@@ -652,6 +655,10 @@ def group_baselines(groups: Mapping[str, Sequence[TrainingRun]], controllers: Se
                 (key,) = keys
                 if key not in cache:
                     cache[key] = {}
+                    own = Path(rs[0].path) / "final_eval" / case / "metrics.json"
+                    if own.is_file():  # baselines scored in the runs' own final evaluation (the same episodes)
+                        prev = read_metrics(own) or {}
+                        cache[key].update({c: prev[c] for c in controllers if c in prev})
                     for ev, k in eval_keys:
                         if k == key:
                             cache[key].update({c: ev.metrics[c] for c in controllers

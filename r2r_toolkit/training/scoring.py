@@ -16,15 +16,13 @@ from omegaconf import OmegaConf
 
 
 def case_node(name: str):
-    """``conf/case/<name>.yaml`` merged onto its schema (without composing through Hydra)."""
-    from r2r_toolkit.config import ConfigError, config_dir, group_options
-    from r2r_toolkit.config.schema import CaseSchema
+    """``conf/case/<name>.yaml`` as ``r2r eval case=<name>`` composes it: its ``defaults`` (a
+    mismatch case extends ``step``, the load disturbance ``nominal``) merged under it."""
+    from r2r_toolkit.config import ConfigError, compose, group_options
 
     if name not in group_options("case"):
         raise ConfigError(f"final_eval.cases={name}: unknown case; valid: {', '.join(group_options('case'))}")
-    node = OmegaConf.load(config_dir() / "case" / f"{name}.yaml")
-    node.pop("defaults", None)
-    return OmegaConf.merge(OmegaConf.structured(CaseSchema), node)
+    return compose("eval", [f"case={name}"]).case
 
 
 def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str], n_episodes: Optional[int] = None,
