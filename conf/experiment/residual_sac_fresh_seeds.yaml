@@ -43,6 +43,9 @@ runs:
     command: r2r eval case=mismatch_per_roller "controllers=[lqr,mpc,pi,feedforward]" figures=false
   - name: baselines_load_disturbance
     command: r2r eval case=load_disturbance "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: seed_times
+    command: python tools/seed_times.py {run_dir}/..
+    stdout: times.txt
 tables:
   - kind: seeds
     runs: ["s{seed}"]
@@ -55,3 +58,7 @@ tables:
     baselines: [baselines_mismatch_ea_low, baselines_mismatch_ea_high, baselines_mismatch_fb_low, baselines_mismatch_fb_high, baselines_mismatch_j_low, baselines_mismatch_j_high, baselines_mismatch_per_roller, baselines_load_disturbance]
     metrics: [mismatch_ea_low:tension_mae_s2, mismatch_ea_low:tension_mae, mismatch_ea_high:tension_mae_s2, mismatch_ea_high:tension_mae, mismatch_fb_low:tension_mae_s2, mismatch_fb_low:tension_mae, mismatch_fb_high:tension_mae_s2, mismatch_fb_high:tension_mae, mismatch_j_low:tension_mae_s2, mismatch_j_low:tension_mae, mismatch_j_high:tension_mae_s2, mismatch_j_high:tension_mae, mismatch_per_roller:tension_mae_s2, mismatch_per_roller:tension_mae, load_disturbance:tension_mae_s2, load_disturbance:tension_mae]
     title: "Mismatch and disturbance cases: section-2 MAE and line MAE (N), the same runs"
+  - kind: output
+    runs: [seed_times]
+    speed: true
+    title: "Training wall time per seed (two seeds at a time on the 2 cores, one torch thread each)"
