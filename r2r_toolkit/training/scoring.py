@@ -25,33 +25,40 @@ def case_node(name: str):
     return compose("eval", [f"case={name}"]).case
 
 
-def score_checkpoint(run_dir: Path, cfg: Any, cases: Sequence[str], n_episodes: Optional[int] = None,
-                     controller: Optional[str] = None, model: str = "best") -> dict[str, Any]:
-    """Score a run's model on each case, as its learner (``cfg.algo``) says to load it.
-
-    Parameters
-    ----------
-    run_dir : Path
-        The run (a lockstep learner: one member's folder).
-    cfg : DictConfig
-        The run's config (``plant``, ``task``, ``algo``).
-    cases : sequence of str
-        ``conf/case`` names.
-    n_episodes : int, optional
-        Episodes per case; None keeps the case's count.
-    controller : str, optional
-        A ``conf/controller`` entry to load the learner's model file with; None: the learner's own.
-    model : str
-        ``best`` or ``last``.
+def _score_case(run_dir: Path, cfg: Any, case: str, n_episodes: Optional[int], models: dict[str, tuple[str, Path]],
+                baselines: Sequence[str] = ()) -> tuple[Any, dict]:
+    """One evaluation of ``case`` on the run's plant and task: each model file of ``models``
+    (``{label: (conf/controller entry, file)}``) and each baseline, the same seeded episodes for
+    all; results written to ``<run dir>/final_eval/<case>/`` and the table printed.
 
     Returns
     -------
-    dict
-        As :func:`score_model`.
+    (Evaluation, dict)
+        The harness's evaluation and the files it wrote.
     """
-    from r2r_toolkit.training.learners import learner_for
+    from r2r_toolkit.controllers.factory import load_controller_node
+    from r2r_toolkit.evaluation import evaluate
+    from r2r_toolkit.evaluation.results import format_table, write_results
 
-    return learner_for(cfg.algo).score(run_dir, cfg, cases, n_episodes, model=model, controller=controller)
+    root = OmegaConf.create({"plant": OmegaConf.to_container(cfg.plant, resolve=True),
+                             "task": OmegaConf.to_container(cfg.task, resolve=True),
+                             "case": case_node(case), "checkpoint": None, "controllers": None})
+    if n_episodes is not None:
+        root.case.n_episodes = int(n_episodes)
+    nodes = {}
+    for label, (controller, checkpoint) in models.items():
+        root.checkpoint = str(checkpoint)
+        nodes[label] = OmegaConf.create(OmegaConf.to_container(load_controller_node(root, controller), resolve=True))
+    for b in baselines:
+        nodes[b] = load_controller_node(root, b)
+    ev = evaluate(root, names=list(nodes), nodes=nodes)
+    written = write_results(ev, Path(run_dir) / "final_eval" / case, OmegaConf.to_yaml(root, resolve=True))
+    print(format_table(ev), flush=True)
+    return ev, {k: str(v) for k, v in written.items()}
+
+
+def _error(err: Exception) -> dict[str, str]:
+    return {"error": f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"}
 
 
 def score_model(run_dir: Path, cfg: Any, cases: Sequence[str], controller: str, checkpoint: Path,
@@ -64,26 +71,13 @@ def score_model(run_dir: Path, cfg: Any, cases: Sequence[str], controller: str, 
         ``{case: {"model": path, "summary": {metric: {mean, std, n}}, "files": {...}}}``, or
         ``{case: {"error": message}}`` for a case the harness could not score.
     """
-    from r2r_toolkit.controllers.factory import load_controller_node
-    from r2r_toolkit.evaluation import evaluate
-    from r2r_toolkit.evaluation.results import format_table, write_results
-
     out: dict[str, Any] = {}
     for case in cases:
         try:
-            root = OmegaConf.create({"plant": OmegaConf.to_container(cfg.plant, resolve=True),
-                                     "task": OmegaConf.to_container(cfg.task, resolve=True),
-                                     "case": case_node(case), "checkpoint": str(checkpoint), "controllers": None})
-            if n_episodes is not None:
-                root.case.n_episodes = int(n_episodes)
-            root.controller = load_controller_node(root, controller)
-            ev = evaluate(root, names=["sac"])
-            files = write_results(ev, Path(run_dir) / "final_eval" / case, OmegaConf.to_yaml(root, resolve=True))
-            print(format_table(ev), flush=True)
-            out[case] = {"model": str(checkpoint), "summary": ev.summary["sac"],
-                         "files": {k: str(v) for k, v in files.items()}}
+            ev, files = _score_case(run_dir, cfg, case, n_episodes, {"sac": (controller, Path(checkpoint))})
+            out[case] = {"model": str(checkpoint), "summary": ev.summary["sac"], "files": files}
         except Exception as err:  # a run's artefacts stay valid; the error is recorded
-            out[case] = {"error": f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"}
+            out[case] = _error(err)
     return out
 
 
@@ -105,9 +99,6 @@ def final_scores(run_dir: Path, cfg: Any) -> dict[str, Any]:
         carries the baselines, :func:`~r2r_toolkit.training.baselines.curve_holds` of it goes to
         ``<run dir>/curve_check.json`` (and is printed).
     """
-    from r2r_toolkit.controllers.factory import load_controller_node
-    from r2r_toolkit.evaluation import evaluate
-    from r2r_toolkit.evaluation.results import format_table, write_results
     from r2r_toolkit.training.learners import learner_for
 
     fe = cfg.final_eval
@@ -118,30 +109,14 @@ def final_scores(run_dir: Path, cfg: Any) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for case in [str(c) for c in fe.cases]:
         try:
-            root = OmegaConf.create({"plant": OmegaConf.to_container(cfg.plant, resolve=True),
-                                     "task": OmegaConf.to_container(cfg.task, resolve=True),
-                                     "case": case_node(case), "checkpoint": None, "controllers": None})
-            if n is not None:
-                root.case.n_episodes = int(n)
-            nodes, files = {}, {}
-            for m in models:
-                controller, checkpoint = learner.evaluation(run_dir, m)
-                root.checkpoint = str(checkpoint)
-                node = load_controller_node(root, controller)
-                node = OmegaConf.create(OmegaConf.to_container(node, resolve=True))
-                nodes[MODEL_LABELS[m]], files[m] = node, checkpoint
-            for b in baselines:
-                nodes[b] = load_controller_node(root, b)
-            ev = evaluate(root, names=list(nodes), nodes=nodes)
-            written = write_results(ev, Path(run_dir) / "final_eval" / case, OmegaConf.to_yaml(root, resolve=True))
-            print(format_table(ev), flush=True)
-            first = models[0]
-            out[case] = {"model": str(files[first]), "summary": ev.summary[MODEL_LABELS[first]],
-                         "models": {m: {"model": str(files[m]), "summary": ev.summary[MODEL_LABELS[m]]} for m in models},
-                         "baselines": {b: ev.summary[b] for b in baselines},
-                         "files": {k: str(v) for k, v in written.items()}}
+            files = {m: learner.evaluation(run_dir, m) for m in models}
+            ev, written = _score_case(run_dir, cfg, case, None if n is None else int(n),
+                                      {MODEL_LABELS[m]: files[m] for m in models}, baselines)
+            scored = {m: {"model": str(files[m][1]), "summary": ev.summary[MODEL_LABELS[m]]} for m in models}
+            out[case] = {**scored[models[0]], "models": scored,
+                         "baselines": {b: ev.summary[b] for b in baselines}, "files": written}
         except Exception as err:  # a run's artefacts stay valid; the error is recorded
-            out[case] = {"error": f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"}
+            out[case] = _error(err)
     curve = _curve_check(learner, run_dir)
     if curve is not None:
         from r2r_toolkit.training.checkpoint import atomic_write_json
