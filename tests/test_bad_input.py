@@ -6,31 +6,18 @@ must be refused before any training or evaluation starts.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
-import sys
 import zipfile
 
 import pytest
+from cli_runner import run_cli as run_cli_full
 
 
 def run_cli(args: list[str]) -> tuple[int, str]:
     """(exit code, stderr) of ``r2r <args>`` run in this process."""
-    from r2r_cli.main import main
-
-    err, out = io.StringIO(), io.StringIO()
-    argv = sys.argv
-    sys.argv = ["r2r", *args]
-    code = 0
-    try:
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-            main()
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else 1
-    finally:
-        sys.argv = argv
-    return code, err.getvalue()
+    code, _, err = run_cli_full(args)
+    return code, err
 
 
 @pytest.fixture(scope="module")

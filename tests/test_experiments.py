@@ -6,13 +6,12 @@ No real training or evaluation runs here: commands are fake (a runner that recor
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import sys
 from pathlib import Path
 
 import pytest
+from cli_runner import run_cli
 
 from r2r_toolkit.errors import ConfigError
 from r2r_toolkit.reporting.experiment_tables import render_section
@@ -47,21 +46,6 @@ def write_eval(folder: Path, case: str, metrics: dict, paper: dict | None = None
     (folder / "run.json").write_text(json.dumps({"case": case, "paper": paper}))
 
 
-def run_cli(args: list[str]) -> tuple[int, str, str]:
-    """(exit code, stdout, stderr) of ``r2r <args>`` in this process."""
-    from r2r_cli.main import main
-
-    out, err = io.StringIO(), io.StringIO()
-    argv, sys.argv = sys.argv, ["r2r", *args]
-    code = 0
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            main()
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else 1
-    finally:
-        sys.argv = argv
-    return code, out.getvalue(), err.getvalue()
 
 
 # --------------------------------------------------------------------------- schema
