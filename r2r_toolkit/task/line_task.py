@@ -79,9 +79,7 @@ class LineTask:
                 raise ValueError(f"disturbance: expected finite torques of shape {(spec.max_steps, plant.n_sections)}, "
                                  f"got shape {d.shape}")
             self.disturbance = d
-        if plant.EA <= spec.tension_hard_limits[1]:
-            raise ValueError(f"EA={plant.EA:g} N: must exceed tension_hard_limits upper "
-                             f"{spec.tension_hard_limits[1]:g} N (steady state needs T < EA)")
+        _check_stiffness(plant, spec)
         self.obs_size = observation_size(self.n)
         self.set_reference(reference)
         B, K, N = n_envs, spec.max_steps, self.n
@@ -117,9 +115,7 @@ class LineTask:
         e.g. a domain-randomised one); the feed-forward torque keeps the design line's."""
         if plant.n_sections != self.n:
             raise ValueError(f"set_line: plant.n_sections={plant.n_sections}: must equal the design line's {self.n}")
-        if plant.EA <= self.spec.tension_hard_limits[1]:
-            raise ValueError(f"EA={plant.EA:g} N: must exceed tension_hard_limits upper "
-                             f"{self.spec.tension_hard_limits[1]:g} N (steady state needs T < EA)")
+        _check_stiffness(plant, self.spec)
         if plant.dt != self.params.dt:
             raise ValueError(f"set_line: plant.dt={plant.dt}: must equal the line's {self.params.dt} s")
         self.params = plant
@@ -219,6 +215,13 @@ class LineTask:
 
     def _termination(self, T, v) -> np.ndarray:
         return termination(self.spec, T, v)
+
+
+def _check_stiffness(plant: PlantParams, spec: TaskSpec) -> None:
+    """A steady state needs T < EA: the web's stiffness must exceed the upper hard tension limit."""
+    if plant.EA <= spec.tension_hard_limits[1]:
+        raise ValueError(f"EA={plant.EA:g} N: must exceed tension_hard_limits upper "
+                         f"{spec.tension_hard_limits[1]:g} N (steady state needs T < EA)")
 
 
 def termination(spec: TaskSpec, T: Any, v: Any) -> Any:
