@@ -95,9 +95,9 @@ def common_train_checks(cfg: Any) -> None:
         if isinstance(bases, str):
             raise ConfigError(f"final_eval.baselines={bases!r}: must be a list of controller names")
         for b in bases:
-            if str(b) not in known or str(b) in ("sac", "sac_last"):
+            if str(b) not in known or str(b) in ("sac", "sac_last", "marl", "marl_last"):
                 raise ConfigError(f"final_eval.baselines: {b!r} is not a baseline controller; valid: "
-                                  f"{', '.join(c for c in known if c not in ('sac', 'numpy_policy', 'ppo', 'zoo'))}")
+                                  f"{', '.join(c for c in known if c not in ('sac', 'numpy_policy', 'ppo', 'zoo', 'marl'))}")
 
 
 def validate_any_train(cfg: Any) -> None:

@@ -154,3 +154,57 @@ class PPOOptions:
     actor: PPOActorOptions = field(default_factory=PPOActorOptions)
     critic: PPONetOptions = field(default_factory=PPONetOptions)
     algorithm: PPOAlgorithmOptions = field(default_factory=PPOAlgorithmOptions)
+
+
+@dataclass
+class MARLOptions:
+    """``algo=mappo | ippo | isac | masac``: one policy per roller on the per-roller view
+    (:mod:`r2r_toolkit.training.marl`). Each roller acts on its own 12-feature local observation;
+    the critic sees the same (``critic=local``) or the whole line (``critic=central``).
+
+    Env steps are line steps (every line of the batch counts: ``num_lines`` per batched step);
+    each line step gives N agent transitions.
+    """
+
+    update: str = "ppo"  # ppo (clipped surrogate, GAE) | sac (squashed Gaussian, twin critics, automatic temperature)
+    critic: str = "central"  # central (local obs + the line's 7N+1 state [+ every roller's action], agent one-hot) | local
+    sharing: str = "shared"  # shared (one network for every roller: runs on a line of any length) | per_agent
+    local_ratio: float = 0.0  # weight of each roller's own reward share against the line reward, in [0, 1]
+    env_backend: str = "batched"  # batched (the torch line, all lines one tensor) | pettingzoo (one R2RParallelEnv per line)
+    num_lines: int = 32  # lines simulated at once
+    total_timesteps: int = 1_000_000  # line steps of the run (all lines together)
+    plants: Optional[List[str]] = None  # train on a mix of conf/plant lines (num_lines each; shared, local critic); None: plant
+    net_arch: List[int] = field(default_factory=lambda: [64, 64])  # hidden widths of the actor and the critics
+    activation: str = "tanh"  # tanh | elu | relu
+    learning_rate: float = 3e-4  # Adam step size (actor, critics, temperature)
+    gamma: float = 0.99  # discount
+    reward_scale: float = 10.0  # the critic's reward: reward_scale * r ...
+    reward_transform: str = "symlog"  # ... linear | symlog (of reward_scale * r); the env's reward is unchanged
+    obs_transform: ObsTransformOptions = field(
+        default_factory=lambda: ObsTransformOptions(tension_error=0.05, velocity_error=1e-4))
+    init_std: float = 0.1  # initial exploration std [normalised action] (ppo: Gaussian std; sac: pre-tanh std)
+    actor_out_gain: float = 0.01  # orthogonal init gain of the actor's mean head (0.01: starts at the feed-forward)
+    anchor: bool = True  # actor mean m(o) - m(o on its reference): exactly the feed-forward whenever the roller is on it
+    # --- ppo
+    num_steps: int = 64  # rollout length per line per iteration [steps]
+    epochs: int = 5  # passes over each rollout
+    minibatches: int = 4  # mini-batches per pass
+    clip: float = 0.2  # ratio clip
+    gae_lambda: float = 0.95
+    value_coef: float = 1.0
+    entropy_coef: float = 0.0
+    max_grad_norm: float = 1.0
+    learn_std: bool = True  # ppo: the std is a learned parameter per group (false: fixed at init_std)
+    # --- sac
+    batch_size: int = 1024  # agent transitions per update
+    buffer_size: int = 200_000  # line steps kept (each holds N agent transitions)
+    learning_starts: int = 5_000  # line steps of Gaussian warm-up (std init_std) before the first update
+    updates_per_step: float = 0.125  # gradient steps per line step
+    tau: float = 0.005  # Polyak factor of the target critics
+    target_entropy: Optional[float] = None  # per roller; None: -1 (minus its action dimension)
+    init_ent_coef: float = 0.1  # initial temperature
+    # --- evaluation and checkpoints
+    eval_every: int = 20_000  # line steps between evaluations on the selection episodes
+    selection_episodes: int = 20  # fixed selection episodes (seed + eval.seed; the final phase's references)
+    checkpoint_every: int = 100_000  # line steps between checkpoints (the last is always written)
+    torch_threads: int = 1  # torch.set_num_threads

@@ -427,21 +427,22 @@ def case_metrics(run: TrainingRun, case: str, model: str = "best") -> Optional[d
         ``final_eval/<case>/metrics.json`` (its ``sac`` entry: the learned policy), else the
         summary in ``final_scores.json``; None where the run has neither.
     """
-    entry = MODEL_ENTRIES[model]
     f = Path(run.path) / "final_eval" / case / "metrics.json"
     if f.is_file():
         d = read_metrics(f)
         if d:
-            if model != "best":
-                return d.get(entry)
-            return d.get(entry, next(iter(d.values())))
+            found = next((d[e] for e in MODEL_ENTRIES[model] if e in d), None)
+            if model != "best" or found is not None:
+                return found
+            return next(iter(d.values()))
     if model != "best":
         return None
     return run.scores.get(case)
 
 
-#: the harness's label of each model of a run in its final evaluation (training/scoring.py)
-MODEL_ENTRIES = {"best": "sac", "last": "sac_last"}
+#: the harness's labels of each model of a run in its final evaluation (training/scoring.py:
+#: ``Learner.model_label``, ``sac`` for the SAC learners, ``marl`` for the multi-agent ones)
+MODEL_ENTRIES = {"best": ("sac", "marl", "ppo"), "last": ("sac_last", "marl_last", "ppo_last")}
 #: the suffix of a group's name for its runs' last models
 LAST_SUFFIX = ", last model"
 

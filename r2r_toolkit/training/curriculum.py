@@ -225,3 +225,19 @@ def require_design_line(cfg: Any, learner: str) -> None:
     if cur is not None and cur.get("line_randomization"):
         raise CurriculumError(f"curriculum.line_randomization: not supported by {learner}; "
                               "use algo=residual_sac or algo=fast_sac")
+
+
+def curriculum_phases(cfg: Any, spec: Any) -> list:
+    """(end, reference) of each phase of the config's ``curriculum`` ([] without one).
+
+    Parameters
+    ----------
+    cfg : mapping
+        A training config (``curriculum`` may be absent or None).
+    spec : TaskSpec
+        Its task (the curriculum's tension ranges are checked against the reward's bounds).
+    """
+    if "curriculum" not in cfg or cfg["curriculum"] is None:
+        return []
+    cur = curriculum_from_cfg(cfg["curriculum"], spec.reward.tension_bounds)
+    return [(ph.end, ph.reference) for ph in cur.phases]

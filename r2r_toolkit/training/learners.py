@@ -82,6 +82,8 @@ class Learner:
         ``train`` writes ``final_scores.json`` itself; else :meth:`train` scores the run after it.
     run_dir_from_hydra : bool
         ``train`` needs the run folder: the Hydra job's output dir when none is given.
+    model_label : str
+        How the final evaluation labels the run's models (``<label>``, ``<label>_last``).
     """
 
     validate_fn: str
@@ -96,6 +98,7 @@ class Learner:
     members_fn: Optional[str] = None
     scores_in_train: bool = True
     run_dir_from_hydra: bool = False
+    model_label: str = "sac"
 
     # ------------------------------------------------------------------ configuring and training
     @property

@@ -81,8 +81,13 @@ def score_model(run_dir: Path, cfg: Any, cases: Sequence[str], controller: str, 
     return out
 
 
-#: how the final table labels each model of a run
-MODEL_LABELS = {"best": "sac", "last": "sac_last"}
+def model_labels(label: str = "sac") -> dict[str, str]:
+    """How the final table labels each model of a run whose learner labels its models ``label``."""
+    return {"best": label, "last": f"{label}_last"}
+
+
+#: the SAC learners' labels
+MODEL_LABELS = model_labels("sac")
 
 
 def final_scores(run_dir: Path, cfg: Any) -> dict[str, Any]:
@@ -106,13 +111,14 @@ def final_scores(run_dir: Path, cfg: Any) -> dict[str, Any]:
     models = [str(m) for m in (fe.get("models") or ["best"])]
     baselines = [str(b) for b in (fe.get("baselines") or [])]
     n = fe.get("n_episodes")
+    labels = model_labels(getattr(learner, "model_label", "sac"))
     out: dict[str, Any] = {}
     for case in [str(c) for c in fe.cases]:
         try:
             files = {m: learner.evaluation(run_dir, m) for m in models}
             ev, written = _score_case(run_dir, cfg, case, None if n is None else int(n),
-                                      {MODEL_LABELS[m]: files[m] for m in models}, baselines)
-            scored = {m: {"model": str(files[m][1]), "summary": ev.summary[MODEL_LABELS[m]]} for m in models}
+                                      {labels[m]: files[m] for m in models}, baselines)
+            scored = {m: {"model": str(files[m][1]), "summary": ev.summary[labels[m]]} for m in models}
             out[case] = {**scored[models[0]], "models": scored,
                          "baselines": {b: ev.summary[b] for b in baselines}, "files": written}
         except Exception as err:  # a run's artefacts stay valid; the error is recorded

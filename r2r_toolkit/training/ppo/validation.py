@@ -7,7 +7,7 @@ from typing import Any, Optional
 
 from r2r_toolkit.config.algos import PPOAlgorithmOptions
 from r2r_toolkit.controllers.ppo_policy import PPOConfigError
-from r2r_toolkit.task import TaskSpec
+from r2r_toolkit.training.curriculum import curriculum_phases  # noqa: F401  (its home; PPO's modules import it here)
 from r2r_toolkit.training.ppo.logger import CSV_LOGGER
 
 #: ``algo.algorithm`` keys passed to ``rsl_rl.algorithms.PPO``: the options' fields, and rsl-rl
@@ -84,16 +84,6 @@ def check_algo(algo: dict) -> None:
     dev = str(algo["device"])
     if dev.startswith("cuda") and not torch.cuda.is_available():
         raise PPOConfigError(f"algo.device={dev!r}: CUDA is not available here; use device=cpu")
-
-
-def curriculum_phases(cfg: Any, spec: TaskSpec) -> list:
-    """(end, reference) of each phase of the config's ``curriculum`` ([] without one)."""
-    if "curriculum" not in cfg or cfg["curriculum"] is None:
-        return []
-    from r2r_toolkit.training.curriculum import curriculum_from_cfg
-
-    cur = curriculum_from_cfg(cfg["curriculum"], spec.reward.tension_bounds)
-    return [(ph.end, ph.reference) for ph in cur.phases]
 
 
 def total_env_steps(algo: Any) -> int:
