@@ -25,6 +25,7 @@ BENCHMARKS = {
     "fast_sac_duel": ["--mode", "duel", "--rounds", "30", "--sb3-steps", "25", "--steps", "100", "--batched-steps", "10",
                       "--threads", "1"],
     "fast_sac_engines": ["--rounds", "5", "--updates", "100", "--threads", "1"],
+    "marl_throughput": ["--threads", "1"],
 }
 QUICK = {
     "env_step": ["--steps", "3000"],
@@ -36,6 +37,7 @@ QUICK = {
     "fast_sac_duel": ["--mode", "duel", "--rounds", "2", "--sb3-steps", "3", "--steps", "6", "--batched-steps", "2",
                       "--runs", "2", "--warmup", "300", "--threads", "1"],
     "fast_sac_engines": ["--rounds", "1", "--updates", "3", "--threads", "1"],
+    "marl_throughput": ["--lines", "1", "8", "--line-steps", "400", "--train-steps", "0"],
 }
 SCRIPT = {"fast_sac_duel": "fast_sac"}  # entries that run another benchmark's script in another mode
 

@@ -155,5 +155,10 @@ def run_export(cfg: Any) -> dict:
 
     if not isinstance(cfg.onnx, bool):
         raise ConfigError(f"onnx={cfg.onnx!r}: must be true or false")
+    from r2r_toolkit.training.marl.export import export_marl_policy, is_marl_checkpoint
+
+    if is_marl_checkpoint(cfg.checkpoint):  # a multi-agent run: its per-roller policy
+        return export_marl_policy(cfg.checkpoint, out_dir=cfg.out_dir, onnx=cfg.onnx, n_verify=cfg.n_verify,
+                                  atol=cfg.atol, seed=cfg.seed, model=str(cfg.get("model", "best")))
     return export_policy(cfg.checkpoint, out_dir=cfg.out_dir, onnx=cfg.onnx, n_verify=cfg.n_verify,
                          atol=cfg.atol, seed=cfg.seed)

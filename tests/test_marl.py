@@ -200,3 +200,49 @@ def test_same_seed_same_run(tmp_path):
     b, _ = _train(tmp_path / "b", "mappo", "final_eval.enabled=false")
     pd.testing.assert_frame_equal(pd.read_csv(a / "curve.csv").drop(columns="wall_s"),
                                   pd.read_csv(b / "curve.csv").drop(columns="wall_s"))
+
+
+def test_export_verifies_numpy_torch_and_onnx(tmp_path):
+    """`r2r export` of a multi-agent run: policy.npz and policy.onnx, equal to the controller's policy,
+    the ONNX graph on three and on six rollers."""
+    pytest.importorskip("onnxruntime")
+    plant, spec = _line()
+    view = Views(spec, 3, 0.05, 1e-4, central=False, anchored=True)
+    up = SACUpdate(_opts(update="sac", critic="local", activation="elu"), [view], 1, lambda r: r,
+                   torch.Generator().manual_seed(4))
+    with torch.no_grad():
+        for w in up.policy_mlp().weights:
+            w.mul_(3.0)
+    run = tmp_path / "run"
+    run.mkdir()
+    save_policy(run / "best_policy.npz", up.policy_mlp(), up.squash, view.local_tf, {}, spec.error_gain)
+    code, out, err = run_cli(["export", f"checkpoint={run}", f"out_dir={tmp_path / 'exp'}"])
+    assert code == 0, err[-2000:]
+    rep = json.loads((tmp_path / "exp" / "export.json").read_text())
+    assert rep["onnx"]["max_abs_diff"] < 1e-5 and rep["onnx"]["six_rollers_max_abs_diff"] < 1e-5
+    import onnxruntime as ort
+
+    sess = ort.InferenceSession(str(tmp_path / "exp" / "policy.onnx"), providers=["CPUExecutionProvider"])
+    local = local_observation(np.random.default_rng(0).normal(0, 0.01, (4, 29)).astype(np.float32), 4)
+    np.testing.assert_allclose(sess.run(None, {"local": local})[0], PerRollerPolicy(run / "best_policy.npz")(local),
+                               atol=1e-5)
+
+
+@pytest.mark.slow
+def test_trains_on_a_mix_of_line_lengths(tmp_path):
+    run, _ = _train(tmp_path, "isac", "algo.plants=[three_section,six_section]", "final_eval.enabled=false")
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["lines"] == [3, 6]
+    assert summary["env_steps"] == 1024  # four lines of each length per step
+
+
+@pytest.mark.slow
+def test_ablate_local_ratio_trains_scores_and_tables(tmp_path):
+    sweep = tmp_path / "sweep"
+    args = ["ablate", "ablation=local_ratio", "algo=isac", "only=[own]", "seed=5", *TINY, f"ablate_dir={sweep}"]
+    code, out, err = run_cli(args)
+    assert code == 0, err[-2000:]
+    scores = json.loads((sweep / "own_s5" / "final_scores.json").read_text())
+    assert set(scores) == {"nominal", "step"}
+    cfg = __import__("omegaconf").OmegaConf.load(sweep / "own_s5" / "config.yaml")
+    assert cfg.algo.local_ratio == 1.0 and cfg.algo.name == "isac"

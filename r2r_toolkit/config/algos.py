@@ -196,6 +196,8 @@ class MARLOptions:
     max_grad_norm: float = 1.0
     learn_std: bool = True  # ppo: the std is a learned parameter per group (false: fixed at init_std)
     # --- sac
+    engine: str = "fast"  # fast (critic=local: the batched SAC engine of algo=fast_sac) | autograd (torch autograd; what critic=central uses)
+    warmup_std: float = 0.1  # std of the Gaussian warm-up actions around the feed-forward [normalised action]
     batch_size: int = 1024  # agent transitions per update
     buffer_size: int = 200_000  # line steps kept (each holds N agent transitions)
     learning_starts: int = 5_000  # line steps of Gaussian warm-up (std init_std) before the first update

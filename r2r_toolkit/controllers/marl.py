@@ -29,20 +29,31 @@ TENSION_ERRORS, VELOCITY_ERROR = (3, 4, 5), 9
 TENSIONS, VELOCITY, PREV_ACTION = (0, 1, 2), 6, 10
 
 
-def local_anchor(local, error_gain: float):
-    """Local observations (..., 12) put on their reference: each tension and the velocity moved by
-    its error (T + e_T / error_gain is T_ref's feature), the errors and the previous action zeroed;
-    references and progress kept. Numpy arrays or torch tensors.
+#: the anchor as feature copies and zeros: own tension := its reference, velocity := its reference,
+#: the errors and the previous action := 0 (see :func:`local_anchor`)
+ANCHOR_COPY, ANCHOR_ZERO = ((7, 1), (8, 6)), (*TENSION_ERRORS, VELOCITY_ERROR, PREV_ACTION)
+
+
+def local_anchor(local, error_gain: float = 1.0):
+    """Local observations (..., 12) put on their reference: the roller's own tension and velocity
+    set to their references, the three tension errors, the velocity error and the previous action
+    zeroed; the neighbours' tensions, references and progress kept. Numpy arrays or torch tensors.
 
     An anchored actor outputs ``m(o) - m(anchor(o))``: exactly zero residual (the feed-forward,
-    which holds the equilibrium) whenever the roller's spans are on their references.
+    which holds the equilibrium) whenever the roller's spans are on their references with no
+    residual in the filter, since then ``anchor(o) = o``. ``error_gain`` is kept for the file
+    format (the anchor does not depend on it).
     """
     y = local.copy() if isinstance(local, np.ndarray) else local.clone()
-    g = float(error_gain)
-    y[..., list(TENSIONS)] = local[..., list(TENSIONS)] + local[..., list(TENSION_ERRORS)] / g
-    y[..., VELOCITY] = local[..., VELOCITY] + local[..., VELOCITY_ERROR] / g
-    y[..., [*TENSION_ERRORS, VELOCITY_ERROR, PREV_ACTION]] = 0.0
+    for src, dst in ANCHOR_COPY:
+        y[..., dst] = local[..., src]
+    y[..., list(ANCHOR_ZERO)] = 0.0
     return y
+
+
+def anchor_matrix(error_gain: float) -> np.ndarray:
+    """:func:`local_anchor` as the (12, 12) matrix ``A`` with ``anchor(o) = o @ A`` (it is linear)."""
+    return local_anchor(np.eye(LOCAL_OBS_SIZE, dtype=np.float32), error_gain)
 
 
 _ACT = {"tanh": np.tanh, "elu": lambda x: np.where(x > 0, x, np.expm1(np.minimum(x, 0))), "relu": lambda x: np.maximum(x, 0)}

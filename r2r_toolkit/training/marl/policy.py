@@ -4,8 +4,8 @@ Local view (actor, and the ``local`` critic): each roller's 12 features of
 :func:`~r2r_toolkit.task.local_observation`, with its tension errors (features 3-5) and velocity
 error (feature 9) re-expressed as ``symlog(error / unit)`` (the learner's
 :class:`~r2r_toolkit.controllers.obs_transform.ObservationTransform`, as ``algo=residual_sac``).
-The ``central`` critic adds the line's 7N+1 state (same transform of its error blocks), a one-hot
-of the roller, and (SAC) every roller's action.
+The ``central`` critic sees the line's 7N+1 state (same transform of its error blocks): PPO's value
+with the roller's local features and a one-hot of the roller, SAC's Q with every roller's action.
 
 Policy file (``best_policy.npz``, ``last_policy.npz``; :func:`save_policy`, read without pickle by
 :class:`~r2r_toolkit.controllers.marl.MARLController`): ``W<i>`` (G, in, out), ``b<i>`` (G, out),
@@ -82,11 +82,14 @@ class Views:
         return torch.cat([x, self.local_tf(local_anchor(local, self.error_gain))], -1)
 
     def critic(self, local: torch.Tensor, state: torch.Tensor, actions: Optional[torch.Tensor] = None) -> torch.Tensor:
-        """The critic's input (..., N, F): local (+ state, one-hot, joint actions when central)
-        (+ own action when local and ``actions`` is given)."""
+        """The critic's input. Local: (..., N, F), the roller's local features (+ its own action).
+        Central, with ``actions`` (SAC): (..., 7N+1+N), the line's state and every roller's action
+        (one input per line); without (PPO's value): (..., N, F), local features, state and one-hot."""
         x = self.local_tf(local)
         if not self.central:
             return x if actions is None else torch.cat([x, actions[..., None]], -1)
+        if actions is not None:
+            return torch.cat([self.state_tf(state), actions], -1)
         lead = x.shape[:-1]
         parts = [x, self.state_tf(state)[..., None, :].expand(*lead, state.shape[-1]), self.eye.expand(*lead, self.n)]
         if actions is not None:
@@ -96,7 +99,9 @@ class Views:
     def critic_dim(self, with_actions: bool) -> int:
         if not self.central:
             return LOCAL_OBS_SIZE + int(with_actions)
-        return LOCAL_OBS_SIZE + 7 * self.n + 1 + self.n + (self.n if with_actions else 0)
+        if with_actions:
+            return 7 * self.n + 1 + self.n
+        return LOCAL_OBS_SIZE + 7 * self.n + 1 + self.n
 
 
 def save_policy(path: Path, mlp: Any, squash: str, transform: ObservationTransform, meta: dict,

@@ -34,7 +34,7 @@ CONFIG_FILE, CURVE_FILE, SUMMARY_FILE = "config.yaml", "curve.csv", "summary.jso
 CHECKPOINTS = "checkpoints"
 KEEP_CHECKPOINTS = 2  # newest kept; a resume reads the newest that loads
 UPDATES, CRITICS, SHARING = ("ppo", "sac"), ("central", "local"), ("shared", "per_agent")
-ACTIVATIONS, REWARD_TRANSFORMS = ("tanh", "elu", "relu"), ("linear", "symlog")
+ACTIVATIONS, REWARD_TRANSFORMS, ENGINES = ("tanh", "elu", "relu"), ("linear", "symlog"), ("fast", "autograd")
 #: the baselines scored on the selection episodes (curve columns ``<name>_eval_reward``)
 BASELINES = ("pi", "lqr", "feedforward")
 
@@ -70,6 +70,7 @@ def check_options(o: dict) -> None:
     _choice(o, "sharing", SHARING)
     _choice(o, "env_backend", BACKENDS)
     _choice(o, "activation", ACTIVATIONS)
+    _choice(o, "engine", ENGINES)
     _choice(o, "reward_transform", REWARD_TRANSFORMS)
     if not isinstance(o["anchor"], bool):
         raise MARLConfigError(f"algo.anchor={o['anchor']!r}: must be true or false")
@@ -79,7 +80,7 @@ def check_options(o: dict) -> None:
         _number(o, key, 1, integer=True)
     _number(o, "learning_starts", 0, integer=True)
     for key in ("learning_rate", "reward_scale", "init_std", "actor_out_gain", "clip", "max_grad_norm",
-                "init_ent_coef", "updates_per_step"):
+                "init_ent_coef", "updates_per_step", "warmup_std"):
         _number(o, key, 0.0, low_open=True)
     for key in ("gamma", "gae_lambda", "tau"):
         _number(o, key, 0.0, 1.0)
@@ -169,6 +170,21 @@ def _reward_fn(o: dict):
     return fn
 
 
+def update_class(o: dict):
+    """The update of the options: PPO; SAC on the batched engine (local critic, ``engine=fast``); SAC through autograd."""
+    if o["update"] == "ppo":
+        from r2r_toolkit.training.marl.ppo import PPOUpdate
+
+        return PPOUpdate
+    if o["critic"] == "local" and o["engine"] == "fast":
+        from r2r_toolkit.training.marl.fast_isac import FastISACUpdate
+
+        return FastISACUpdate
+    from r2r_toolkit.training.marl.sac import SACUpdate
+
+    return SACUpdate
+
+
 def selection_return(update: Any, view: Any, plant: Any, spec: Any, reference: Any, n: int, seed: int) -> float:
     """Mean line return of the deterministic policy on the ``n`` selection episodes of ``seed``."""
     from r2r_toolkit.task import LineTask, local_observation
@@ -229,8 +245,6 @@ def train(cfg: Any, run_dir: Any) -> dict:
     from r2r_toolkit.training.curriculum import curriculum_phases
     from r2r_toolkit.training.marl.lines import Phases, make_rollers
     from r2r_toolkit.training.marl.policy import Views, save_policy
-    from r2r_toolkit.training.marl.ppo import PPOUpdate
-    from r2r_toolkit.training.marl.sac import SACUpdate
     from r2r_toolkit.training.safe_state import dumps_state, load_state
 
     cfg = to_plain(cfg)
@@ -269,7 +283,7 @@ def train(cfg: Any, run_dir: Any) -> dict:
     groups = 1 if o["sharing"] == "shared" else plants[0].n_sections
     lines = [make_rollers(o["env_backend"], p, spec, phases.reference(0), int(o["num_lines"]), float(o["local_ratio"]),
                           env_rng) for p in plants]
-    update = (PPOUpdate if o["update"] == "ppo" else SACUpdate)(o, views, groups, _reward_fn(o), gen)
+    update = update_class(o)(o, views, groups, _reward_fn(o), gen)
     eval_plant, eval_view, final_ref = plants[0], views[0], phase_list[-1][1]
     eval_seed = seed + int((cfg.get("eval") or {}).get("seed", 100_000))
     n_sel = int(o["selection_episodes"])

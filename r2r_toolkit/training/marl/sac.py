@@ -3,10 +3,13 @@
 Each line step stores one transition per line (every roller's local observation, the line's
 state, the rollers' actions and rewards); a gradient step samples ``batch_size / N`` of them, so
 ``batch_size`` roller transitions. Each roller's twin critics are ``Q(o_i, a_i)`` (``critic=local``:
-ISAC) or ``Q(o_i, s, a_1..a_N, i)`` (``critic=central``: MASAC, the actor's gradient through every
-roller's current action). Target ``y_i = r_i + gamma (1 - terminated) (min_c Q'_c - alpha log pi(a'_i))``
+ISAC) or, for ``critic=central`` (MASAC), one network of the line's state and every roller's action
+with one output per roller, ``Q_i(s, a_1..a_N)``; the actor's loss is the rollers' mean of
+``alpha log pi(a_i) - Q_i(s, a^pi)`` with every roller's action from the current policy (the
+centralised policy gradient of FACMAC, Peng et al. 2021), so each roller's action is credited through
+its effect on the whole line. Target ``y_i = r_i + gamma (1 - terminated) (min_c Q'_c - alpha log pi(a'_i))``
 (a time-out bootstraps), automatic temperature towards ``target_entropy`` per roller, Polyak
-targets. The warm-up explores with Gaussian residuals (std ``init_std``) around the feed-forward.
+targets. The warm-up explores with Gaussian residuals (std ``warmup_std``) around the feed-forward.
 """
 
 from __future__ import annotations
@@ -68,8 +71,13 @@ class SACUpdate:
         arch, act = list(opts["net_arch"]), str(opts["activation"])
         self.actor = SquashedActor(12, arch, groups, act, float(opts["init_std"]), float(opts["actor_out_gain"]),
                                    generator, anchored=self.views[0].anchored)
-        qdim = self.views[0].critic_dim(True)
-        self.critics = torch.nn.ModuleList([GroupMLP([qdim, *arch, 1], groups, act, 1.0, generator) for _ in range(2)])
+        view = self.views[0]
+        if view.central:  # one network per line: (state, every action) -> each roller's Q
+            self.critics = torch.nn.ModuleList([GroupMLP([view.critic_dim(True), *arch, view.n], 1, act, 1.0, generator)
+                                                for _ in range(2)])
+        else:  # each roller's own Q(o_i, a_i), in its parameter group
+            self.critics = torch.nn.ModuleList([GroupMLP([view.critic_dim(True), *arch, 1], groups, act, 1.0, generator)
+                                                for _ in range(2)])
         self.targets = copy.deepcopy(self.critics).requires_grad_(False)
         self.log_alpha = torch.tensor(math.log(float(opts["init_ent_coef"])), requires_grad=True)
         lr = float(opts["learning_rate"])
@@ -95,7 +103,7 @@ class SACUpdate:
     def _explore(self, line: Any, view: Any, buf: Replay) -> None:
         local, state = line.observe()
         if self.steps < int(self.o["learning_starts"]):
-            a = (float(self.o["init_std"]) * torch.randn(local.shape[:-1], generator=self.gen)).clamp(-1.0, 1.0)
+            a = (float(self.o["warmup_std"]) * torch.randn(local.shape[:-1], generator=self.gen)).clamp(-1.0, 1.0)
         else:
             a = self.actor.sample(view.actor(local), self.gen)[0].squeeze(-1)
         step = line.step(a)
@@ -103,7 +111,10 @@ class SACUpdate:
                 next_state=step.final_state, term=step.terminated.float())
 
     def _q(self, nets: Any, view: Any, b: dict, local_key: str, state_key: str, act: torch.Tensor) -> list:
+        """Each twin's Q of every roller, (rows, N)."""
         x = view.critic(b[local_key], b[state_key], act)
+        if view.central:
+            return [q(x[:, None]).squeeze(1) for q in nets]
         return [q(x).squeeze(-1) for q in nets]
 
     def _update(self) -> None:
