@@ -246,3 +246,36 @@ def test_ablate_local_ratio_trains_scores_and_tables(tmp_path):
     assert set(scores) == {"nominal", "step"}
     cfg = __import__("omegaconf").OmegaConf.load(sweep / "own_s5" / "config.yaml")
     assert cfg.algo.local_ratio == 1.0 and cfg.algo.name == "isac"
+
+
+def test_pi_base_is_the_pi_controller_and_a_zero_residual_on_it_is_pi(tmp_path):
+    """algo.base=pi: the torch PI loops equal conf/controller/pi's PIController step for step, and a
+    policy that outputs zero residual scores exactly as the PI does in the harness."""
+    from r2r_toolkit.controllers.factory import build_controller, controller_yaml
+    from r2r_toolkit.task import LineTask
+    from r2r_toolkit.training.marl.base import PIBase, pi_gains
+
+    plant, spec = _line()
+    line = LineTask(plant, spec, ReferenceDistribution(step_probability=1.0, tension_range=(20.0, 40.0)), n_envs=2)
+    obs = line.reset(np.random.default_rng(1))
+    pis = [build_controller(controller_yaml("pi"), plant, spec, "pi") for _ in range(2)]
+    base = PIBase(pi_gains(), spec.error_gain, plant.dt, 2, 3)
+    for _ in range(300):
+        want = np.stack([c.act(o) for c, o in zip(pis, obs, strict=True)])
+        got = base.act(torch.from_numpy(local_observation(obs, 3))).numpy()
+        np.testing.assert_allclose(got, want, atol=1e-5)
+        obs = line.step(want).obs
+    # a zero residual on the PI base, scored as a controller, is the PI
+    view = Views(spec, 3, 0.05, 1e-4, central=False, anchored=True)
+    up = PPOUpdate(_opts(critic="local"), [view], 1, lambda r: r, torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        up.policy_mlp().weights[-1].zero_()
+    save_policy(tmp_path / "p.npz", up.policy_mlp(), up.squash, view.local_tf, {"base": "pi", "pi": pi_gains()},
+                spec.error_gain)
+    ctrl, pi = MARLController(plant, spec, tmp_path / "p.npz"), build_controller(controller_yaml("pi"), plant, spec, "pi")
+    obs = line.reset(np.random.default_rng(2))[:1]
+    ctrl.reset()
+    for _ in range(200):
+        a = ctrl.act(obs[0])
+        np.testing.assert_allclose(a, pi.act(obs[0]), atol=1e-6)
+        obs = LineTask.step(line, np.stack([a, a])).obs[:1]

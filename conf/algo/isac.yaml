@@ -22,3 +22,4 @@ init_ent_coef: 1.0
 batch_size: 256           # roller transitions per update
 updates_per_step: 1.0     # one update per line step (the three rollers' transitions feed it)
 eval_every: 5000
+checkpoint_every: 20000

@@ -20,3 +20,4 @@ init_ent_coef: 1.0
 batch_size: 256
 updates_per_step: 1.0
 eval_every: 5000
+checkpoint_every: 20000

@@ -171,8 +171,8 @@ class MARLOptions:
     sharing: str = "shared"  # shared (one network for every roller: runs on a line of any length) | per_agent
     local_ratio: float = 0.0  # weight of each roller's own reward share against the line reward, in [0, 1]
     env_backend: str = "batched"  # batched (the torch line, all lines one tensor) | pettingzoo (one R2RParallelEnv per line)
-    num_lines: int = 32  # lines simulated at once
-    total_timesteps: int = 1_000_000  # line steps of the run (all lines together)
+    num_lines: int = 64  # lines simulated at once
+    total_timesteps: int = 1_500_000  # line steps of the run (all lines together; PPO's: about 8 min on one core)
     plants: Optional[List[str]] = None  # train on a mix of conf/plant lines (num_lines each; shared, local critic); None: plant
     net_arch: List[int] = field(default_factory=lambda: [64, 64])  # hidden widths of the actor and the critics
     activation: str = "tanh"  # tanh | elu | relu
@@ -185,6 +185,7 @@ class MARLOptions:
     init_std: float = 0.1  # initial exploration std [normalised action] (ppo: Gaussian std; sac: pre-tanh std)
     actor_out_gain: float = 0.01  # orthogonal init gain of the actor's mean head (0.01: starts at the feed-forward)
     anchor: bool = True  # actor mean m(o) - m(o on its reference): exactly the feed-forward whenever the roller is on it
+    base: str = "feedforward"  # what the learned residual adds to: feedforward (the paper's) | pi (each roller's decentralised PI, conf/controller/pi.yaml)
     # --- ppo
     num_steps: int = 64  # rollout length per line per iteration [steps]
     epochs: int = 5  # passes over each rollout
@@ -206,7 +207,7 @@ class MARLOptions:
     target_entropy: Optional[float] = None  # per roller; None: -1 (minus its action dimension)
     init_ent_coef: float = 0.1  # initial temperature
     # --- evaluation and checkpoints
-    eval_every: int = 20_000  # line steps between evaluations on the selection episodes
+    eval_every: int = 50_000  # line steps between evaluations on the selection episodes
     selection_episodes: int = 20  # fixed selection episodes (seed + eval.seed; the final phase's references)
-    checkpoint_every: int = 100_000  # line steps between checkpoints (the last is always written)
+    checkpoint_every: int = 250_000  # line steps between checkpoints (the last is always written)
     torch_threads: int = 1  # torch.set_num_threads

@@ -2,7 +2,9 @@
 local observation (decentralised execution), from the plain ``.npz`` a multi-agent run writes.
 
 A shared policy (``groups`` = 1) is one network applied to every roller, so it runs on a line of
-any length; a per-agent one (``groups`` = N) only on a line of its N rollers.
+any length; a per-agent one (``groups`` = N) only on a line of its N rollers. A policy trained with
+``algo.base=pi`` is a residual on each roller's decentralised PI loop (its gains in the file's
+``meta``): the controller runs the PI beside the network, both on the roller's own measurements.
 """
 
 from __future__ import annotations
@@ -155,7 +157,20 @@ class MARLController(Controller):
         if self.policy.groups not in (1, self.n):
             raise MARLPolicyError(f"plant.n_sections={self.n}: this per-agent policy has {self.policy.groups} "
                                   "rollers' networks (only a shared policy runs on another line length)")
+        self.base = None
+        if self.policy.meta.get("base", "feedforward") == "pi":  # a residual on each roller's PI loop
+            from r2r_toolkit.controllers.pi import PIController
+
+            g = self.policy.meta["pi"]
+            self.base = PIController(plant, spec, kp=g["kp"], ki=g["ki"], kv=g["kv"], anti_windup=g["anti_windup"])
+
+    def reset(self) -> None:
+        if self.base is not None:
+            self.base.reset()
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         o = np.asarray(obs, np.float32).reshape(1, -1)
-        return self.policy(local_observation(o, self.n)[0]).astype(np.float64)
+        a = self.policy(local_observation(o, self.n)[0]).astype(np.float64)
+        if self.base is not None:
+            a = np.clip(self.base.act(np.asarray(obs)) + a, -1.0, 1.0)
+        return a

@@ -71,6 +71,9 @@ def check_options(o: dict) -> None:
     _choice(o, "env_backend", BACKENDS)
     _choice(o, "activation", ACTIVATIONS)
     _choice(o, "engine", ENGINES)
+    from r2r_toolkit.training.marl.base import BASES
+
+    _choice(o, "base", BASES)
     _choice(o, "reward_transform", REWARD_TRANSFORMS)
     if not isinstance(o["anchor"], bool):
         raise MARLConfigError(f"algo.anchor={o['anchor']!r}: must be true or false")
@@ -185,17 +188,24 @@ def update_class(o: dict):
     return SACUpdate
 
 
-def selection_return(update: Any, view: Any, plant: Any, spec: Any, reference: Any, n: int, seed: int) -> float:
-    """Mean line return of the deterministic policy on the ``n`` selection episodes of ``seed``."""
+def selection_return(update: Any, view: Any, plant: Any, spec: Any, reference: Any, n: int, seed: int,
+                     pi_gains: Optional[dict] = None) -> float:
+    """Mean line return of the deterministic policy (on its PI base where ``pi_gains``) on the
+    ``n`` selection episodes of ``seed``."""
     from r2r_toolkit.task import LineTask, local_observation
+    from r2r_toolkit.training.marl.base import PIBase
 
     line = LineTask(plant, spec, reference, n_envs=int(n))
     obs = line.reset(np.random.default_rng(seed))
     ret, alive = np.zeros(n), np.ones(n, bool)
+    base = None if pi_gains is None else PIBase(pi_gains, spec.error_gain, plant.dt, n, plant.n_sections)
     with torch.no_grad():
         for _ in range(spec.max_steps):
-            x = view.actor(torch.from_numpy(local_observation(obs, plant.n_sections)))
-            a = update.deterministic(x).squeeze(-1).numpy().astype(np.float64).clip(-1.0, 1.0)
+            local = torch.from_numpy(local_observation(obs, plant.n_sections))
+            a = update.deterministic(view.actor(local)).squeeze(-1)
+            if base is not None:
+                a = base.act(local) + a
+            a = a.numpy().astype(np.float64).clip(-1.0, 1.0)
             res = line.step(a)
             ret += np.where(alive, res.reward, 0.0)
             alive &= ~(res.terminated | res.truncated)
@@ -283,12 +293,20 @@ def train(cfg: Any, run_dir: Any) -> dict:
     groups = 1 if o["sharing"] == "shared" else plants[0].n_sections
     lines = [make_rollers(o["env_backend"], p, spec, phases.reference(0), int(o["num_lines"]), float(o["local_ratio"]),
                           env_rng) for p in plants]
+    gains = None
+    if o["base"] == "pi":  # the learner's action is a residual on each roller's PI loop
+        from r2r_toolkit.training.marl.base import BasedLines, PIBase, pi_gains
+
+        gains = pi_gains()
+        lines = [BasedLines(ln, PIBase(gains, spec.error_gain, p.dt, ln.num_lines, p.n_sections))
+                 for ln, p in zip(lines, plants, strict=True)]
     update = update_class(o)(o, views, groups, _reward_fn(o), gen)
     eval_plant, eval_view, final_ref = plants[0], views[0], phase_list[-1][1]
     eval_seed = seed + int((cfg.get("eval") or {}).get("seed", 100_000))
     n_sel = int(o["selection_episodes"])
     meta = {"algo": o.get("name"), "update": o["update"], "critic": o["critic"], "sharing": o["sharing"],
-            "n_sections": eval_plant.n_sections, "local_ratio": float(o["local_ratio"]), "seed": seed}
+            "n_sections": eval_plant.n_sections, "local_ratio": float(o["local_ratio"]), "seed": seed,
+            "base": o["base"], **({"pi": gains} if gains else {})}
     if state is None:
         base = selection_returns(eval_plant, spec, final_ref, n_sel, np.random.default_rng(eval_seed), BASELINES)
         done, rows, best, wall0 = 0, [], None, 0.0
@@ -339,7 +357,7 @@ def train(cfg: Any, run_dir: Any) -> dict:
             bar.update(step)
         wall = wall0 + time.perf_counter() - t0
         if done >= next_eval or done >= total:
-            score = selection_return(update, eval_view, eval_plant, spec, final_ref, n_sel, eval_seed)
+            score = selection_return(update, eval_view, eval_plant, spec, final_ref, n_sel, eval_seed, gains)
             rows.append({"timesteps": done, "eval_mean_reward": score,
                          **{f"{b}_eval_reward": base[b] for b in BASELINES}, "phase": phases.current,
                          "wall_s": round(wall, 2), **{k: round(v, 6) for k, v in update.stats.items()}})
