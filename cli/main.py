@@ -217,7 +217,7 @@ def zoo(json_out: bool = typer.Option(False, "--json", help="print the full card
 
 @app.command()
 def reproduce(
-    experiment: str = typer.Argument("", help="a manifest of conf/experiment/ (its file name), or all"),
+    experiment: str = typer.Argument("", help="a manifest of conf/experiment/ (its file name), several joined by commas (one page), or all"),
     list_only: bool = typer.Option(False, "--list", help="list the experiments and whether their runs exist"),
     render_only: bool = typer.Option(False, "--render-only", help="run nothing; absent runs are said so"),
     dry_run: bool = typer.Option(False, "--dry-run", help="print the commands it would run, run nothing"),

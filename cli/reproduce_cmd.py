@@ -15,14 +15,14 @@ from r2r_toolkit.config import ConfigError
 
 
 def _experiments(name: str) -> list:
-    """The manifests ``name`` selects (``all``: every one), checked."""
+    """The manifests ``name`` selects (``all``: every one; ``a,b``: those, in that order), checked."""
     from r2r_toolkit.reporting.experiments import experiment_names, load_all, load_experiment
 
     if name == "all":
         if not experiment_names():
             raise ConfigError("no manifests in conf/experiment/")
         return load_all()
-    return [load_experiment(name)]
+    return [load_experiment(n.strip()) for n in name.split(",")]
 
 
 def list_experiments(root: Path) -> str:
@@ -50,12 +50,12 @@ def dry_run(experiments: list, root: Path) -> str:
     return "\n".join(lines)
 
 
-def render(experiments: list, root: Path, whole_page: bool, out: Optional[str]) -> str:
-    """The Markdown: the whole page (``all``) or one experiment's section."""
+def render(experiments: list, root: Path, whole_page: bool, out: Optional[str], names: str = "all") -> str:
+    """The Markdown: a page (``all``, or several manifests ``a,b``) or one experiment's section."""
     from r2r_toolkit.reporting.experiment_tables import render_page, render_section
 
     if whole_page:
-        return render_page(experiments, root, out)
+        return render_page(experiments, root, out, names)
     return "\n".join(render_section(e, root) for e in experiments)
 
 
@@ -91,7 +91,7 @@ def run_reproduce(name: str, list_only: bool, render_only: bool, dry: bool, runs
             fail(f"reproduce: --jobs={jobs}: must be an integer >= 1")
         failures = [] if render_only else [f for e in experiments
                                            for f in reproduce(e, root, echo=typer.echo, jobs=jobs)]
-        text = render(experiments, root, name == "all", out or None)
+        text = render(experiments, root, name == "all" or len(experiments) > 1, out or None, name)
     except ConfigError as err:
         fail(str(err))
     if out:

@@ -232,6 +232,17 @@ def test_cli_render_only_writes_the_page(tmp_path):
     assert "runs absent" in text and "## Baselines on both test cases" in text
 
 
+def test_cli_renders_several_manifests_as_one_page(tmp_path):
+    page = tmp_path / "marl.md"
+    code, _, err = run_cli(["reproduce", "marl,marl_lines", "--render-only", "--runs", str(tmp_path / "none"),
+                            "--out", str(page)])
+    text = page.read_text()
+    assert code == 0, err
+    assert "r2r reproduce marl,marl_lines --render-only" in text
+    assert text.index("## Each roller an agent") < text.index("## Any line length")
+    assert "## Baselines on both test cases" not in text
+
+
 @pytest.mark.parametrize("args, words", [
     (["reproduce", "nope"], "experiment 'nope'"),
     (["reproduce"], "name an experiment"),

@@ -224,17 +224,19 @@ def render_section(exp: Experiment, root: Path) -> str:
     return "\n".join(parts)
 
 
-def page_command(root: Path, out: Optional[str]) -> str:
-    """The command that renders the whole page (printed at its top)."""
+def page_command(root: Path, out: Optional[str], names: str = "all") -> str:
+    """The command that renders the page (printed at its top): ``names`` is ``all`` or a comma list."""
     runs = "" if str(root) == DEFAULT_ROOT else f" --runs {shlex.quote(str(root))}"
-    return f"r2r reproduce all --render-only{runs}" + (f" --out {shlex.quote(str(out))}" if out else "")
+    return f"r2r reproduce {names} --render-only{runs}" + (f" --out {shlex.quote(str(out))}" if out else "")
 
 
-def render_page(experiments: Sequence[Experiment], root: Path, out: Optional[str] = None) -> str:
-    """``docs/results.md``: a header naming the command that rendered it, then every section."""
+def render_page(experiments: Sequence[Experiment], root: Path, out: Optional[str] = None,
+                names: str = "all") -> str:
+    """``docs/results.md`` (``names`` = ``all``) or a page of some manifests: a header naming the
+    command that rendered it, then each section."""
     head = ["# Measured results", "",
             "Rendered from the experiment manifests in `conf/experiment/` by", "", "```bash",
-            page_command(root, out), "```", "",
+            page_command(root, out, names), "```", "",
             "Each section is one manifest: `r2r reproduce <name>` runs its missing commands and renders it. "
             "Every number sits below the command that produced it (the command names its run folder); cells "
             "are mean ± std over a case's seeded episodes unless a table says otherwise, and columns labelled "
