@@ -101,6 +101,12 @@ CASES = [
     ("train algo=nope", "algo"),
     ("train algo=fast_sac algo.tau=0", "algo.tau"),
     ("train algo=ppo algo.num_envs=0", "algo.num_envs"),
+    ("train algo=mappo algo.base=lqr", "algo.base='lqr'"),
+    ("train algo=isac algo.engine=jax", "algo.engine='jax'"),
+    ("train algo=masac algo.tau=1.5", "algo.tau=1.5"),
+    ("train algo=ippo algo.plants=[three_section,nope]", "algo.plants: 'nope'"),
+    ("train algo=mappo curriculum=three_phase_line_dr", "curriculum.line_randomization"),
+    ("eval controller=marl checkpoint=/nonexistent/run", "checkpoint=/nonexistent/run"),
     ("train notakey=1", "notakey"),
     # eval
     ("eval figure_episode=99", "figure_episode"),

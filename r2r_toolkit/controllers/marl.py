@@ -65,8 +65,9 @@ class MARLPolicyError(ConfigError):
     """A multi-agent policy file is malformed or does not fit the line (one line)."""
 
 
-def model_file(checkpoint: Any, model: str = "best") -> Path:
-    """The policy file of a run dir (``best`` / ``last``), or ``checkpoint`` itself when it is one.
+def model_file(checkpoint: Any, model: str = "best", field: str = "controller.model") -> Path:
+    """The policy file of a run dir (``best`` / ``last``), or ``checkpoint`` itself when it is one
+    (``field``: how an error names the ``model`` option).
 
     Raises
     ------
@@ -74,7 +75,7 @@ def model_file(checkpoint: Any, model: str = "best") -> Path:
         One line: no checkpoint given, an unknown ``model``, or no such file.
     """
     if str(model) not in POLICY_FILES:
-        raise ConfigError(f"controller.model={model!r}: must be {' or '.join(POLICY_FILES)}")
+        raise ConfigError(f"{field}={model!r}: must be {' or '.join(POLICY_FILES)}")
     if checkpoint is None or str(checkpoint) in ("", "None", "null"):
         raise ConfigError("checkpoint=None: give checkpoint=<multi-agent run dir or its .npz policy>")
     p = Path(str(checkpoint)).expanduser()

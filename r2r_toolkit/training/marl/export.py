@@ -80,7 +80,7 @@ def export_marl_policy(checkpoint: Optional[PathLike], out_dir: Optional[PathLik
     """
     from r2r_toolkit.training.export import onnx_available, onnx_session
 
-    src = model_file(checkpoint, model)
+    src = model_file(checkpoint, model, field="model")
     policy = PerRollerPolicy(src)
     out = Path(out_dir) if out_dir else src.parent / "export"
     out.mkdir(parents=True, exist_ok=True)
