@@ -17,7 +17,8 @@ def test_benchmarks_run_quick(tmp_path):
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     names = {p.stem for p in tmp_path.glob("*.txt")}
     assert names == {"env_step", "batched_env", "mpc_solve", "inference_latency", "train_throughput", "fast_sac",
-                     "fast_sac_duel", "fast_sac_engines"}
+                     "fast_sac_duel", "fast_sac_engines", "marl_throughput"}
     assert "x peer" in (tmp_path / "env_step.txt").read_text()
     assert "x SB3 run" in (tmp_path / "fast_sac_duel.txt").read_text()
     assert "x the hand-written engine" in (tmp_path / "fast_sac_engines.txt").read_text()
+    assert "x PettingZoo" in (tmp_path / "marl_throughput.txt").read_text()

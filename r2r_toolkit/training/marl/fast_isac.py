@@ -16,6 +16,7 @@ from typing import Any, Sequence
 import torch
 
 from r2r_toolkit.controllers.marl import ANCHOR_COPY, ANCHOR_ZERO
+from r2r_toolkit.training.marl.sac import OffPolicySchedule
 
 
 class GroupReplay:
@@ -53,7 +54,7 @@ class GroupReplay:
         self.pos, self.size = int(d["pos"]), n
 
 
-class FastISACUpdate:
+class FastISACUpdate(OffPolicySchedule):
     """ISAC through the batched SAC engine; the interface of :class:`~.sac.SACUpdate`.
 
     Parameters are those of :class:`~r2r_toolkit.training.marl.ppo.PPOUpdate`; ``views`` must
@@ -115,9 +116,6 @@ class FastISACUpdate:
         B = x.shape[0]
         return self._from_groups(self.sac.act(self._to_groups(x[..., :12].contiguous())), B)
 
-    def steps_per_iteration(self, lines: Sequence[Any]) -> int:
-        return sum(ln.num_lines for ln in lines)
-
     @torch.no_grad()
     def _explore(self, line: Any, view: Any, buf: GroupReplay) -> None:
         local, _ = line.observe()
@@ -145,18 +143,6 @@ class FastISACUpdate:
         eps = torch.randn((2, *act.shape), generator=self.gen)
         out = self.sac.update(obs, act, rew, nxt, done, eps)
         self.stats = {k: float(v.float().mean()) for k, v in out.items()}
-
-    def iteration(self, lines: Sequence[Any]) -> int:
-        for line, view, buf in zip(lines, self.views, self.buffers, strict=True):
-            self._explore(line, view, buf)
-        done = self.steps_per_iteration(lines)
-        self.steps += done
-        if self.steps >= int(self.o["learning_starts"]):
-            self.owed += float(self.o["updates_per_step"]) * done
-            while self.owed >= 1.0:
-                self._update()
-                self.owed -= 1.0
-        return done
 
     def state_dict(self) -> dict:
         return {"sac": self.sac.state_dict(), "buffers": [b.state_dict() for b in self.buffers],

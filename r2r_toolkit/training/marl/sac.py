@@ -58,7 +58,40 @@ class Replay:
             self.data[k] = full
 
 
-class SACUpdate:
+class OffPolicySchedule:
+    """The off-policy schedule: one step of every line batch (``_explore``), then the gradient steps
+    (``_update``) it is owed at ``updates_per_step`` per line step once ``learning_starts`` have passed."""
+
+    o: dict
+    views: list
+    buffers: list
+    steps: int
+    owed: float
+
+    def steps_per_iteration(self, lines: Sequence[Any]) -> int:
+        return sum(ln.num_lines for ln in lines)
+
+    def iteration(self, lines: Sequence[Any]) -> int:
+        """One step of every line batch, then the gradient steps it is owed; the line steps taken."""
+        for line, view, buf in zip(lines, self.views, self.buffers, strict=True):
+            self._explore(line, view, buf)
+        done = self.steps_per_iteration(lines)
+        self.steps += done
+        if self.steps >= int(self.o["learning_starts"]):
+            self.owed += float(self.o["updates_per_step"]) * done
+            while self.owed >= 1.0:
+                self._update()
+                self.owed -= 1.0
+        return done
+
+    def _explore(self, line: Any, view: Any, buf: Any) -> None:
+        raise NotImplementedError
+
+    def _update(self) -> None:
+        raise NotImplementedError
+
+
+class SACUpdate(OffPolicySchedule):
     """The networks, optimisers and replay of the multi-agent SAC, and one env step of it.
 
     Parameters are those of :class:`~r2r_toolkit.training.marl.ppo.PPOUpdate`.
@@ -95,9 +128,6 @@ class SACUpdate:
 
     def deterministic(self, x: torch.Tensor) -> torch.Tensor:
         return self.actor.deterministic(x)
-
-    def steps_per_iteration(self, lines: Sequence[Any]) -> int:
-        return sum(ln.num_lines for ln in lines)
 
     @torch.no_grad()
     def _explore(self, line: Any, view: Any, buf: Replay) -> None:
@@ -153,19 +183,6 @@ class SACUpdate:
                 t.lerp_(c, tau)
         self.stats = {"critic_loss": float(closs.detach()), "actor_loss": float(aloss.detach()), "alpha": float(alpha),
                       "entropy": float(-logp_all.mean())}
-
-    def iteration(self, lines: Sequence[Any]) -> int:
-        """One step of every line batch, then the gradient steps it is owed; the line steps taken."""
-        for line, view, buf in zip(lines, self.views, self.buffers, strict=True):
-            self._explore(line, view, buf)
-        done = self.steps_per_iteration(lines)
-        self.steps += done
-        if self.steps >= int(self.o["learning_starts"]):
-            self.owed += float(self.o["updates_per_step"]) * done
-            while self.owed >= 1.0:
-                self._update()
-                self.owed -= 1.0
-        return done
 
     def state_dict(self) -> dict:
         return {"actor": self.actor.state_dict(), "critics": self.critics.state_dict(),
