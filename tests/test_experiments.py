@@ -182,6 +182,20 @@ def test_render_of_present_runs_shows_their_numbers(tmp_path):
     assert "| the step | lqr | 0.8078 ± 0.01 |" in text and "runs absent" not in text
 
 
+def test_a_command_reads_another_manifests_folder_through_runs(tmp_path):
+    """``{runs}`` is the root of every manifest's folders: an eval of a run another manifest trained
+    gets that folder, and its own folder still comes by hydra.run.dir."""
+    from r2r_toolkit.reporting.experiments import command_argv, display_command
+
+    exp = parse_experiment("demo", manifest(runs=[{"name": "six", "command":
+                                                  "r2r eval plant=six_section controller=marl checkpoint={runs}/marl/mappo_s1"}],
+                                            tables=[{"kind": "metrics", "runs": ["six"]}]))
+    step = plan(exp, tmp_path)[0]
+    _, argv = command_argv(step.run, step.folder)
+    assert f"checkpoint={tmp_path}/marl/mappo_s1" in argv and f"hydra.run.dir={tmp_path}/demo/six" in argv
+    assert f"checkpoint={tmp_path}/marl/mappo_s1" in display_command(step.run, step.folder)
+
+
 def test_render_reads_another_manifests_run(tmp_path):
     exp = parse_experiment("demo", manifest(tables=[{"kind": "bounds", "runs": ["bounds:step"]}]))
     text = render_section(exp, tmp_path)

@@ -10,37 +10,37 @@ description: >
   10 episodes per case, the same seeded episodes for every controller (the values are means over them).
 runs:
   - name: "mappo_s{seed}_six_section_nominal"
-    command: r2r eval plant=six_section case=nominal "controllers=[marl,marl_last,pi,lqr]" checkpoint={run_dir}/../../marl/mappo_s{seed} figures=false
+    command: r2r eval plant=six_section case=nominal "controllers=[marl,marl_last,pi,lqr]" checkpoint={runs}/marl/mappo_s{seed} figures=false
     label: "mappo s{seed}"
   - name: "mappo_s{seed}_six_section_step"
-    command: r2r eval plant=six_section case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={run_dir}/../../marl/mappo_s{seed} figures=false
+    command: r2r eval plant=six_section case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={runs}/marl/mappo_s{seed} figures=false
     label: "mappo s{seed}"
   - name: "mappo_s{seed}_nonuniform_four_nominal"
-    command: r2r eval plant=nonuniform_four case=nominal "controllers=[marl,marl_last,pi,lqr]" checkpoint={run_dir}/../../marl/mappo_s{seed} figures=false
+    command: r2r eval plant=nonuniform_four case=nominal "controllers=[marl,marl_last,pi,lqr]" checkpoint={runs}/marl/mappo_s{seed} figures=false
     label: "mappo s{seed}"
   - name: "mappo_s{seed}_nonuniform_four_step"
-    command: r2r eval plant=nonuniform_four case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={run_dir}/../../marl/mappo_s{seed} figures=false
+    command: r2r eval plant=nonuniform_four case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={runs}/marl/mappo_s{seed} figures=false
     label: "mappo s{seed}"
   - name: "mappo_pi_s{seed}_six_section_nominal"
-    command: r2r eval plant=six_section case=nominal "controllers=[marl,marl_last,pi,lqr]" checkpoint={run_dir}/../../marl/mappo_pi_s{seed} figures=false
+    command: r2r eval plant=six_section case=nominal "controllers=[marl,marl_last,pi,lqr]" checkpoint={runs}/marl/mappo_pi_s{seed} figures=false
     label: "mappo_pi s{seed}"
   - name: "mappo_pi_s{seed}_six_section_step"
-    command: r2r eval plant=six_section case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={run_dir}/../../marl/mappo_pi_s{seed} figures=false
+    command: r2r eval plant=six_section case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={runs}/marl/mappo_pi_s{seed} figures=false
     label: "mappo_pi s{seed}"
   - name: "mappo_pi_s{seed}_nonuniform_four_nominal"
-    command: r2r eval plant=nonuniform_four case=nominal "controllers=[marl,marl_last,pi,lqr]" checkpoint={run_dir}/../../marl/mappo_pi_s{seed} figures=false
+    command: r2r eval plant=nonuniform_four case=nominal "controllers=[marl,marl_last,pi,lqr]" checkpoint={runs}/marl/mappo_pi_s{seed} figures=false
     label: "mappo_pi s{seed}"
   - name: "mappo_pi_s{seed}_nonuniform_four_step"
-    command: r2r eval plant=nonuniform_four case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={run_dir}/../../marl/mappo_pi_s{seed} figures=false
+    command: r2r eval plant=nonuniform_four case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={runs}/marl/mappo_pi_s{seed} figures=false
     label: "mappo_pi s{seed}"
   - name: "mix_s73044_six_section_step"
-    command: r2r eval plant=six_section case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={run_dir}/../../marl_mix/mix_s73044 figures=false
+    command: r2r eval plant=six_section case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={runs}/marl_mix/mix_s73044 figures=false
     label: "ippo_pi_mix s73044"
   - name: "mix_s246552_six_section_step"
-    command: r2r eval plant=six_section case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={run_dir}/../../marl_mix/mix_s246552 figures=false
+    command: r2r eval plant=six_section case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={runs}/marl_mix/mix_s246552 figures=false
     label: "ippo_pi_mix s246552"
   - name: "mix_s328112_six_section_step"
-    command: r2r eval plant=six_section case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={run_dir}/../../marl_mix/mix_s328112 figures=false
+    command: r2r eval plant=six_section case=step "controllers=[marl,marl_last,pi,lqr]" checkpoint={runs}/marl_mix/mix_s328112 figures=false
     label: "ippo_pi_mix s328112"
 tables:
   - kind: across_runs

@@ -14,7 +14,9 @@ Manifest schema (YAML; every field is checked and an error is one line naming th
       - name: str                  # its folder: <root>/<experiment>/<name>
         command: str               # "r2r <command> <overrides>" or "python <script> <args>"; leading
                                    # VAR=value words set environment variables; {run_dir} is the
-                                   # folder (an r2r command without it gets hydra.run.dir=<folder>)
+                                   # folder (an r2r command without it gets hydra.run.dir=<folder>);
+                                   # {runs} is the root, so {runs}/<experiment>/<name> is another
+                                   # manifest's run folder (run that manifest first)
         done: [str, ...]           # files in the folder that mark it finished (default: by command)
         stdout: str                # file in the folder that receives the command's output (optional)
         label: str                 # its row label in tables (default: name)
@@ -212,10 +214,15 @@ def _appends_run_dir(run: Run) -> bool:
     return run.program == "r2r" and "{run_dir}" not in run.command
 
 
+def _runs_root(folder: Path) -> str:
+    """``{runs}``: the root of every manifest's folders (``folder`` is ``<root>/<experiment>/<name>``)."""
+    return str(Path(folder).parent.parent)
+
+
 def display_command(run: Run, folder: Path) -> str:
-    """The command as a shell line: ``{run_dir}`` filled in, hydra.run.dir or ``> file`` added."""
+    """The command as a shell line: ``{run_dir}`` and ``{runs}`` filled in, hydra.run.dir or ``> file`` added."""
     quoted = shlex.quote(str(folder))
-    text = run.command.replace("{run_dir}", quoted)
+    text = run.command.replace("{run_dir}", quoted).replace("{runs}", shlex.quote(_runs_root(folder)))
     if _appends_run_dir(run):
         text += f" hydra.run.dir={quoted}"
     if run.stdout:
@@ -226,7 +233,7 @@ def display_command(run: Run, folder: Path) -> str:
 def command_argv(run: Run, folder: Path) -> tuple[dict[str, str], list[str]]:
     """Environment additions and argv of ``run`` (``r2r`` and ``python`` are this interpreter)."""
     env, words = command_words(run.command)
-    words = [w.replace("{run_dir}", str(folder)) for w in words]
+    words = [w.replace("{run_dir}", str(folder)).replace("{runs}", _runs_root(folder)) for w in words]
     head = [sys.executable, "-m", "r2r_cli.main"] if words[0] == "r2r" else [sys.executable]
     argv = head + words[1:]
     if _appends_run_dir(run):
