@@ -14,6 +14,8 @@ replay, updates, evaluations) at their default sizes on the batched backend.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import tempfile
 import time
 
@@ -47,7 +49,7 @@ def train_steps_per_s(algo: str, steps: int) -> float:
 
     cfg = compose("train", [f"algo={algo}", "seed=0", f"algo.total_timesteps={steps}", f"algo.eval_every={steps}",
                             "algo.learning_starts=1000", "progress_bar=false"])
-    with tempfile.TemporaryDirectory() as d:
+    with tempfile.TemporaryDirectory() as d, contextlib.redirect_stdout(io.StringIO()):  # its summary line
         return float(train(cfg, d)["env_steps_per_s"])
 
 
