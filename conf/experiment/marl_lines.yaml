@@ -88,8 +88,3 @@ tables:
     columns: controllers
     metrics: [step_mae]
     title: "The line-mix policies on six_section, step case: step_mae (N)"
-  - kind: across_runs
-    runs: [mix_s73044_six_section_step, mix_s246552_six_section_step, mix_s328112_six_section_step]
-    columns: controllers
-    metrics: [step_mae]
-    title: "The line-mix policies on six_section, step case: step_mae (N)"
