@@ -73,16 +73,11 @@ def _sb3_sac(env, learning_starts: int, net, seed: int, **kwargs):
 
 
 def _evaluate(act, line, rng, max_steps: int) -> float:
-    obs = line.reset(rng)
-    ret, alive = np.zeros(line.n_envs), np.ones(line.n_envs, bool)
-    for _ in range(max_steps):
-        res = line.step(np.clip(act(obs), -1.0, 1.0))
-        ret += np.where(alive, res.reward, 0.0)
-        alive &= ~(res.terminated | res.truncated)
-        obs = res.obs
-        if not alive.any():
-            break
-    return float(ret.mean())
+    """Mean return of ``act`` on ``line``'s episodes (``max_steps``: the line's own episode length)."""
+    from r2r_toolkit.training.baselines import policy_returns
+
+    assert max_steps == line.spec.max_steps
+    return float(policy_returns(line, act, rng).mean())
 
 
 def _speed_setup(args):

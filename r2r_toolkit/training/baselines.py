@@ -29,15 +29,15 @@ def _controller(name: str, plant: PlantParams, spec: TaskSpec):
     return build_controller(node, plant, spec, name)
 
 
-def episode_returns(line: LineTask, controllers: Sequence[Any], rng: np.random.Generator) -> np.ndarray:
-    """Undiscounted return of each of ``line.n_envs`` episodes, episode i driven by ``controllers[i]``.
+def policy_returns(line: LineTask, act: Callable[[np.ndarray], np.ndarray], rng: np.random.Generator) -> np.ndarray:
+    """Undiscounted return of each of ``line.n_envs`` episodes under ``act``.
 
     Parameters
     ----------
     line : LineTask
         ``n_envs`` episodes at once, reset here from ``rng``.
-    controllers : sequence of Controller
-        One per episode (a controller keeps per-episode state).
+    act : callable
+        Observations (n_envs, 7N+1) -> actions (n_envs, N) (clipped to [-1, 1] here).
     rng : numpy.random.Generator
         The episodes' generator (reference draws, initial states, noise).
 
@@ -46,20 +46,25 @@ def episode_returns(line: LineTask, controllers: Sequence[Any], rng: np.random.G
     numpy.ndarray
         (n_envs,) returns (reward per step summed over the episode, to its end or termination).
     """
-    m = line.n_envs
     obs = line.reset(rng)
-    for c in controllers:
-        c.reset()
-    ret, alive = np.zeros(m), np.ones(m, bool)
+    ret, alive = np.zeros(line.n_envs), np.ones(line.n_envs, bool)
     for _ in range(line.spec.max_steps):
-        act = np.stack([np.asarray(c.act(o), np.float64) for c, o in zip(controllers, obs, strict=True)])
-        res = line.step(act)
+        res = line.step(np.clip(np.asarray(act(obs), np.float64), -1.0, 1.0))
         ret += np.where(alive, res.reward, 0.0)
         alive &= ~(res.terminated | res.truncated)
         obs = res.obs
         if not alive.any():
             break
     return ret
+
+
+def episode_returns(line: LineTask, controllers: Sequence[Any], rng: np.random.Generator) -> np.ndarray:
+    """:func:`policy_returns` with episode i driven by ``controllers[i]`` (a controller keeps
+    per-episode state; each is reset first)."""
+    for c in controllers:
+        c.reset()
+    return policy_returns(line, lambda obs: np.stack([np.asarray(c.act(o), np.float64)
+                                                      for c, o in zip(controllers, obs, strict=True)]), rng)
 
 
 def selection_returns(plant: PlantParams, spec: TaskSpec, reference: Any, n_episodes: int,

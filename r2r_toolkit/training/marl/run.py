@@ -193,26 +193,19 @@ def selection_return(update: Any, view: Any, plant: Any, spec: Any, reference: A
     """Mean line return of the deterministic policy (on its PI base where ``pi_gains``) on the
     ``n`` selection episodes of ``seed``."""
     from r2r_toolkit.task import LineTask, local_observation
+    from r2r_toolkit.training.baselines import policy_returns
     from r2r_toolkit.training.marl.base import PIBase
 
     line = LineTask(plant, spec, reference, n_envs=int(n))
-    obs = line.reset(np.random.default_rng(seed))
-    ret, alive = np.zeros(n), np.ones(n, bool)
     base = None if pi_gains is None else PIBase(pi_gains, spec.error_gain, plant.dt, n, plant.n_sections)
-    with torch.no_grad():
-        for _ in range(spec.max_steps):
-            local = torch.from_numpy(local_observation(obs, plant.n_sections))
-            a = update.deterministic(view.actor(local)).squeeze(-1)
-            if base is not None:
-                a = base.act(local) + a
-            a = a.numpy().astype(np.float64).clip(-1.0, 1.0)
-            res = line.step(a)
-            ret += np.where(alive, res.reward, 0.0)
-            alive &= ~(res.terminated | res.truncated)
-            obs = res.obs
-            if not alive.any():
-                break
-    return float(ret.mean())
+
+    @torch.no_grad()
+    def act(obs: np.ndarray) -> np.ndarray:
+        local = torch.from_numpy(local_observation(obs, plant.n_sections))
+        a = update.deterministic(view.actor(local)).squeeze(-1)
+        return (a if base is None else base.act(local) + a).numpy()
+
+    return float(policy_returns(line, act, np.random.default_rng(seed)).mean())
 
 
 def _saved_config(run_dir: Path) -> dict:
