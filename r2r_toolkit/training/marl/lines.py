@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from r2r_toolkit.plant import PlantParams
-from r2r_toolkit.task import LineTask, TaskSpec, local_observation
+from r2r_toolkit.task import TaskSpec, local_observation
 
 BACKENDS = ("batched", "pettingzoo")
 
@@ -194,8 +194,3 @@ class Phases:
             return None
         self.current = j
         return self.phases[j][1]
-
-
-def evaluation_lines(plant: PlantParams, spec: TaskSpec, reference: Any, n: int) -> LineTask:
-    """The numpy line the selection episodes run on (``n`` at once, as the baselines' episodes)."""
-    return LineTask(plant, spec, reference, n_envs=int(n))

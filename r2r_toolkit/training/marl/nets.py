@@ -102,7 +102,7 @@ class GaussianActor(nn.Module):
 
     def dist(self, x: torch.Tensor) -> torch.distributions.Normal:
         mean = self.mean(x)
-        std = self.log_std.exp().expand_as(mean) if self.log_std.shape[0] > 1 else self.log_std[0].exp().expand_as(mean)
+        std = self.log_std.exp().expand_as(mean)  # (G, 1) broadcasts over (..., N, 1) for G = 1 and G = N
         return torch.distributions.Normal(mean, std)
 
     def deterministic(self, x: torch.Tensor) -> torch.Tensor:

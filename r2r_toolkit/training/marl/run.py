@@ -135,7 +135,8 @@ def validate(cfg: Any) -> None:
         if o["critic"] != "local" or o["sharing"] != "shared":
             raise MARLConfigError(f"algo.plants={o['plants']}: a mix of lines needs algo.critic=local and "
                                   f"algo.sharing=shared (got {o['critic']}, {o['sharing']})")
-    curriculum_phases(plain, task_from_cfg(cfg["task"]))
+    if not curriculum_phases(plain, task_from_cfg(cfg["task"])):
+        raise MARLConfigError("curriculum: a multi-agent run needs a curriculum (e.g. curriculum=three_phase)")
 
 
 # ---------------------------------------------------------------------------- run folder
@@ -273,12 +274,7 @@ def train(cfg: Any, run_dir: Any) -> dict:
     total = int(o["total_timesteps"])
     phase_list = curriculum_phases(cfg, spec)
     if not phase_list:
-        from r2r_toolkit.task import reference_from_dict
-
-        ref = cfg.get("case", {}).get("reference") if isinstance(cfg.get("case"), dict) else None
-        if ref is None:
-            raise MARLConfigError("curriculum: a multi-agent run needs a curriculum (e.g. curriculum=three_phase)")
-        phase_list = [(1.0, reference_from_dict(ref))]
+        raise MARLConfigError("curriculum: a multi-agent run needs a curriculum (e.g. curriculum=three_phase)")
     phases = Phases(phase_list, total)
     central = o["critic"] == "central"
     views = [Views(spec, p.n_sections, o["obs_transform"]["tension_error"], o["obs_transform"]["velocity_error"],

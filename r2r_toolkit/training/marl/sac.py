@@ -22,8 +22,6 @@ import torch
 
 from r2r_toolkit.training.marl.nets import GroupMLP, SquashedActor
 
-FIELDS = ("local", "state", "act", "rew", "next_local", "next_state", "term")
-
 
 class Replay:
     """A ring buffer of line transitions (tensors; capacity in line steps)."""
