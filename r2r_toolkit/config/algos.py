@@ -88,6 +88,7 @@ class FastSACOptions(PaperSAC):
     reward_transform: str = "linear"  # ... linear | symlog | sqrt (of reward_scale * r)
     anchor: Any = "off"  # off | train (actor mean m(s) - m(s on its reference), trained so) | deploy (the saved policy only)
     actor_polyak: Optional[float] = None  # deployed actor = Polyak average (avg += actor_polyak (actor - avg)); None: the live actor
+    base: str = "feedforward"  # the action is a residual on: feedforward (the paper's) | lqr (the tuned LQR, conf/controller/lqr.yaml: a labelled variant)
     obs_transform: Optional[ObsTransformOptions] = field(default_factory=ObsTransformOptions)
 
 

@@ -179,6 +179,12 @@ class NumpyPolicyController(Controller):
         lockstep run dir of one member folder.
     model : str
         ``best`` or ``last``.
+
+    Notes
+    -----
+    An actor trained with ``algo.base=lqr`` is a residual on the tuned LQR: the controller acts
+    ``clip(a_LQR + a_actor, -1, 1)``, the LQR rebuilt from the settings the actor carries on the
+    plant given here (:mod:`r2r_toolkit.controllers.residual_base`).
     """
 
     name = "sac"
@@ -196,6 +202,13 @@ class NumpyPolicyController(Controller):
         if self.actor.W[0].shape[0] != expected:
             raise ConfigError(f"checkpoint={p}: actor observes {self.actor.W[0].shape[0]} features, plant with "
                               f"{self.n} sections gives {expected}")
+        from r2r_toolkit.controllers.residual_base import base_from_arrays
+
+        try:
+            self.base = base_from_arrays(self.actor.base_arrays, plant, spec)
+        except ValueError as err:
+            raise ConfigError(f"checkpoint={p}: {err}") from None
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return np.asarray(self.actor(np.asarray(obs, dtype=np.float32).reshape(-1)), dtype=np.float64).reshape(self.n)
+        a = np.asarray(self.actor(np.asarray(obs, dtype=np.float32).reshape(-1)), dtype=np.float64).reshape(self.n)
+        return a if self.base is None else self.base.combine(obs, a)

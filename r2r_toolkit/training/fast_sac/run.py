@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 from r2r_toolkit.controllers.obs_transform import ObservationTransform, reference_anchor
+from r2r_toolkit.controllers.residual_base import BASES
 from r2r_toolkit.training.fast_sac import kernels
 from r2r_toolkit.training.fast_sac.sac import ENGINES
 from r2r_toolkit.training.fast_sac.trainer import (
@@ -95,6 +96,7 @@ def validate_fast_sac(cfg: Any) -> None:
         ("algo.warmup", a.warmup, a.warmup in WARMUPS, " or ".join(WARMUPS)),
         ("algo.anchor", a.anchor, str(a.anchor).lower() in ANCHORS, " or ".join(ANCHORS[:3])),
         ("algo.eval_on", a.eval_on, a.eval_on in ("phase", "final"), "phase or final"),
+        ("algo.base", a.base, a.base in BASES, " or ".join(BASES)),
         ("algo.lockstep", a.lockstep, str(a.lockstep).lower() in LOCKSTEP_MODES, " or ".join(LOCKSTEP_MODES)),
         ("algo.bf16", a.bf16, a.bf16 in (True, False, "auto"), "true, false or auto"),
         ("algo.reward_transform", a.reward_transform, a.reward_transform in REWARD_TRANSFORMS,
@@ -168,8 +170,13 @@ def aids_from_cfg(cfg: Any) -> LearnerAids:
     if te is not None or ve is not None:
         tf = ObservationTransform.for_task(task_from_cfg(cfg.task), plant_from_cfg(cfg.plant).n_sections,
                                            None if te is None else float(te), None if ve is None else float(ve))
+    base = None
+    if str(a.get("base", "feedforward")) != "feedforward":
+        from r2r_toolkit.controllers.residual_base import make_base
+
+        base = make_base(str(a.base), plant_from_cfg(cfg.plant), task_from_cfg(cfg.task))
     return LearnerAids(obs_transform=tf, reward_scale=float(a.reward_scale), reward_transform=str(a.reward_transform),
-                       warmup=str(a.warmup), warmup_std=float(a.warmup_std))
+                       warmup=str(a.warmup), warmup_std=float(a.warmup_std), base=base)
 
 
 def runs_from_cfg(cfg: Any) -> list[RunSpec]:

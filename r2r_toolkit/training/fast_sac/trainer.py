@@ -145,6 +145,10 @@ class LearnerAids:
         or ``clip(N(0, warmup_std^2))``, residuals around the feed-forward torque.
     warmup_std : float
         Std of the Gaussian warm-up actions (normalised units).
+    base : LQRBase or None
+        What the learned action is a residual on: None, the feed-forward torque (the paper's), or
+        a :class:`~r2r_toolkit.controllers.residual_base.LQRBase` (``algo.base=lqr``): the line
+        receives ``clip(a_LQR(s) + a, -1, 1)``, the replay holds the residual ``a``.
     """
 
     obs_transform: Optional[ObservationTransform] = None
@@ -152,6 +156,7 @@ class LearnerAids:
     reward_transform: str = FastSACOptions.reward_transform
     warmup: str = FastSACOptions.warmup
     warmup_std: float = FastSACOptions.warmup_std
+    base: Optional[Any] = None
 
     def __post_init__(self) -> None:
         if self.reward_transform not in REWARD_TRANSFORMS:
@@ -165,7 +170,7 @@ class LearnerAids:
 
 
 def save_actor(path: Path, sac: BatchedSAC, run: int, extra: Optional[dict] = None,
-               transform: Optional[ObservationTransform] = None) -> Path:
+               transform: Optional[ObservationTransform] = None, base: Optional[Any] = None) -> Path:
     """Atomically write run ``run``'s deterministic actor (``tanh(mean)``) as a torch file."""
     hp = sac.hp
     payload = {"format": "r2r_fast_sac_actor/1", "obs_dim": hp.obs_dim, "act_dim": hp.act_dim,
@@ -175,17 +180,19 @@ def save_actor(path: Path, sac: BatchedSAC, run: int, extra: Optional[dict] = No
         payload["obs_transform"] = {k: torch.from_numpy(v) for k, v in transform.arrays().items()}
     if hp.anchor is not None:
         payload["anchor"] = [list(a) for a in hp.anchor]
+    if base is not None:
+        payload["base"] = {"name": base.name, "settings": dict(base.settings)}
     buf = io.BytesIO()
     torch.save(payload, buf)
     return atomic_write_bytes(path, buf.getvalue())
 
 
 def save_numpy_actor(path: Path, sac: BatchedSAC, run: int,
-                     transform: Optional[ObservationTransform] = None) -> Path:
+                     transform: Optional[ObservationTransform] = None, base: Optional[Any] = None) -> Path:
     """Atomically write run ``run``'s deterministic actor in the ``actor.npz`` format of
     :class:`r2r_toolkit.training.export.NumpyActor` (``W_i`` (in, out), ``b_i``, ``n_layers``,
     ``activation``; the last layer is the mean head only; ``obs_scale``/``obs_symlog`` where the
-    learner transforms its observations)."""
+    learner transforms its observations; ``base``/``base_settings`` for a residual on an LQR)."""
     hp = sac.hp
     layers = sac.run_actor(run)
     names = {"elu": "ELU", "relu": "ReLU", "tanh": "Tanh"}
@@ -199,6 +206,8 @@ def save_numpy_actor(path: Path, sac: BatchedSAC, run: int,
     if hp.anchor is not None:
         for key, idx in zip(("anchor_src", "anchor_dst", "anchor_zero"), hp.anchor, strict=True):
             arrays[key] = np.asarray(idx, dtype=np.int64)
+    if base is not None:
+        arrays.update(base.arrays())
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     return atomic_write_bytes(path, buf.getvalue())
@@ -237,6 +246,7 @@ class FastSACTrainer:
         self.out = Path(out_dir) if out_dir is not None else None
         self.verbose = verbose
         self.aids = aids
+        self.base = aids.base
         tf = aids.obs_transform
         self._tf = None if tf is None or tf.is_identity else tf
         first = [r.curriculum.phases[0].reference for r in self.runs]
@@ -325,6 +335,12 @@ class FastSACTrainer:
             return (rew * np.float32(a.reward_scale)).astype(np.float32)
         return rew
 
+    def _line_action(self, obs: np.ndarray, act: np.ndarray) -> np.ndarray:
+        """What the lines receive for learner actions ``act`` (..., N) at task observations ``obs``
+        (..., 7N+1): the actions themselves, or ``clip(a_base(obs) + act, -1, 1)`` (:class:`LearnerAids`)."""
+        act = np.asarray(act, dtype=np.float64)
+        return act if self.base is None else self.base.combine(obs, act)
+
     def _view(self, obs: np.ndarray) -> np.ndarray:
         """What the networks see of task observations (the learner's transform, if any)."""
         return obs if self._tf is None else self._tf(obs)
@@ -340,10 +356,11 @@ class FastSACTrainer:
         """One env step of every run (action, transition into the buffer, resets)."""
         self._set_phases()
         act = self._actions()
+        line_act = self._line_action(self.obs, act)
         nxt = np.empty_like(self.obs)
         rew, done = np.empty(self.E, np.float32), np.empty(self.E, np.float32)
         for e, line in enumerate(self.lines):
-            res = line.step(act[e:e + 1].astype(np.float64))
+            res = line.step(line_act[e:e + 1])
             nxt[e], rew[e], done[e] = res.obs[0], res.reward[0], float(res.terminated[0])
             finished = bool(res.terminated[0] or res.truncated[0])
             self.terms.add(e, res.terms, bool(res.terminated[0]), finished)
@@ -382,8 +399,9 @@ class FastSACTrainer:
             if k < n_q:
                 q_in[k], q_act[k] = view, act
             alives[k] = alive
+            line_act = self._line_action(obs, act)
             for e, line in enumerate(self.eval_lines):
-                res = line.step(act[e])
+                res = line.step(line_act[e])
                 rews[k, e] = np.where(alive[e], res.reward, 0.0)
                 ret[e] += rews[k, e]
                 alive[e] &= ~(res.terminated | res.truncated)
@@ -455,8 +473,8 @@ class FastSACTrainer:
                 self._tb[e].add(diag, self.t)
                 if better:
                     save_actor(d / "best_model.pt", self.sac, e, {"timesteps": self.t, "eval_mean_reward": float(mean[e])},
-                               self._tf)
-                    save_numpy_actor(d / "best_actor.npz", self.sac, e, self._tf)
+                               self._tf, self.base)
+                    save_numpy_actor(d / "best_actor.npz", self.sac, e, self._tf, self.base)
         if self.verbose:
             print(f"[fast_sac] step {self.t}: eval " + ", ".join(f"{m:.3f}" for m in mean), flush=True)
 
@@ -554,8 +572,8 @@ class FastSACTrainer:
             summaries.append(summ)
             if self.out is not None:
                 with self.sac.deployed_actor():
-                    save_actor(self._run_dir(e) / "last_model.pt", self.sac, e, {"timesteps": self.t}, self._tf)
-                    save_numpy_actor(self._run_dir(e) / "last_actor.npz", self.sac, e, self._tf)
+                    save_actor(self._run_dir(e) / "last_model.pt", self.sac, e, {"timesteps": self.t}, self._tf, self.base)
+                    save_numpy_actor(self._run_dir(e) / "last_actor.npz", self.sac, e, self._tf, self.base)
                 atomic_write_json(self._run_dir(e) / "summary.json", summ)
         if self.out is not None:
             atomic_write_json(self.out / "summary.json", {"runs": summaries, "columns": list(CURVE_COLUMNS)})
