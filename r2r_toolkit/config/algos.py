@@ -89,6 +89,7 @@ class FastSACOptions(PaperSAC):
     anchor: Any = "off"  # off | train (actor mean m(s) - m(s on its reference), trained so) | deploy (the saved policy only)
     actor_polyak: Optional[float] = None  # deployed actor = Polyak average (avg += actor_polyak (actor - avg)); None: the live actor
     base: str = "feedforward"  # the action is a residual on: feedforward (the paper's) | lqr (the tuned LQR, conf/controller/lqr.yaml: a labelled variant)
+    residual_scale: float = 1.0  # base=lqr: the line gets clip(a_LQR + residual_scale a, -1, 1) (the residual's authority)
     obs_transform: Optional[ObsTransformOptions] = field(default_factory=ObsTransformOptions)
 
 

@@ -33,7 +33,8 @@ class NumpyActor:
         self.anchor = (tuple(int(i) for i in weights["anchor_src"]), tuple(int(i) for i in weights["anchor_dst"]),
                        tuple(int(i) for i in weights["anchor_zero"])) if "anchor_src" in weights else None
         # what the residual is added to where it is not the feed-forward (r2r_toolkit.controllers.residual_base)
-        self.base_arrays = {k: np.asarray(weights[k]) for k in ("base", "base_settings") if k in weights}
+        self.base_arrays = {k: np.asarray(weights[k]) for k in ("base", "base_settings", "residual_scale")
+                            if k in weights}
 
     @classmethod
     def load(cls, path: Union[str, Path]) -> NumpyActor:

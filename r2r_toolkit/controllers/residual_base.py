@@ -3,7 +3,8 @@
 The paper's SAC adds its action to the feed-forward torque of the reference (``base=feedforward``:
 a zero action is the feed-forward). With ``base=lqr`` the learned action is a residual on the
 tuned LQR instead (``conf/controller/lqr.yaml``, designed on the design line): the line receives
-``clip(a_LQR(s) + a_residual(s), -1, 1)``, so a zero residual scores exactly as the LQR (residual
+``clip(a_LQR(s) + scale a_residual(s), -1, 1)`` (``algo.residual_scale``, the residual's authority,
+default 1: the whole action range), so a zero residual scores exactly as the LQR (residual
 policy learning: Johannink et al. 2019, Silver et al. 2018). It is a labelled variant
 (``algo=residual_sac_lqr``), not the paper's learner: it starts from a controller that already
 knows the line's model.
@@ -18,6 +19,7 @@ given, as the LQR baseline is built.
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 from typing import Any, Optional
 
 import numpy as np
@@ -50,6 +52,9 @@ class LQRBase:
         The design line and the task (as every controller is built).
     settings : dict
         :class:`~r2r_toolkit.controllers.lqr.LQRController` arguments (:data:`LQR_KEYS`).
+    residual_scale : float
+        The residual's authority in (0, 1]: the line receives ``clip(a_LQR + residual_scale a, -1, 1)``
+        for a learner action ``a`` in [-1, 1]^N.
 
     Raises
     ------
@@ -59,7 +64,7 @@ class LQRBase:
 
     name = "lqr"
 
-    def __init__(self, plant: PlantParams, spec: TaskSpec, settings: dict[str, Any]) -> None:
+    def __init__(self, plant: PlantParams, spec: TaskSpec, settings: dict[str, Any], residual_scale: float = 1.0) -> None:
         from r2r_toolkit.controllers.lqr import LQRController
 
         unknown = sorted(set(settings) - set(LQR_KEYS))
@@ -67,34 +72,59 @@ class LQRBase:
             raise ValueError(f"base_settings: unknown LQR setting {unknown[0]!r}; allowed: {', '.join(LQR_KEYS)}")
         if bool(settings.get("integral", False)):
             raise ValueError("base_settings.integral=true: a residual's base must be stateless (an LQR without integral action)")
+        if not (np.isfinite(float(residual_scale)) and 0.0 < float(residual_scale) <= 1.0):
+            raise ValueError(f"algo.residual_scale={residual_scale}: must be in (0, 1]")
         self.settings = dict(settings)
+        self.residual_scale = float(residual_scale)
         self.lqr = LQRController(plant, spec, **self.settings)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """LQR actions (B, N) in [-1, 1] of observations (B, 7N+1) (or (7N+1,) -> (N,))."""
+        """LQR actions (B, N) in [-1, 1] of observations (B, 7N+1) (or (7N+1,) -> (N,)).
+
+        Vectorised over the batch: the observations are decoded as :meth:`LQRController.act` decodes
+        them, and the rows that share a reference share its design (the controller's cache).
+        """
         x = np.asarray(obs, dtype=np.float64)
-        if x.ndim == 1:
-            return self.lqr.act(x)
-        return np.stack([self.lqr.act(row) for row in x.reshape(-1, x.shape[-1])]).reshape(*x.shape[:-1], -1)
+        rows = x.reshape(-1, x.shape[-1])
+        s, n = self.lqr.spec, self.lqr.n
+        block = lambda j: rows[:, j * n:(j + 1) * n]  # noqa: E731
+        T, v = block(0) * s.T_range + s.T_nominal, block(1) * s.v_range + s.v_nominal
+        T_ref, v_ref = block(2) * s.T_range + s.T_nominal, block(3) * s.v_range + s.v_nominal
+        z = np.concatenate([(T - T_ref) / s.T_range, (v - v_ref) / s.v_range], axis=1)
+        if self.lqr.nominal_model.augment_ema:
+            z = np.concatenate([z, block(6)], axis=1)
+        keys = np.round(np.concatenate([T_ref, v_ref * 1e3], axis=1), 9)
+        groups: dict[bytes, list[int]] = {}
+        for i, key in enumerate(keys):
+            groups.setdefault(key.tobytes(), []).append(i)
+        out = np.empty((len(rows), n))
+        for idx in groups.values():
+            K = self.lqr.model_for(SimpleNamespace(T_ref=T_ref[idx[0]], v_ref=v_ref[idx[0]])).K
+            out[idx] = -(z[idx] @ K.T)
+        return np.clip(out, -1.0, 1.0).reshape(*x.shape[:-1], n)
 
     def combine(self, obs: np.ndarray, residual: np.ndarray) -> np.ndarray:
-        """What the line receives: ``clip(a_LQR(obs) + residual, -1, 1)`` (float64)."""
-        return np.clip(self(obs) + np.asarray(residual, dtype=np.float64), -1.0, 1.0)
+        """What the line receives: ``clip(a_LQR(obs) + residual_scale residual, -1, 1)`` (float64)."""
+        return np.clip(self(obs) + self.residual_scale * np.asarray(residual, dtype=np.float64), -1.0, 1.0)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The ``actor.npz`` entries that rebuild this base (:func:`base_from_arrays`)."""
-        return {"base": np.asarray(self.name), "base_settings": np.asarray(json.dumps(self.settings, sort_keys=True))}
+        return {"base": np.asarray(self.name), "base_settings": np.asarray(json.dumps(self.settings, sort_keys=True)),
+                "residual_scale": np.asarray(self.residual_scale)}
 
 
 def make_base(name: str, plant: PlantParams, spec: TaskSpec,
-              settings: Optional[dict[str, Any]] = None) -> Optional[LQRBase]:
+              settings: Optional[dict[str, Any]] = None, residual_scale: float = 1.0) -> Optional[LQRBase]:
     """The base of ``algo.base=name``: None for ``feedforward`` (the paper's), else an :class:`LQRBase`
-    (``settings``: the tuned LQR's when None)."""
+    (``settings``: the tuned LQR's when None). A residual on the feed-forward keeps the whole action
+    range (``residual_scale`` 1), as the paper's."""
     if name not in BASES:
         raise ValueError(f"algo.base={name!r}: must be one of {', '.join(BASES)}")
     if name == "feedforward":
+        if float(residual_scale) != 1.0:
+            raise ValueError(f"algo.residual_scale={residual_scale}: only with algo.base=lqr (the feed-forward's residual is the paper's whole action)")
         return None
-    return LQRBase(plant, spec, tuned_lqr_settings() if settings is None else settings)
+    return LQRBase(plant, spec, tuned_lqr_settings() if settings is None else settings, residual_scale)
 
 
 def base_from_arrays(arrays: Any, plant: PlantParams, spec: TaskSpec) -> Optional[LQRBase]:
@@ -105,4 +135,5 @@ def base_from_arrays(arrays: Any, plant: PlantParams, spec: TaskSpec) -> Optiona
     if name not in BASES:
         raise ValueError(f"actor base={name!r}: must be one of {', '.join(BASES)}")
     settings = json.loads(str(np.asarray(arrays["base_settings"]))) if "base_settings" in arrays else None
-    return make_base(name, plant, spec, settings)
+    scale = float(np.asarray(arrays["residual_scale"])) if "residual_scale" in arrays else 1.0
+    return make_base(name, plant, spec, settings, scale)

@@ -97,6 +97,8 @@ def validate_fast_sac(cfg: Any) -> None:
         ("algo.anchor", a.anchor, str(a.anchor).lower() in ANCHORS, " or ".join(ANCHORS[:3])),
         ("algo.eval_on", a.eval_on, a.eval_on in ("phase", "final"), "phase or final"),
         ("algo.base", a.base, a.base in BASES, " or ".join(BASES)),
+        ("algo.residual_scale", a.residual_scale, _positive(a.residual_scale) and float(a.residual_scale) <= 1.0
+         and (a.base == "lqr" or float(a.residual_scale) == 1.0), "in (0, 1], and 1 unless algo.base=lqr"),
         ("algo.lockstep", a.lockstep, str(a.lockstep).lower() in LOCKSTEP_MODES, " or ".join(LOCKSTEP_MODES)),
         ("algo.bf16", a.bf16, a.bf16 in (True, False, "auto"), "true, false or auto"),
         ("algo.reward_transform", a.reward_transform, a.reward_transform in REWARD_TRANSFORMS,
@@ -174,7 +176,8 @@ def aids_from_cfg(cfg: Any) -> LearnerAids:
     if str(a.get("base", "feedforward")) != "feedforward":
         from r2r_toolkit.controllers.residual_base import make_base
 
-        base = make_base(str(a.base), plant_from_cfg(cfg.plant), task_from_cfg(cfg.task))
+        base = make_base(str(a.base), plant_from_cfg(cfg.plant), task_from_cfg(cfg.task),
+                         residual_scale=float(a.get("residual_scale", 1.0)))
     return LearnerAids(obs_transform=tf, reward_scale=float(a.reward_scale), reward_transform=str(a.reward_transform),
                        warmup=str(a.warmup), warmup_std=float(a.warmup_std), base=base)
 
