@@ -78,7 +78,7 @@ def test_the_training_dataclasses_take_their_defaults_from_the_options():
     from r2r_toolkit.training.fast_sac.trainer import LearnerAids, Schedule
 
     opt = _defaults(FastSACOptions)
-    resolved = {"bf16", "anchor", "obs_transform"}  # options run.py turns into another type (auto -> a bool, ...)
+    resolved = {"bf16", "anchor", "obs_transform", "base"}  # options run.py turns into another type (auto -> a bool, a name -> a base, ...)
     hp = SACHyper(obs_dim=22, act_dim=3)
     shared = [f.name for f in dataclasses.fields(SACHyper) if f.name in opt and f.name not in resolved]
     assert len(shared) == 16
