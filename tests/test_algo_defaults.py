@@ -81,7 +81,7 @@ def test_the_training_dataclasses_take_their_defaults_from_the_options():
     resolved = {"bf16", "anchor", "obs_transform", "base"}  # options run.py turns into another type (auto -> a bool, a name -> a base, ...)
     hp = SACHyper(obs_dim=22, act_dim=3)
     shared = [f.name for f in dataclasses.fields(SACHyper) if f.name in opt and f.name not in resolved]
-    assert len(shared) == 16
+    assert len(shared) == 17
     for name in shared:
         assert _same(getattr(hp, name), tuple(opt[name]) if name == "net_arch" else opt[name]), name
     assert hp.init_log_alpha == math.log(opt["init_ent_coef"])

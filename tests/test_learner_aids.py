@@ -238,3 +238,26 @@ def test_the_zoo_ships_the_learned_three_phase_policy():
     assert card["learner"] == "residual_sac" and card["seed"] == 43 and card["curriculum"] == "three_phase"
     assert card["beats_feedforward"] == {"nominal": True, "step": True}
     assert zoo.card("paper_three_phase_s43")["learner"] == "fast_sac"
+
+
+def test_critic_arch_and_gradient_steps(tmp_path):
+    """``algo.critic_arch`` sizes the critics alone; ``algo.gradient_steps`` runs that many updates per env step."""
+    from r2r_toolkit.config import ConfigError, compose
+    from r2r_toolkit.training.fast_sac.run import validate_fast_sac
+
+    torch.set_num_threads(1)
+    wide = _residual_trainer([2], total=260, overrides=["algo.critic_arch=[48,40]", "algo.gradient_steps=3"])
+    assert wide.sac.critic.sizes == (22 + 3, 48, 40, 1) and wide.sac.actor.sizes == (22, 32, 32, 6)
+    one = _residual_trainer([2], total=260, overrides=["algo.critic_arch=[48,40]"])
+    calls = []
+    for tr in (wide, one):
+        update, count = tr._update, []
+        tr._update = lambda update=update, count=count: (count.append(1), update())
+        while tr.t < 260:
+            tr.step()
+        calls.append(len(count))
+    assert calls == [180, 60]  # 60 env steps after the 200 warm-up steps, three updates each with gradient_steps=3
+    assert not torch.equal(wide.sac.actor.flat, one.sac.actor.flat)
+    for bad, field in ((["algo.critic_arch=[0]"], "algo.critic_arch"), (["algo.gradient_steps=0"], "algo.gradient_steps")):
+        with pytest.raises(ConfigError, match=field):
+            validate_fast_sac(compose("train", ["algo=residual_sac", *bad]))

@@ -14,9 +14,9 @@ from r2r_toolkit.task import TaskSpec  # noqa: E402
 
 
 def _observations(n=3, rows=16, seed=0):
+    from r2r_toolkit.config import compose
     from r2r_toolkit.task import LineTask
     from r2r_toolkit.training.curriculum import curriculum_from_cfg
-    from r2r_toolkit.config import compose
 
     spec = TaskSpec()
     cur = curriculum_from_cfg(compose("train", []).curriculum, spec.reward.tension_bounds)

@@ -90,6 +90,8 @@ class FastSACOptions(PaperSAC):
     actor_polyak: Optional[float] = None  # deployed actor = Polyak average (avg += actor_polyak (actor - avg)); None: the live actor
     base: str = "feedforward"  # the action is a residual on: feedforward (the paper's) | lqr (the tuned LQR, conf/controller/lqr.yaml: a labelled variant)
     residual_scale: float = 1.0  # base=lqr: the line gets clip(a_LQR + residual_scale a, -1, 1) (the residual's authority)
+    critic_arch: Optional[List[int]] = None  # hidden widths of both critics; None: net_arch (the paper's: one size for all)
+    gradient_steps: int = 1  # updates per env step after the warm-up (the update-to-data ratio; SB3's gradient_steps)
     obs_transform: Optional[ObsTransformOptions] = field(default_factory=ObsTransformOptions)
 
 

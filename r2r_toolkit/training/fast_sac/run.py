@@ -106,6 +106,10 @@ def validate_fast_sac(cfg: Any) -> None:
     ]
     for key in ("warmup_std", "reward_scale", "init_ent_coef"):
         checks.append((f"algo.{key}", a[key], _positive(a[key]), "a positive number"))
+    ca = a.critic_arch
+    checks.append(("algo.critic_arch", None if ca is None else list(ca),
+                   ca is None or (len(ca) > 0 and all(_int_at_least(h, 1) for h in ca)), "null or one or more positive widths"))
+    checks.append(("algo.gradient_steps", a.gradient_steps, _int_at_least(a.gradient_steps, 1), "an integer >= 1"))
     ee = a.selection_episodes
     checks.append(("algo.selection_episodes", ee, ee is None or _int_at_least(ee, 1), "null or an integer >= 1"))
     ap = a.actor_polyak
@@ -207,10 +211,13 @@ def trainer_from_cfg(cfg: Any, out_dir: Optional[Path]) -> FastSACTrainer:
                      batch_size=int(a.batch_size), buffer_size=int(a.buffer_size), eval_freq=int(cfg.eval.freq),
                      n_eval_episodes=int(a.selection_episodes or cfg.eval.n_episodes), eval_seed=int(cfg.eval.seed),
                      baselines=bool(cfg.eval.get("baselines", True)),
-                     checkpoint_freq=int(cfg.checkpoint.freq), keep=int(cfg.checkpoint.keep))
+                     checkpoint_freq=int(cfg.checkpoint.freq), keep=int(cfg.checkpoint.keep),
+                     gradient_steps=int(a.get("gradient_steps", 1)))
     kw = {k: a[k] for k in HYPER_KEYS}
     kw["init_log_alpha"] = math.log(float(a.init_ent_coef))
     kw["bf16"] = resolve_bf16(a.bf16)
+    if a.get("critic_arch"):
+        kw["critic_arch"] = tuple(int(h) for h in a.critic_arch)
     anchor = str(a.anchor).lower()
     if anchor in ("train", "deploy", "true"):
         kw["anchor"] = reference_anchor(plant.n_sections)

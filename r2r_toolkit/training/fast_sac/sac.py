@@ -53,7 +53,9 @@ class SACHyper:
     obs_dim, act_dim : int
         Observation and action sizes (7N + 1 and N on the web line).
     net_arch : tuple of int
-        Hidden widths of the actor and of both critics.
+        Hidden widths of the actor (and of both critics unless ``critic_arch`` is set).
+    critic_arch : tuple of int or None
+        Hidden widths of both critics; ``None``: ``net_arch`` (SB3, the paper).
     activation : str
         ``elu`` | ``relu`` | ``tanh``.
     learning_rate : float
@@ -131,6 +133,7 @@ class SACHyper:
     anchor: Optional[tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]] = None
     anchor_in_training: bool = True
     actor_polyak: Optional[float] = _OPTIONS.actor_polyak
+    critic_arch: Optional[tuple[int, ...]] = None
 
     @property
     def entropy_target(self) -> float:
@@ -161,7 +164,7 @@ class BatchedSAC:
         self.E, self.hp = int(n_runs), hp
         E, A = self.E, hp.act_dim
         self.actor = BatchedMLP(E, (hp.obs_dim, *hp.net_arch, 2 * A), hp.activation)
-        self.critic = BatchedMLP(2 * E, (hp.obs_dim + A, *hp.net_arch, 1), hp.activation)
+        self.critic = BatchedMLP(2 * E, (hp.obs_dim + A, *(hp.critic_arch or hp.net_arch), 1), hp.activation)
         self.critic_target = BatchedMLP(2 * E, self.critic.sizes, hp.activation)
         for p in self.critic_target.parameters():
             p.requires_grad_(False)

@@ -107,6 +107,8 @@ class Schedule:
         the policy is trained for, so evaluations, and the best model, compare like with like).
     checkpoint_freq, keep : int
         Env steps between checkpoints (0: none) and how many are kept.
+    gradient_steps : int
+        Updates after each env step once past the warm-up (the update-to-data ratio; 1: SB3's default).
     """
 
     total_timesteps: int = FastSACOptions.total_timesteps  # the algo=fast_sac defaults, stated there once
@@ -121,6 +123,7 @@ class Schedule:
     baselines: bool = True
     checkpoint_freq: int = 10_000
     keep: int = 2
+    gradient_steps: int = FastSACOptions.gradient_steps
 
 
 @dataclass(frozen=True)
@@ -378,7 +381,8 @@ class FastSACTrainer:
         self._last_obs = self.obs.copy()
         self.env_step()
         if self.t > self.sched.learning_starts:
-            self._update()
+            for _ in range(self.sched.gradient_steps):
+                self._update()
 
     def evaluate(self) -> tuple[np.ndarray, np.ndarray]:
         """Mean and std (E,) of the deterministic return over ``n_eval_episodes`` per run.
