@@ -261,3 +261,23 @@ def test_critic_arch_and_gradient_steps(tmp_path):
     for bad, field in ((["algo.critic_arch=[0]"], "algo.critic_arch"), (["algo.gradient_steps=0"], "algo.gradient_steps")):
         with pytest.raises(ConfigError, match=field):
             validate_fast_sac(compose("train", ["algo=residual_sac", *bad]))
+
+
+def test_critic_direction_returns_score_the_selection_episodes():
+    """eps = 0 is the deployed policy on the run's own selection episodes (the returns evaluate() gives);
+    a step along the critic's action gradient changes them, the same numbers each time."""
+    from r2r_toolkit.training.fast_sac.direction import direction_returns
+
+    torch.set_num_threads(1)
+    tr = _residual_trainer([5], total=400, overrides=["algo.selection_episodes=3"])
+    while tr.t < 400:
+        tr.step()
+    tr._set_phases()
+    mean, _ = tr.evaluate()
+    task0, learner0 = direction_returns(tr, 0.0)
+    assert task0.shape == (3,) and task0.mean() == pytest.approx(mean[0], rel=1e-9)
+    assert np.all(np.isfinite(learner0)) and not np.allclose(learner0, task0)  # symlog(10 r) / 10, not r
+    up, _ = direction_returns(tr, 0.05)
+    again, _ = direction_returns(tr, 0.05)
+    np.testing.assert_array_equal(up, again)
+    assert not np.allclose(up, task0)

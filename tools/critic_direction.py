@@ -20,32 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-
-def rollout(tr, eps: float, e: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Episode returns (m,) of a0 + eps d on run ``e``'s selection episodes: of the task's reward,
-    and of the reward the critic regresses on (the learner's transform of it, undiscounted)."""
-    line = tr.eval_lines[e]
-    obs = line.reset(tr.selection_rng(e))
-    m = obs.shape[0]
-    ret, learner, alive = np.zeros(m), np.zeros(m), np.ones(m, bool)
-    for _ in range(tr.spec.max_steps):
-        view = torch.from_numpy(tr._view(obs.astype(np.float32))).view(1, m, -1)
-        a0 = tr.sac.act(view)
-        act = a0
-        if eps != 0.0:
-            a = a0.clone().requires_grad_(True)
-            q = tr.sac._q(tr.sac.critic, view, a).amin(1).sum()
-            (g,) = torch.autograd.grad(q, a)
-            d = g / g.norm(dim=-1, keepdim=True).clamp_min(1e-12)
-            act = (a0 + eps * d).clamp(-1.0, 1.0)
-        res = line.step(tr._line_action(obs, act.detach().view(m, -1).numpy().astype(np.float64)))
-        ret += np.where(alive, res.reward, 0.0)
-        learner += np.where(alive, tr.learner_reward(np.asarray(res.reward, np.float32)) / tr.aids.reward_scale, 0.0)
-        alive &= ~(res.terminated | res.truncated)
-        obs = res.obs
-        if not alive.any():
-            break
-    return ret, learner
+from r2r_toolkit.training.fast_sac.direction import direction_returns
 
 
 def main() -> None:
@@ -68,7 +43,7 @@ def main() -> None:
         raise SystemExit(f"error: {args.run}: no checkpoint (checkpoints/latest.json)")
     tr._set_phases()
     with tr.sac.deployed_actor():
-        both = {e: rollout(tr, e) for e in (-args.eps, 0.0, args.eps)}
+        both = {e: direction_returns(tr, e) for e in (-args.eps, 0.0, args.eps)}
     j = {e: r[0] for e, r in both.items()}
     lj = {e: r[1] for e, r in both.items()}
     base = "lqr" if tr.base is not None else "feedforward"
