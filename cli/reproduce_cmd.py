@@ -51,7 +51,8 @@ def dry_run(experiments: list, root: Path) -> str:
 
 
 def render(experiments: list, root: Path, whole_page: bool, out: Optional[str], names: str = "all") -> str:
-    """The Markdown: a page (``all``, or several manifests ``a,b``) or one experiment's section."""
+    """The Markdown: a page (``all``, several manifests ``a,b``, or any written to a file) or one
+    experiment's section (printed)."""
     from r2r_toolkit.reporting.experiment_tables import render_page, render_section
 
     if whole_page:
@@ -91,7 +92,8 @@ def run_reproduce(name: str, list_only: bool, render_only: bool, dry: bool, runs
             fail(f"reproduce: --jobs={jobs}: must be an integer >= 1")
         failures = [] if render_only else [f for e in experiments
                                            for f in reproduce(e, root, echo=typer.echo, jobs=jobs)]
-        text = render(experiments, root, name == "all" or len(experiments) > 1, out or None, name)
+        # a page (its header names the command that renders it) for all, several manifests, or a file
+        text = render(experiments, root, name == "all" or len(experiments) > 1 or bool(out), out or None, name)
     except ConfigError as err:
         fail(str(err))
     if out:

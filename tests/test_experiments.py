@@ -246,6 +246,16 @@ def test_cli_render_only_writes_the_page(tmp_path):
     assert "runs absent" in text and "## Baselines on both test cases" in text
 
 
+def test_cli_renders_one_manifest_to_a_file_as_a_page(tmp_path):
+    page = tmp_path / "one.md"
+    code, _, err = run_cli(["reproduce", "baselines", "--render-only", "--runs", str(tmp_path / "none"), "--out", str(page)])
+    text = page.read_text()
+    assert code == 0, err
+    assert text.startswith("# Measured results") and "r2r reproduce baselines --render-only" in text
+    code, out, _ = run_cli(["reproduce", "baselines", "--render-only", "--runs", str(tmp_path / "none")])
+    assert code == 0 and not out.startswith("# Measured results")  # printed: the section alone
+
+
 def test_cli_renders_several_manifests_as_one_page(tmp_path):
     page = tmp_path / "marl.md"
     code, _, err = run_cli(["reproduce", "marl,marl_lines", "--render-only", "--runs", str(tmp_path / "none"),
