@@ -151,7 +151,7 @@ class LearnerAids:
     base : LQRBase or None
         What the learned action is a residual on: None, the feed-forward torque (the paper's), or
         a :class:`~r2r_toolkit.controllers.residual_base.LQRBase` (``algo.base=lqr``): the line
-        receives ``clip(a_LQR(s) + a, -1, 1)``, the replay holds the residual ``a``.
+        receives ``clip(a_LQR(s) + residual_scale a, -1, 1)``, the replay holds the learner's ``a``.
     """
 
     obs_transform: Optional[ObservationTransform] = None
@@ -184,7 +184,7 @@ def save_actor(path: Path, sac: BatchedSAC, run: int, extra: Optional[dict] = No
     if hp.anchor is not None:
         payload["anchor"] = [list(a) for a in hp.anchor]
     if base is not None:
-        payload["base"] = {"name": base.name, "settings": dict(base.settings)}
+        payload["base"] = {"name": base.name, "settings": dict(base.settings), "residual_scale": base.residual_scale}
     buf = io.BytesIO()
     torch.save(payload, buf)
     return atomic_write_bytes(path, buf.getvalue())
