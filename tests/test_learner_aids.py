@@ -274,10 +274,12 @@ def test_critic_direction_returns_score_the_selection_episodes():
         tr.step()
     tr._set_phases()
     mean, _ = tr.evaluate()
-    task0, learner0 = direction_returns(tr, 0.0)
+    task0, learner0, stepped = direction_returns(tr, 0.0)
     assert task0.shape == (3,) and task0.mean() == pytest.approx(mean[0], rel=1e-9)
     assert np.all(np.isfinite(learner0)) and not np.allclose(learner0, task0)  # symlog(10 r) / 10, not r
-    up, _ = direction_returns(tr, 0.05)
-    again, _ = direction_returns(tr, 0.05)
+    assert stepped.dtype == bool and stepped.shape == (3,)
+    up, _, stepped_up = direction_returns(tr, 0.05)
+    again, _, _ = direction_returns(tr, 0.05)
+    np.testing.assert_array_equal(stepped_up, stepped)  # the episodes' reference draws, whatever the policy
     np.testing.assert_array_equal(up, again)
     assert not np.allclose(up, task0)

@@ -46,6 +46,7 @@ def main() -> None:
         both = {e: direction_returns(tr, e) for e in (-args.eps, 0.0, args.eps)}
     j = {e: r[0] for e, r in both.items()}
     lj = {e: r[1] for e, r in both.items()}
+    stepped = both[0.0][2]
     base = "lqr" if tr.base is not None else "feedforward"
     print(f"{args.run} at step {tr.t} (base {base}), {len(j[0.0])} selection episodes, eps {args.eps}")
     for e in (-args.eps, 0.0, args.eps):
@@ -53,11 +54,13 @@ def main() -> None:
     up = float(np.mean(j[args.eps] > j[0.0]))
     down = float(np.mean(j[-args.eps] > j[0.0]))
     print(f"  episodes where +eps beats a0: {up:.2f}; where -eps beats a0: {down:.2f}")
-    print("  per episode: J(a0), J(+eps) - J(a0), J(-eps) - J(a0); then the same for the critic's reward (/ reward_scale)")
+    uphill = (j[args.eps] - j[-args.eps]) > 0  # the first-order effect of stepping along the gradient
+    for label, sel in (("without a reference step", ~stepped), ("with a reference step", stepped)):
+        print(f"  uphill (J(+eps) > J(-eps)) in {int(uphill[sel].sum())} of {int(sel.sum())} episodes {label}")
+    print("  per episode: step?, J(a0), J(+eps) - J(a0), J(-eps) - J(a0); then the same for the critic's reward (/ reward_scale)")
     for i in np.argsort(j[0.0]):
-        print(f"    {j[0.0][i]:10.3f} {j[args.eps][i] - j[0.0][i]:+9.4f} {j[-args.eps][i] - j[0.0][i]:+9.4f}"
+        print(f"    {'step' if stepped[i] else '    '} {j[0.0][i]:10.3f} {j[args.eps][i] - j[0.0][i]:+9.4f} {j[-args.eps][i] - j[0.0][i]:+9.4f}"
               f"   | {lj[0.0][i]:9.3f} {lj[args.eps][i] - lj[0.0][i]:+9.4f} {lj[-args.eps][i] - lj[0.0][i]:+9.4f}")
-
 
 if __name__ == "__main__":
     main()

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 
-def direction_returns(tr, eps: float, e: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def direction_returns(tr, eps: float, e: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Episode returns (m,) of ``a0 + eps d`` on run ``e``'s selection episodes.
 
     Parameters
@@ -32,11 +32,15 @@ def direction_returns(tr, eps: float, e: int = 0) -> tuple[np.ndarray, np.ndarra
     task, learner : ndarray (m,)
         Undiscounted returns of the task's reward and of the reward the critic regresses on
         (the learner's transform of it, divided by its reward scale).
+    stepped : ndarray (m,) of bool
+        Whether the episode's tension reference changes (a reference step) before it ends.
     """
     line = tr.eval_lines[e]
     obs = line.reset(tr.selection_rng(e))
     m = obs.shape[0]
     ret, learner, alive = np.zeros(m), np.zeros(m), np.ones(m, bool)
+    n = tr.n
+    ref0, stepped = obs[:, 2 * n:3 * n].copy(), np.zeros(m, bool)
     sac = tr.sac
     for _ in range(tr.spec.max_steps):
         view = torch.from_numpy(tr._view(obs.astype(np.float32)))
@@ -55,7 +59,8 @@ def direction_returns(tr, eps: float, e: int = 0) -> tuple[np.ndarray, np.ndarra
         learner += np.where(alive, tr.learner_reward(r.astype(np.float32)) / tr.aids.reward_scale, 0.0)
         alive &= ~(res.terminated | res.truncated)
         obs = res.obs
+        stepped |= alive & np.any(obs[:, 2 * n:3 * n] != ref0, axis=1)
         if not alive.any():
             break
-    return ret, learner
+    return ret, learner, stepped
 
