@@ -19,28 +19,31 @@ from r2r_toolkit.task import TaskSpec
 
 @dataclass(frozen=True)
 class DecodedObservation:
-    """Physical quantities in a centralised observation (arrays of shape (N,), SI units)."""
+    """Physical quantities in a centralised observation (arrays of shape (N,), or (B, N) for a
+    batch of observations; SI units)."""
 
     T: np.ndarray  # tensions [N]
     v: np.ndarray  # velocities [m/s]
     T_ref: np.ndarray  # tension references [N]
     v_ref: np.ndarray  # velocity references [m/s]
     prev_action: np.ndarray  # filtered normalised action a~_{t-1}
-    progress: float  # k / max_steps
+    progress: float  # k / max_steps (an array (B,) for a batch)
 
 
 def decode_observation(obs: np.ndarray, spec: TaskSpec, n: int) -> DecodedObservation:
-    """Invert the observation normalisation (see :func:`r2r_toolkit.task.centralised_observation`)."""
-    o = np.asarray(obs, dtype=np.float64).reshape(-1)
+    """Invert the observation normalisation (see :func:`r2r_toolkit.task.centralised_observation`);
+    ``obs`` of 7N+1 values (one observation, any shape) or a batch (B, 7N+1)."""
+    o = np.asarray(obs, dtype=np.float64)
+    o = o.reshape(-1) if o.size == 7 * n + 1 else o.reshape(-1, 7 * n + 1)
     s = spec
-    block = lambda j: o[j * n:(j + 1) * n]  # noqa: E731
+    block = lambda j: o[..., j * n:(j + 1) * n]  # noqa: E731
     return DecodedObservation(
         T=block(0) * s.T_range + s.T_nominal,
         v=block(1) * s.v_range + s.v_nominal,
         T_ref=block(2) * s.T_range + s.T_nominal,
         v_ref=block(3) * s.v_range + s.v_nominal,
         prev_action=block(6).copy(),
-        progress=float(o[7 * n]),
+        progress=float(o[7 * n]) if o.ndim == 1 else o[:, 7 * n].copy(),
     )
 
 

@@ -148,6 +148,17 @@ def design(plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocit
 DESIGN_POINTS = ("reference", "nominal")
 
 
+def scaled_deviation(d, spec: TaskSpec) -> np.ndarray:
+    """The design state's physical block ``[(T - T_ref) / T_range, (v - v_ref) / v_range]`` of a decoded
+    observation (shape (2N,), or (B, 2N) for a decoded batch)."""
+    return np.concatenate([(d.T - d.T_ref) / spec.T_range, (d.v - d.v_ref) / spec.v_range], axis=-1)
+
+
+def reference_key(T_ref: np.ndarray, v_ref: np.ndarray) -> bytes:
+    """The key of one reference's design (one design per distinct reference, rounded to 1e-9)."""
+    return np.round(np.r_[T_ref, v_ref * 1e3], 9).tobytes()
+
+
 class LQRController(Controller):
     """Discrete LQR on the linearisation at its design point (see the module docstring).
 
@@ -195,7 +206,7 @@ class LQRController(Controller):
         """The design model for decoded observation ``d`` (sets ``self.model``)."""
         if self.design_point == "nominal":
             return self.model
-        key = np.round(np.r_[d.T_ref, d.v_ref * 1e3], 9).tobytes()
+        key = reference_key(d.T_ref, d.v_ref)
         m = self._designs.get(key)
         if m is None:
             if len(self._designs) >= self.MAX_DESIGNS:
@@ -213,8 +224,7 @@ class LQRController(Controller):
     def state(self, obs: np.ndarray, d=None) -> np.ndarray:
         """The design state z of one observation (updates the integrators); ``d``: its decoding, if done."""
         d = self.decode(obs) if d is None else d
-        s = self.spec
-        x = np.r_[(d.T - d.T_ref) / s.T_range, (d.v - d.v_ref) / s.v_range]
+        x = scaled_deviation(d, self.spec)
         parts = [x]
         if self.model.integral:
             if self._last_ref is not None:

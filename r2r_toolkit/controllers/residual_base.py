@@ -81,25 +81,26 @@ class LQRBase:
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """LQR actions (B, N) in [-1, 1] of observations (B, 7N+1) (or (7N+1,) -> (N,)).
 
-        Vectorised over the batch: the observations are decoded as :meth:`LQRController.act` decodes
-        them, and the rows that share a reference share its design (the controller's cache).
+        Vectorised over the batch: the observations are decoded and the state formed as
+        :meth:`LQRController.act` does, and the rows that share a reference share its design (the
+        controller's cache).
         """
+        from r2r_toolkit.controllers.base import decode_observation
+        from r2r_toolkit.controllers.lqr import reference_key, scaled_deviation
+
         x = np.asarray(obs, dtype=np.float64)
-        rows = x.reshape(-1, x.shape[-1])
-        s, n = self.lqr.spec, self.lqr.n
-        block = lambda j: rows[:, j * n:(j + 1) * n]  # noqa: E731
-        T, v = block(0) * s.T_range + s.T_nominal, block(1) * s.v_range + s.v_nominal
-        T_ref, v_ref = block(2) * s.T_range + s.T_nominal, block(3) * s.v_range + s.v_nominal
-        z = np.concatenate([(T - T_ref) / s.T_range, (v - v_ref) / s.v_range], axis=1)
-        if self.lqr.nominal_model.augment_ema:
-            z = np.concatenate([z, block(6)], axis=1)
-        keys = np.round(np.concatenate([T_ref, v_ref * 1e3], axis=1), 9)
+        lqr, n = self.lqr, self.lqr.n
+        d = decode_observation(x.reshape(-1, x.shape[-1]), lqr.spec, n)
+        z = np.atleast_2d(scaled_deviation(d, lqr.spec))
+        if lqr.nominal_model.augment_ema:
+            z = np.concatenate([z, np.atleast_2d(d.prev_action)], axis=1)
+        T_ref, v_ref = np.atleast_2d(d.T_ref), np.atleast_2d(d.v_ref)
         groups: dict[bytes, list[int]] = {}
-        for i, key in enumerate(keys):
-            groups.setdefault(key.tobytes(), []).append(i)
-        out = np.empty((len(rows), n))
+        for i in range(len(z)):
+            groups.setdefault(reference_key(T_ref[i], v_ref[i]), []).append(i)
+        out = np.empty((len(z), n))
         for idx in groups.values():
-            K = self.lqr.model_for(SimpleNamespace(T_ref=T_ref[idx[0]], v_ref=v_ref[idx[0]])).K
+            K = lqr.model_for(SimpleNamespace(T_ref=T_ref[idx[0]], v_ref=v_ref[idx[0]])).K
             out[idx] = -(z[idx] @ K.T)
         return np.clip(out, -1.0, 1.0).reshape(*x.shape[:-1], n)
 
