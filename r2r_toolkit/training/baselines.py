@@ -29,7 +29,8 @@ def _controller(name: str, plant: PlantParams, spec: TaskSpec):
     return build_controller(node, plant, spec, name)
 
 
-def policy_returns(line: LineTask, act: Callable[[np.ndarray], np.ndarray], rng: np.random.Generator) -> np.ndarray:
+def policy_returns(line: LineTask, act: Callable[[np.ndarray], np.ndarray], rng: np.random.Generator,
+                   on_step: Optional[Callable[[Any, np.ndarray], None]] = None) -> np.ndarray:
     """Undiscounted return of each of ``line.n_envs`` episodes under ``act``.
 
     Parameters
@@ -40,6 +41,9 @@ def policy_returns(line: LineTask, act: Callable[[np.ndarray], np.ndarray], rng:
         Observations (n_envs, 7N+1) -> actions (n_envs, N) (clipped to [-1, 1] here).
     rng : numpy.random.Generator
         The episodes' generator (reference draws, initial states, noise).
+    on_step : callable, optional
+        ``on_step(result, alive)`` after every step: the line's step result and which episodes were
+        still running when it was taken (for what else a caller sums over the episodes).
 
     Returns
     -------
@@ -51,6 +55,8 @@ def policy_returns(line: LineTask, act: Callable[[np.ndarray], np.ndarray], rng:
     for _ in range(line.spec.max_steps):
         res = line.step(np.clip(np.asarray(act(obs), np.float64), -1.0, 1.0))
         ret += np.where(alive, res.reward, 0.0)
+        if on_step is not None:
+            on_step(res, alive)
         alive &= ~(res.terminated | res.truncated)
         obs = res.obs
         if not alive.any():

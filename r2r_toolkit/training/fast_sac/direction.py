@@ -35,32 +35,28 @@ def direction_returns(tr, eps: float, e: int = 0) -> tuple[np.ndarray, np.ndarra
     stepped : ndarray (m,) of bool
         Whether the episode's tension reference changes (a reference step) before it ends.
     """
-    line = tr.eval_lines[e]
-    obs = line.reset(tr.selection_rng(e))
-    m = obs.shape[0]
-    ret, learner, alive = np.zeros(m), np.zeros(m), np.ones(m, bool)
-    n = tr.n
-    ref0, stepped = obs[:, 2 * n:3 * n].copy(), np.zeros(m, bool)
-    sac = tr.sac
-    for _ in range(tr.spec.max_steps):
-        view = torch.from_numpy(tr._view(obs.astype(np.float32)))
-        views = torch.zeros(tr.E, m, view.shape[-1])
-        views[e] = view
-        act = sac.act(views)  # (E, m, A): run e's rows are used
-        if eps != 0.0:
-            a = act.clone().requires_grad_(True)
-            q = sac._q(sac.critic, views, a).amin(1)[e].sum()
-            (g,) = torch.autograd.grad(q, a)
-            act = (act + eps * g / g.norm(dim=-1, keepdim=True).clamp_min(1e-12)).clamp(-1.0, 1.0)
-        act = act[e]
-        res = line.step(tr._line_action(obs, act.detach().numpy().astype(np.float64)))
-        r = np.asarray(res.reward)
-        ret += np.where(alive, r, 0.0)
-        learner += np.where(alive, tr.learner_reward(r.astype(np.float32)) / tr.aids.reward_scale, 0.0)
-        alive &= ~(res.terminated | res.truncated)
-        obs = res.obs
-        stepped |= alive & np.any(obs[:, 2 * n:3 * n] != ref0, axis=1)
-        if not alive.any():
-            break
-    return ret, learner, stepped
+    from r2r_toolkit.training.baselines import policy_returns
 
+    line, sac, n = tr.eval_lines[e], tr.sac, tr.n
+    m = line.n_envs
+    learner, stepped, ref0 = np.zeros(m), np.zeros(m, bool), []
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        if not ref0:
+            ref0.append(obs[:, 2 * n:3 * n].copy())  # the episodes' first tension references
+        views = torch.zeros(tr.E, m, obs.shape[-1])
+        views[e] = torch.from_numpy(tr._view(obs.astype(np.float32)))
+        a = sac.act(views)  # (E, m, A): run e's rows are used
+        if eps != 0.0:
+            a = a.clone().requires_grad_(True)
+            (g,) = torch.autograd.grad(sac._q(sac.critic, views, a).amin(1)[e].sum(), a)
+            a = (a + eps * g / g.norm(dim=-1, keepdim=True).clamp_min(1e-12)).clamp(-1.0, 1.0)
+        return tr._line_action(obs, a[e].detach().numpy().astype(np.float64))
+
+    def on_step(res, alive: np.ndarray) -> None:
+        r = np.asarray(res.reward)
+        learner[:] += np.where(alive, tr.learner_reward(r.astype(np.float32)) / tr.aids.reward_scale, 0.0)
+        stepped[:] |= alive & np.any(res.obs[:, 2 * n:3 * n] != ref0[0], axis=1)
+
+    task = policy_returns(line, act, tr.selection_rng(e), on_step)
+    return task, learner, stepped
