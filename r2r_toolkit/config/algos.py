@@ -92,6 +92,7 @@ class FastSACOptions(PaperSAC):
     residual_scale: float = 1.0  # base=lqr: the line gets clip(a_LQR + residual_scale a, -1, 1) (the residual's authority)
     critic_arch: Optional[List[int]] = None  # hidden widths of both critics; None: net_arch (the paper's: one size for all)
     gradient_steps: int = 1  # updates per env step after the warm-up (the update-to-data ratio; SB3's gradient_steps)
+    n_step: int = 1  # steps per critic target: sum_k<n gamma^k r + gamma^n V (cut at episode ends); 1: SB3's one-step target
     obs_transform: Optional[ObsTransformOptions] = field(default_factory=ObsTransformOptions)
 
 

@@ -110,6 +110,7 @@ def validate_fast_sac(cfg: Any) -> None:
     checks.append(("algo.critic_arch", None if ca is None else list(ca),
                    ca is None or (len(ca) > 0 and all(_int_at_least(h, 1) for h in ca)), "null or one or more positive widths"))
     checks.append(("algo.gradient_steps", a.gradient_steps, _int_at_least(a.gradient_steps, 1), "an integer >= 1"))
+    checks.append(("algo.n_step", a.n_step, _int_at_least(a.n_step, 1), "an integer >= 1"))
     ee = a.selection_episodes
     checks.append(("algo.selection_episodes", ee, ee is None or _int_at_least(ee, 1), "null or an integer >= 1"))
     ap = a.actor_polyak
@@ -212,7 +213,7 @@ def trainer_from_cfg(cfg: Any, out_dir: Optional[Path]) -> FastSACTrainer:
                      n_eval_episodes=int(a.selection_episodes or cfg.eval.n_episodes), eval_seed=int(cfg.eval.seed),
                      baselines=bool(cfg.eval.get("baselines", True)),
                      checkpoint_freq=int(cfg.checkpoint.freq), keep=int(cfg.checkpoint.keep),
-                     gradient_steps=int(a.get("gradient_steps", 1)))
+                     gradient_steps=int(a.get("gradient_steps", 1)), n_step=int(a.get("n_step", 1)))
     kw = {k: a[k] for k in HYPER_KEYS}
     kw["init_log_alpha"] = math.log(float(a.init_ent_coef))
     kw["bf16"] = resolve_bf16(a.bf16)

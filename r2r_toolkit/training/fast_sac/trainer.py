@@ -36,6 +36,7 @@ import torch
 
 from r2r_toolkit.config.algos import FastSACOptions
 from r2r_toolkit.controllers.obs_transform import ObservationTransform, symlog
+from r2r_toolkit.training.fast_sac.nstep import NStepWindow
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import LineTask, TaskSpec
 from r2r_toolkit.training.callbacks import CURVE_COLUMNS, write_curve
@@ -109,6 +110,8 @@ class Schedule:
         Env steps between checkpoints (0: none) and how many are kept.
     gradient_steps : int
         Updates after each env step once past the warm-up (the update-to-data ratio; 1: SB3's default).
+    n_step : int
+        Steps per critic target (:class:`~r2r_toolkit.training.fast_sac.nstep.NStepWindow`; 1: SB3's one-step target).
     """
 
     total_timesteps: int = FastSACOptions.total_timesteps  # the algo=fast_sac defaults, stated there once
@@ -124,6 +127,7 @@ class Schedule:
     checkpoint_freq: int = 10_000
     keep: int = 2
     gradient_steps: int = FastSACOptions.gradient_steps
+    n_step: int = FastSACOptions.n_step
 
 
 @dataclass(frozen=True)
@@ -273,6 +277,7 @@ class FastSACTrainer:
         self.sac = BatchedSAC(E, hp, generators=self.gen)
         self.buffer = ReplayBuffer(E, min(schedule.buffer_size, schedule.total_timesteps), obs_dim, n,
                                    schedule.batch_size)
+        self.nstep = (NStepWindow(E, schedule.n_step, hp.gamma, obs_dim, n) if schedule.n_step > 1 else None)
         self.t = 0
         self.phase = [0] * E
         self.curves: list[list[dict]] = [[] for _ in range(E)]
@@ -362,18 +367,21 @@ class FastSACTrainer:
         line_act = self._line_action(self.obs, act)
         nxt = np.empty_like(self.obs)
         rew, done = np.empty(self.E, np.float32), np.empty(self.E, np.float32)
+        finished = np.zeros(self.E, bool)
         for e, line in enumerate(self.lines):
             res = line.step(line_act[e:e + 1])
             nxt[e], rew[e], done[e] = res.obs[0], res.reward[0], float(res.terminated[0])
-            finished = bool(res.terminated[0] or res.truncated[0])
-            self.terms.add(e, res.terms, bool(res.terminated[0]), finished)
-            if finished:
+            finished[e] = bool(res.terminated[0] or res.truncated[0])
+            self.terms.add(e, res.terms, bool(res.terminated[0]), bool(finished[e]))
+            if finished[e]:
                 self.obs[e] = self._reset_line(e)[0]
             else:
                 self.obs[e] = res.obs[0]
-        rew = self.learner_reward(rew)
-        self.buffer.add(torch.from_numpy(self._view(self._last_obs)), torch.from_numpy(act), torch.from_numpy(rew),
-                        torch.from_numpy(self._view(nxt)), torch.from_numpy(done))
+        row = (self._view(self._last_obs), act, self.learner_reward(rew), self._view(nxt), done)
+        if self.nstep is not None:
+            row = self.nstep.push(*row, finished)
+        if row is not None:
+            self.buffer.add(*(torch.from_numpy(np.ascontiguousarray(x, np.float32)) for x in row))
         self.t += 1
 
     def step(self) -> None:
@@ -491,7 +499,8 @@ class FastSACTrainer:
                 "obs": self.obs.copy(), "phase": list(self.phase), "curves": self.curves, "best": self.best,
                 "diags": self.diags, "terms": self.terms.state(), "diag_gen": [g.get_state() for g in self.diag_gen],
                 "best_t": self.best_t, "wall": self.wall_offset, "total_timesteps": self.sched.total_timesteps,
-                "line_scale": [{} if x is None else x for x in self.line_scale]}
+                "line_scale": [{} if x is None else x for x in self.line_scale],
+                **({"nstep": self.nstep.state_dict()} if self.nstep is not None else {})}
 
     def load_state(self, d: dict) -> None:
         if int(d["total_timesteps"]) != self.sched.total_timesteps:
@@ -513,6 +522,8 @@ class FastSACTrainer:
                 self._apply_line(e)
             self.eval_lines[e].load_state(d["eval_lines"][e])
         self.best, self.best_t, self.wall_offset = list(d["best"]), list(d["best_t"]), float(d["wall"])
+        if self.nstep is not None:
+            self.nstep.load_state_dict(d["nstep"])
         if "diags" in d:
             self.diags = d["diags"]
             self.terms.load_state(d["terms"])
