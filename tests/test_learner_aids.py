@@ -283,3 +283,29 @@ def test_critic_direction_returns_score_the_selection_episodes():
     np.testing.assert_array_equal(stepped_up, stepped)  # the episodes' reference draws, whatever the policy
     np.testing.assert_array_equal(up, again)
     assert not np.allclose(up, task0)
+
+
+def test_observation_keep_shows_the_networks_only_the_named_blocks():
+    """``obs_transform.keep``: the blocks not named reach the networks as 0; the saved transform
+    carries it; an unknown block name is refused in one line naming it."""
+    from r2r_toolkit.config import ConfigError, compose
+    from r2r_toolkit.controllers.obs_transform import OBS_BLOCKS
+    from r2r_toolkit.training.fast_sac.run import validate_fast_sac
+
+    spec, n = TaskSpec(), 3
+    keep = ["tension_error", "velocity_error", "prev_action"]
+    tf = ObservationTransform.for_task(spec, n, 0.05, 1e-4, keep=keep)
+    full = ObservationTransform.for_task(spec, n, 0.05, 1e-4)
+    x = np.random.default_rng(0).normal(size=(5, 7 * n + 1)).astype(np.float32)
+    y, z = tf(x), full(x)
+    np.testing.assert_array_equal(y[:, :4 * n], 0.0)
+    np.testing.assert_array_equal(y[:, -1], 0.0)
+    np.testing.assert_array_equal(y[:, 4 * n:7 * n], z[:, 4 * n:7 * n])
+    np.testing.assert_array_equal(ObservationTransform.from_arrays(tf.arrays())(x), y)
+    assert OBS_BLOCKS[-1] == "progress" and len(OBS_BLOCKS) == 8
+    with pytest.raises(ValueError, match="keep"):
+        ObservationTransform.for_task(spec, n, keep=["tension_err"])
+    tr = _residual_trainer([2], total=260, overrides=[f"algo.obs_transform.keep=[{','.join(keep)}]"])
+    np.testing.assert_array_equal(tr._view(x), y)
+    with pytest.raises(ConfigError, match="algo.obs_transform.keep"):
+        validate_fast_sac(compose("train", ["algo=residual_sac", "algo.obs_transform.keep=[speed]"]))

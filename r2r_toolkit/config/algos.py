@@ -56,6 +56,7 @@ class ObsTransformOptions:
 
     tension_error: Optional[float] = None  # N
     velocity_error: Optional[float] = None  # m/s
+    keep: Optional[List[str]] = None  # observation blocks the networks see (the rest: 0); None: all (OBS_BLOCKS in controllers/obs_transform.py)
 
 
 @dataclass

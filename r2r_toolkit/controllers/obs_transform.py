@@ -13,7 +13,11 @@ newton-sized errors of a reference step::
     e_T' = symlog((T_ref - T) / tension_error)       tension_error [N], e.g. 0.05
     e_v' = symlog((v_ref - v) / velocity_error)      velocity_error [m/s], e.g. 1e-4
 
-Every other feature passes unchanged. The transform belongs to the learner (its networks see
+Every other feature passes unchanged, unless ``keep`` names the feature blocks the networks see:
+the others are then multiplied by 0 (the networks get a constant 0 there). ``keep=[tension_error,
+velocity_error, prev_action]`` makes the learned residual a function of the tracking errors and the
+actuator's filter state alone, as a fixed-gain feedback is, instead of also of the absolute
+tensions, speeds, references and the episode's progress. The transform belongs to the learner (its networks see
 ``transform(obs)``); the environment, the observation it returns, the reward and the metrics
 are the task's own. A saved actor carries the transform (``obs_scale``, ``obs_symlog`` arrays
 in ``actor.npz``), so a deployed policy is still a function of the task's observation.
@@ -22,9 +26,13 @@ in ``actor.npz``), so a deployed policy is still a function of the task's observ
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
+
+#: The 7N+1 observation's blocks, in order (``progress`` is the one last feature).
+OBS_BLOCKS = ("tension", "velocity", "tension_ref", "velocity_ref", "tension_error", "velocity_error",
+              "prev_action", "progress")
 
 
 def symlog(x):
@@ -51,17 +59,27 @@ class ObservationTransform:
 
     @classmethod
     def for_task(cls, spec, n: int, tension_error: Optional[float] = None,
-                 velocity_error: Optional[float] = None) -> ObservationTransform:
+                 velocity_error: Optional[float] = None, keep: Optional[Sequence[str]] = None) -> ObservationTransform:
         """The error blocks of the 7N+1 observation in units ``tension_error`` [N] and
-        ``velocity_error`` [m/s] (``None``: that block unchanged).
+        ``velocity_error`` [m/s] (``None``: that block unchanged); only the blocks ``keep``
+        (names from :data:`OBS_BLOCKS`; ``None``: all) seen by the networks.
 
         Raises
         ------
         ValueError
-            One line naming the value when a unit is not a positive finite number.
+            One line naming the value when a unit is not a positive finite number, or a block
+            name that is not one of :data:`OBS_BLOCKS`.
         """
         obs_dim = 7 * n + 1
         scale, mask = np.ones(obs_dim, np.float32), np.zeros(obs_dim, bool)
+        if keep is not None:
+            keep = [str(k) for k in keep]
+            bad = [k for k in keep if k not in OBS_BLOCKS]
+            if bad or not keep:
+                raise ValueError(f"obs_transform.keep={keep}: must be one or more of {', '.join(OBS_BLOCKS)}")
+            for b, name in enumerate(OBS_BLOCKS):
+                if name not in keep:
+                    scale[b * n:(b + 1) * n if name != "progress" else obs_dim] = 0.0
         for name, unit, rng, block in (("tension_error", tension_error, spec.T_range, 4),
                                        ("velocity_error", velocity_error, spec.v_range, 5)):
             if unit is None:

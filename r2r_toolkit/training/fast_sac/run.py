@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 from typing import Any, Optional
 
-from r2r_toolkit.controllers.obs_transform import ObservationTransform, reference_anchor
+from r2r_toolkit.controllers.obs_transform import OBS_BLOCKS, ObservationTransform, reference_anchor
 from r2r_toolkit.controllers.residual_base import BASES
 from r2r_toolkit.training.fast_sac import kernels
 from r2r_toolkit.training.fast_sac.sac import ENGINES
@@ -122,6 +122,10 @@ def validate_fast_sac(cfg: Any) -> None:
     for key in ("tension_error", "velocity_error"):
         v = (a.obs_transform or {}).get(key)
         checks.append((f"algo.obs_transform.{key}", v, v is None or _positive(v), "null or a positive number [its unit]"))
+    keep = (a.obs_transform or {}).get("keep")
+    keep = None if keep is None else [str(k) for k in keep]
+    checks.append(("algo.obs_transform.keep", keep, keep is None or (bool(keep) and set(keep) <= set(OBS_BLOCKS)),
+                   "null or one or more of " + ", ".join(OBS_BLOCKS)))
     for name, value, ok, allowed in checks:
         if not ok:
             raise ConfigError(f"{name}={value}: must be {allowed}")
@@ -172,11 +176,12 @@ def aids_from_cfg(cfg: Any) -> LearnerAids:
 
     a = cfg.algo
     ot = a.obs_transform or {}
-    te, ve = ot.get("tension_error"), ot.get("velocity_error")
+    te, ve, keep = ot.get("tension_error"), ot.get("velocity_error"), ot.get("keep")
     tf = None
-    if te is not None or ve is not None:
+    if te is not None or ve is not None or keep is not None:
         tf = ObservationTransform.for_task(task_from_cfg(cfg.task), plant_from_cfg(cfg.plant).n_sections,
-                                           None if te is None else float(te), None if ve is None else float(ve))
+                                           None if te is None else float(te), None if ve is None else float(ve),
+                                           None if keep is None else list(keep))
     base = None
     if str(a.get("base", "feedforward")) != "feedforward":
         from r2r_toolkit.controllers.residual_base import make_base
