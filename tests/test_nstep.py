@@ -111,3 +111,28 @@ def test_trainer_stores_n_step_returns_and_resumes_to_the_same_numbers(tmp_path)
 def _trained(tr):
     tr.train()
     return tr
+
+
+def test_training_steps_replays_the_references_the_run_trains_on(tmp_path):
+    """The replay of a run's training references (tools/training_references.py) gives the steps
+    that training meets, episode by episode, and a run's diagnostics confirm full-length episodes."""
+    from r2r_toolkit.training.fast_sac.exposure import full_length_episodes, training_steps
+
+    over = ["algo.learning_starts=2000", "curriculum=three_phase", "algo.seeds=[15]"]
+    rows = training_steps(_trainer(over, total=2000))
+    tr = _trainer(over, total=2000)
+    K, seen = tr.spec.max_steps, []
+    for t in range(2000):
+        if t % K == 0:
+            T = tr.lines[0].T_ref[0]
+            seen.append(float(np.abs(T[-1] - T[0]).max()))
+        tr.step()
+    np.testing.assert_array_equal(rows[:, 0], np.arange(4) * K)
+    np.testing.assert_allclose(rows[:, 2], seen)
+    assert (rows[:, 2] > 0).sum() == 1 and list(rows[:, 1]) == [0, 0, 1, 1]  # one step; the phases as trained
+    with pytest.raises(ValueError, match="not a fresh one"):
+        training_steps(tr)
+    (tmp_path / "diagnostics.csv").write_text("timesteps,episodes\n1000,2\n2000,2\n")
+    assert full_length_episodes(tmp_path, 500) is True
+    (tmp_path / "diagnostics.csv").write_text("timesteps,episodes\n1000,3\n2000,2\n")
+    assert full_length_episodes(tmp_path, 500) is False
