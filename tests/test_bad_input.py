@@ -77,6 +77,8 @@ CASES = [
     ("train algo=residual_sac algo.base=pid", "algo.base=pid"),
     ("train algo=residual_sac_lqr algo.residual_scale=2", "algo.residual_scale=2"),
     ("train algo=residual_sac algo.residual_scale=0.5", "algo.residual_scale=0.5"),
+    ("train algo=residual_sac algo.n_step=0", "algo.n_step=0"),
+    ("train algo=residual_sac algo.obs_transform.keep=[speed]", "algo.obs_transform.keep"),
     ("train seed=abc", "seed"),
     ("train torch_threads=0", "torch_threads"),
     ("train algo.ent_coef=auto_abc", "algo.ent_coef"),
