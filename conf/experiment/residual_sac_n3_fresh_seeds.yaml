@@ -1,0 +1,70 @@
+# residual_sac with three-step critic targets alone (algo.n_step=3) on 10 fresh seeds, drawn at random
+# after residual_sac_nstep_fresh_seeds had been read (the single change that tracked the step better
+# on both tuning seeds 7 and 8, docs/sac_diagnosis.md), with python3 -c "import secrets;
+# print(sorted(secrets.randbelow(10**6) for _ in range(10)))" on 2026-12-17; none of them a seed of
+# the earlier studies. Each seed is one `r2r train` with the variant's overrides, its best and last
+# models scored at the end beside LQR, MPC, PI and the feed-forward in the same evaluations (the same
+# seeded episodes), on both test cases and on every mismatch and disturbance case; the tables are IQM
+# and mean over the seeds with rliable's 95 % stratified-bootstrap intervals, then every seed.
+#   R2R_RUNS=/data/r2r r2r reproduce residual_sac_n3_fresh_seeds --jobs 2
+seeds: [73936, 75573, 231165, 352502, 357975, 438473, 488275, 857182, 974996, 979943]
+title: "residual_sac with 3-step targets alone (algo.n_step=3): 10 fresh seeds, 100k steps per seed"
+description: >
+  Seeds 73936, 75573, 231165, 352502, 357975, 438473, 488275, 857182, 974996 and 979943, drawn at random after development (tuning seeds: 7, 8). Each seed is
+  `r2r train seed=S algo.n_step=3` (residual_sac, 100k env steps, the three-phase curriculum,
+  selection on 20 fixed episodes of the final phase), scored at the end: its best model and its
+  last, beside the baselines, 10 episodes per case, the same seeded episodes for every controller.
+  Rows `..., last model` are the last models. The baselines' columns are the same controllers on the
+  same episodes (deterministic: one value each).
+runs:
+  - name: "s{seed}"
+    command: >-
+      OMP_NUM_THREADS=1 r2r train seed={seed} algo.n_step=3 progress_bar=false
+      final_eval.baselines=[lqr,mpc,pi,feedforward]
+      final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
+    done: ["three_phase_s{seed}/final_scores.json"]
+  - name: baselines_nominal
+    command: r2r eval case=nominal "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_step
+    command: r2r eval case=step "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_ea_low
+    command: r2r eval case=mismatch_ea_low "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_ea_high
+    command: r2r eval case=mismatch_ea_high "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_fb_low
+    command: r2r eval case=mismatch_fb_low "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_fb_high
+    command: r2r eval case=mismatch_fb_high "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_j_low
+    command: r2r eval case=mismatch_j_low "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_j_high
+    command: r2r eval case=mismatch_j_high "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_mismatch_per_roller
+    command: r2r eval case=mismatch_per_roller "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: baselines_load_disturbance
+    command: r2r eval case=load_disturbance "controllers=[lqr,mpc,pi,feedforward]" figures=false
+  - name: seed_times
+    command: python tools/seed_times.py {run_dir}/..
+    stdout: times.txt
+  - name: seed_scores
+    command: python tools/seed_scores.py {run_dir}/..
+    stdout: scores.txt
+tables:
+  - kind: seeds
+    runs: ["s{seed}"]
+    baselines: [baselines_nominal, baselines_step]
+    metrics: [nominal:tension_mae, nominal:episode_reward, step:step_mae, step:episode_reward, step:rise_time,
+              step:settling_time]
+    title: "The test cases: residual_sac (algo.n_step=3) over 10 fresh seeds, best and last models, 10 episodes per case"
+  - kind: seeds
+    runs: ["s{seed}"]
+    baselines: [baselines_mismatch_ea_low, baselines_mismatch_ea_high, baselines_mismatch_fb_low, baselines_mismatch_fb_high, baselines_mismatch_j_low, baselines_mismatch_j_high, baselines_mismatch_per_roller, baselines_load_disturbance]
+    metrics: [mismatch_ea_low:tension_mae_s2, mismatch_ea_low:tension_mae, mismatch_ea_high:tension_mae_s2, mismatch_ea_high:tension_mae, mismatch_fb_low:tension_mae_s2, mismatch_fb_low:tension_mae, mismatch_fb_high:tension_mae_s2, mismatch_fb_high:tension_mae, mismatch_j_low:tension_mae_s2, mismatch_j_low:tension_mae, mismatch_j_high:tension_mae_s2, mismatch_j_high:tension_mae, mismatch_per_roller:tension_mae_s2, mismatch_per_roller:tension_mae, load_disturbance:tension_mae_s2, load_disturbance:tension_mae]
+    title: "Mismatch and disturbance cases: section-2 MAE and line MAE (N), the same runs"
+  - kind: output
+    runs: [seed_times]
+    speed: true
+    title: "Training wall time per seed (two seeds at a time on the 2 cores, one torch thread each)"
+  - kind: output
+    runs: [seed_scores]
+    title: "Every seed: best and last models beside the baselines of its own final evaluation"
