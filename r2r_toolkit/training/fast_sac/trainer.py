@@ -36,7 +36,6 @@ import torch
 
 from r2r_toolkit.config.algos import FastSACOptions
 from r2r_toolkit.controllers.obs_transform import ObservationTransform, symlog
-from r2r_toolkit.training.fast_sac.nstep import NStepWindow
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import LineTask, TaskSpec
 from r2r_toolkit.training.callbacks import CURVE_COLUMNS, write_curve
@@ -52,6 +51,7 @@ from r2r_toolkit.training.diagnostics import (
     write_diagnostics,
 )
 from r2r_toolkit.training.fast_sac.buffer import ReplayBuffer
+from r2r_toolkit.training.fast_sac.nstep import NStepWindow
 from r2r_toolkit.training.fast_sac.sac import BatchedSAC, SACHyper
 from r2r_toolkit.training.safe_state import CheckpointError, dumps_state, inside, load_state, read_json
 
