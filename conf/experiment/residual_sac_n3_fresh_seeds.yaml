@@ -65,6 +65,7 @@ tables:
     runs: [seed_times]
     speed: true
     title: "Training wall time per seed (two seeds at a time on the 2 cores, one torch thread each)"
+    note: "Measured while the test suite (.ci/run) ran beside the study on the same 2 cores, so slower than the study alone (residual_sac_nstep_fresh_seeds: 4.99 min median, alone)."
   - kind: output
     runs: [seed_scores]
     title: "Every seed: best and last models beside the baselines of its own final evaluation"
