@@ -19,7 +19,7 @@ from typing import Any, Dict, List, Optional, Sequence, get_type_hints
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
 
-from r2r_toolkit.config.algos import FastSACOptions, MARLOptions, PPOOptions, SB3SACOptions
+from r2r_toolkit.config.algos import APGOptions, FastSACOptions, MARLOptions, PPOOptions, SB3SACOptions
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import RewardSpec, TaskSpec
 
@@ -135,6 +135,8 @@ FastSacSchema = learner_schema(FastSACOptions, "FastSacSchema")
 PpoSchema = learner_schema(PPOOptions, "PpoSchema")
 #: ``algo=mappo | ippo | isac | masac`` (:class:`~r2r_toolkit.config.algos.MARLOptions`)
 MarlSchema = learner_schema(MARLOptions, "MarlSchema")
+#: ``algo=apg`` (:class:`~r2r_toolkit.config.algos.APGOptions`)
+ApgSchema = learner_schema(APGOptions, "ApgSchema")
 
 
 def algo_defaults(options: type) -> dict:
@@ -176,4 +178,5 @@ def register() -> None:
     cs.store(group="algo", name="base_fast_sac", node=FastSacSchema)
     cs.store(group="algo", name="base_ppo", node=PpoSchema)
     cs.store(group="algo", name="base_marl", node=MarlSchema)
+    cs.store(group="algo", name="base_apg", node=ApgSchema)
     cs.store(group="curriculum", name="base_curriculum", node=CurriculumSchema)

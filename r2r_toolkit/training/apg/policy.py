@@ -1,0 +1,90 @@
+"""The actor that analytic policy gradients train: an anchored residual on the feed-forward.
+
+``a(s) = tanh(m(x) - m(anchor(x)))``, ``x`` the learner's view of the observation
+(:class:`~r2r_toolkit.controllers.obs_transform.ObservationTransform`), ``anchor(x)`` the same
+observation put on its reference (:func:`~r2r_toolkit.controllers.obs_transform.reference_anchor`).
+On the reference the action is exactly zero (the feed-forward torque), for any weights, so the
+first policy is the feed-forward, as the paper's SAC starts. Saved as the numpy actor every
+learned controller of the toolkit loads (:class:`~r2r_toolkit.controllers.numpy_actor.NumpyActor`).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from r2r_toolkit.controllers.obs_transform import ObservationTransform, reference_anchor
+
+
+class AnchoredActor(nn.Module):
+    """Deterministic MLP actor with ELU hidden layers, anchored on the reference.
+
+    Parameters
+    ----------
+    obs_dim, n_act : int
+        7N+1 and N.
+    net_arch : sequence of int
+        Hidden widths.
+    transform : ObservationTransform
+        The networks' view of the observation (carried by the saved actor).
+    out_scale : float
+        Gain of the output layer's orthogonal initialisation; 0: zero output weights, so the first
+        policy is exactly the feed-forward everywhere (the gradient reaches the hidden layers from
+        the first update on, through the output weights).
+    generator : torch.Generator
+        Draws the initial weights (the run's seed).
+    """
+
+    def __init__(self, obs_dim: int, n_act: int, net_arch: Sequence[int], transform: ObservationTransform,
+                 out_scale: float, generator: torch.Generator) -> None:
+        super().__init__()
+        sizes = [obs_dim, *[int(w) for w in net_arch], n_act]
+        self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:], strict=True))
+        for i, lin in enumerate(self.layers):
+            last = i == len(self.layers) - 1
+            if last and out_scale == 0:
+                nn.init.zeros_(lin.weight)  # the first policy is exactly the feed-forward
+            else:
+                nn.init.orthogonal_(lin.weight, gain=out_scale if last else float(np.sqrt(2.0)), generator=generator)
+            nn.init.zeros_(lin.bias)
+        self.transform = transform
+        self.register_buffer("obs_scale", torch.as_tensor(transform.scale, dtype=torch.float32))
+        self.register_buffer("obs_symlog", torch.as_tensor(transform.mask))
+        n = n_act
+        src, dst, zero = reference_anchor(n)
+        self.anchor = (src, dst, zero)
+        self._src, self._dst, self._zero = (torch.as_tensor(list(a), dtype=torch.long) for a in (src, dst, zero))
+
+    def mean(self, x: torch.Tensor) -> torch.Tensor:
+        """Pre-tanh output on transformed inputs (B, obs_dim)."""
+        for lin in self.layers[:-1]:
+            x = torch.nn.functional.elu(lin(x))
+        return self.layers[-1](x)
+
+    def view(self, obs: torch.Tensor) -> torch.Tensor:
+        """The transform of :class:`ObservationTransform`, in torch (differentiable)."""
+        x = obs * self.obs_scale
+        return torch.where(self.obs_symlog, x.sign() * x.abs().log1p(), x)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Actions (B, N) in (-1, 1) for observations (B, obs_dim)."""
+        x = self.view(obs)
+        y = x.clone()
+        y[:, self._dst] = x[:, self._src]
+        y[:, self._zero] = 0.0
+        out = self.mean(torch.cat((x, y)))
+        B = x.shape[0]
+        return torch.tanh(out[:B] - out[B:])
+
+    def numpy_weights(self) -> dict[str, np.ndarray]:
+        """The arrays of an ``actor.npz`` (:class:`~r2r_toolkit.controllers.numpy_actor.NumpyActor`)."""
+        out: dict[str, np.ndarray] = {"activation": np.asarray("ELU"), "n_layers": np.asarray(len(self.layers))}
+        for i, lin in enumerate(self.layers):
+            out[f"W{i}"] = lin.weight.detach().cpu().numpy().T.astype(np.float32)
+            out[f"b{i}"] = lin.bias.detach().cpu().numpy().astype(np.float32)
+        out.update(self.transform.arrays())
+        out["anchor_src"], out["anchor_dst"], out["anchor_zero"] = (np.asarray(a, dtype=np.int64) for a in self.anchor)
+        return out

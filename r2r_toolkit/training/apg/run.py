@@ -1,0 +1,139 @@
+"""``algo=apg`` for ``r2r train``: options, training and resuming (the :class:`Learner` is :data:`APG`)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Optional
+
+from r2r_toolkit.training.learners import Learner
+
+
+def _positive(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+
+
+def _int_at_least(v: Any, lo: int) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= lo
+
+
+def validate(cfg: Any) -> None:
+    """Check an ``algo=apg`` train config; raise a one-line ``ConfigError`` naming the field."""
+    from r2r_toolkit.config import ConfigError
+    from r2r_toolkit.training.apg.trainer import OBJECTIVES
+    from r2r_toolkit.training.curriculum import CurriculumError, curriculum_from_cfg
+
+    a = cfg.algo
+    gc = a.grad_clip
+    checks = [
+        ("algo.total_timesteps", a.total_timesteps, _int_at_least(a.total_timesteps, 1), "an integer >= 1"),
+        ("algo.num_envs", a.num_envs, _int_at_least(a.num_envs, 1), "an integer >= 1"),
+        ("algo.learning_rate", a.learning_rate, _positive(a.learning_rate), "a positive number"),
+        ("algo.final_learning_rate", a.final_learning_rate, _positive(a.final_learning_rate), "a positive number"),
+        ("algo.objective", a.objective, a.objective in OBJECTIVES, " or ".join(OBJECTIVES)),
+        ("algo.grad_clip", gc, isinstance(gc, (int, float)) and not isinstance(gc, bool) and math.isfinite(gc)
+         and gc >= 0, "a number >= 0 (0: no clip)"),
+        ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(_int_at_least(h, 1) for h in a.net_arch),
+         "one or more positive widths"),
+        ("algo.out_scale", a.out_scale, a.out_scale == 0 or _positive(a.out_scale), "a number >= 0"),
+        ("algo.eval_every", a.eval_every, _int_at_least(a.eval_every, 1), "an integer >= 1 [iterations]"),
+        ("algo.selection_episodes", a.selection_episodes, _int_at_least(a.selection_episodes, 2), "an integer >= 2"),
+        ("algo.checkpoint_every", a.checkpoint_every, _int_at_least(a.checkpoint_every, 1),
+         "an integer >= 1 [iterations]"),
+    ]
+    for key in ("tension_error", "velocity_error"):
+        v = (a.obs_transform or {}).get(key)
+        checks.append((f"algo.obs_transform.{key}", v, v is None or _positive(v), "null or a positive number [its unit]"))
+    for name, value, ok, allowed in checks:
+        if not ok:
+            raise ConfigError(f"{name}={value}: must be {allowed}")
+    if (a.obs_transform or {}).get("keep") is not None:
+        raise ConfigError(f"algo.obs_transform.keep={list(a.obs_transform.keep)}: apg sees every block (must be null)")
+    try:
+        from r2r_toolkit.config.build import task_from_cfg
+
+        curriculum_from_cfg(cfg.curriculum, task_from_cfg(cfg.task).reward.tension_bounds)
+    except CurriculumError as err:
+        raise ConfigError(str(err)) from None
+
+
+def iterations(algo: Any, max_steps: int) -> int:
+    """Gradient steps of a run: ``total_timesteps`` env steps in whole iterations (at least one)."""
+    return max(1, math.ceil(int(algo.total_timesteps) / (int(algo.num_envs) * int(max_steps))))
+
+
+def settings_from_cfg(cfg: Any):
+    """The run's :class:`~r2r_toolkit.training.apg.trainer.APGSettings`."""
+    from r2r_toolkit.config.build import task_from_cfg
+    from r2r_toolkit.training.apg.trainer import APGSettings
+
+    a, spec = cfg.algo, task_from_cfg(cfg.task)
+    ot = a.obs_transform or {}
+    return APGSettings(
+        seed=int(cfg.seed), iterations=iterations(a, spec.max_steps), num_envs=int(a.num_envs),
+        learning_rate=float(a.learning_rate), final_learning_rate=float(a.final_learning_rate),
+        objective=str(a.objective), grad_clip=float(a.grad_clip), net_arch=tuple(int(h) for h in a.net_arch),
+        out_scale=float(a.out_scale),
+        tension_error=None if ot.get("tension_error") is None else float(ot["tension_error"]),
+        velocity_error=None if ot.get("velocity_error") is None else float(ot["velocity_error"]),
+        eval_every=int(a.eval_every), selection_episodes=int(a.selection_episodes),
+        eval_seed=int(cfg.eval.seed), baselines=bool(cfg.eval.get("baselines", True)),
+        checkpoint_every=int(a.checkpoint_every), keep=int(cfg.checkpoint.get("keep", 2)))
+
+
+def trainer_from_cfg(cfg: Any, out: Optional[Path]):
+    """An :class:`~r2r_toolkit.training.apg.trainer.APGTrainer` for ``cfg``, writing into ``out``."""
+    from r2r_toolkit.config.build import plant_from_cfg, task_from_cfg
+    from r2r_toolkit.training.apg.trainer import APGTrainer
+    from r2r_toolkit.training.curriculum import curriculum_from_cfg
+
+    spec = task_from_cfg(cfg.task)
+    return APGTrainer(plant_from_cfg(cfg.plant), spec, curriculum_from_cfg(cfg.curriculum, spec.reward.tension_bounds),
+                      settings_from_cfg(cfg), out, verbose=int(cfg.get("verbose", 1)),
+                      progress_bar=bool(cfg.get("progress_bar", False)))
+
+
+def resume_point(run_dir: Any) -> Optional[Path]:
+    """The checkpoint a resume of ``run_dir`` reads (loaded and checked), or None when it has none."""
+    from r2r_toolkit.training.safe_state import inside, load_state, read_json
+
+    root = Path(run_dir) / "checkpoints"
+    if not (root / "latest.json").is_file():
+        return None
+    doc = read_json(root / "latest.json", "checkpoints/latest.json")
+    folder = inside(root, doc.get("folder") if isinstance(doc, dict) else None, f"{root / 'latest.json'}: folder")
+    load_state(folder / "state.npz")
+    return folder
+
+
+def train(cfg: Any, run_dir: Optional[str] = None) -> dict:
+    """Train (or, given ``resume=<run dir>``, continue) one APG run; its summary."""
+    import json
+
+    import torch
+    from omegaconf import OmegaConf
+
+    from r2r_toolkit.training.checkpoint import atomic_write_text
+
+    torch.set_num_threads(int(cfg.get("torch_threads", 1)))
+    if cfg.get("resume"):
+        out = Path(str(cfg.resume))
+        cfg = OmegaConf.merge(OmegaConf.load(out / "config.yaml"), {"resume": str(out)})
+    else:
+        out = Path(str(run_dir))
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+    tr = trainer_from_cfg(cfg, out)
+    if cfg.get("resume") and tr.resume():
+        print(f"[resume] {out} from iteration {tr.it}", flush=True)
+    summary = {"run_dir": str(out), **tr.train()}
+    print(json.dumps(summary), flush=True)
+    return summary
+
+
+_MODEL = "r2r_toolkit.controllers.learned:resolve_checkpoint"
+
+#: analytic policy gradients through the differentiable line (``algo=apg``); scored after training
+APG = Learner("r2r_toolkit.training.apg.run:validate", "r2r_toolkit.training.apg.run:train",
+              resume_fn="r2r_toolkit.training.apg.run:resume_point", model_fn=_MODEL, controller="sac",
+              curve_file="curve.csv", scores_in_train=False, run_dir_from_hydra=True, model_label="apg")

@@ -1,0 +1,361 @@
+"""Analytic policy gradients: whole episodes rolled out through the differentiable line.
+
+Each iteration rolls ``num_envs`` episodes of the training curriculum out on
+:class:`~r2r_toolkit.envs.torch_line.TorchLineTask` (the plant core, the action path and the
+reward of the task, in torch) with the actor in the loop, and takes one Adam step on the exact
+gradient of the episodes' objective with respect to the actor's weights (back-propagation through
+time over the whole episode, the process noise a fixed input of each draw). Nothing is learned
+about the line: the gradient is the simulator's. This is the family of Freeman et al. 2021
+(Brax's APG) and Xu et al. 2022 (SHAC, without its critic: an episode here is 500 steps, short
+enough to differentiate whole).
+
+The objective (``objective``):
+
+- ``return``: the mean episode return, the task's objective as it is;
+- ``log_cost`` (the default): the mean of ``log(R_max - R + 1e-3)`` over the episodes, ``R_max``
+  the largest return an episode can have (every step a success, no penalty). Its gradient is each
+  episode's gradient divided by that episode's own shortfall, so a reference-step episode
+  (shortfall ~1e3) and a nominal one (~1e-2) pull with the weight of their relative gains; with the
+  plain return the step episodes outweigh the nominal ones 1e5 to 1 and the nominal precision is
+  never learned (docs/apg.md shows both).
+
+Selection is on fixed episodes of the final phase from their own seed stream (``seed + eval.seed``),
+the same at every evaluation, with the tuned LQR and the feed-forward scored on the same episodes.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import torch
+
+from r2r_toolkit.controllers.obs_transform import ObservationTransform
+from r2r_toolkit.envs.torch_line import TorchLineTask
+from r2r_toolkit.plant import PlantParams
+from r2r_toolkit.plant.dynamics import Coefficients, coefficients
+from r2r_toolkit.task import TaskSpec
+from r2r_toolkit.training.apg.policy import AnchoredActor
+from r2r_toolkit.training.callbacks import CURVE_COLUMNS, write_curve
+from r2r_toolkit.training.checkpoint import atomic_write_bytes, atomic_write_json
+from r2r_toolkit.training.curriculum import Curriculum
+
+OBJECTIVES = ("log_cost", "return")
+STATE_FILE = "state.npz"
+
+
+@dataclass(frozen=True)
+class APGSettings:
+    """What an APG run is (its ``algo`` node, read by :func:`r2r_toolkit.training.apg.run.settings_from_cfg`).
+
+    Parameters
+    ----------
+    seed : int
+        Initial weights (torch) and training episodes (numpy) of the run.
+    iterations : int
+        Gradient steps; each rolls ``num_envs`` whole episodes.
+    num_envs : int
+    learning_rate, final_learning_rate : float
+        Adam's step size at the first and the last iteration (cosine between them).
+    objective : str
+        One of :data:`OBJECTIVES`.
+    grad_clip : float
+        Global gradient-norm clip; 0: none.
+    net_arch : tuple of int
+    out_scale : float
+    tension_error, velocity_error : float or None
+        Units of the networks' symlog error features [N], [m/s].
+    eval_every, selection_episodes, eval_seed : int
+        Iterations between evaluations; fixed selection episodes; their stream's offset from ``seed``.
+    baselines : bool
+        Score the LQR and the feed-forward on the selection episodes (curve columns).
+    checkpoint_every, keep : int
+        Iterations between checkpoints; checkpoints kept.
+    """
+
+    seed: int
+    iterations: int
+    num_envs: int = 64
+    learning_rate: float = 3e-3
+    final_learning_rate: float = 3e-4
+    objective: str = "log_cost"
+    grad_clip: float = 1.0
+    net_arch: tuple[int, ...] = (64, 64)
+    out_scale: float = 0.0
+    tension_error: Optional[float] = 0.05
+    velocity_error: Optional[float] = 1e-4
+    eval_every: int = 5
+    selection_episodes: int = 20
+    eval_seed: int = 100_000
+    baselines: bool = True
+    checkpoint_every: int = 10
+    keep: int = 2
+
+
+def max_return(spec: TaskSpec) -> float:
+    """The largest return an episode can have: a success at every step, no penalty."""
+    r = spec.reward
+    return float(spec.max_steps * r.scale * max(r.w_succ, 0.0))
+
+
+def episode_objective(returns: torch.Tensor, spec: TaskSpec, objective: str) -> torch.Tensor:
+    """The loss one iteration descends: ``-mean(R)`` or ``mean(log(R_max - R + 1e-3))``."""
+    if objective == "return":
+        return -returns.mean()
+    return torch.log((max_return(spec) + 1e-3 - returns).clamp_min(1e-3)).mean()
+
+
+def stacked_coefficients(lines: list[PlantParams], like: torch.Tensor) -> Coefficients:
+    """Coefficients of Eqs. 1-2 with one row per line, (B, N) tensors (lines may differ)."""
+    cs = [coefficients(p, like=like) for p in lines]
+    first = cs[0]
+    return Coefficients(T_in=first.T_in, T_out=first.T_out,
+                        **{k: torch.stack([getattr(c, k) for c in cs]) for k in
+                           ("EA_over_L", "inv_L", "R2_over_J", "f_over_J", "R_over_J")})
+
+
+class APGTrainer:
+    """One APG run: the actor, its optimiser, the training and selection lines, the artefacts.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        The design line (the selection episodes, the observation and the feed-forward).
+    spec : TaskSpec
+    curriculum : Curriculum
+        Its phases switch with progress; its line randomisation draws every training episode's line.
+    settings : APGSettings
+    out_dir : Path or None
+        The run folder (curve, models, checkpoints); None: nothing written.
+    verbose : int
+    progress_bar : bool
+    """
+
+    def __init__(self, plant: PlantParams, spec: TaskSpec, curriculum: Curriculum, settings: APGSettings,
+                 out_dir: Optional[Path] = None, verbose: int = 1, progress_bar: bool = False) -> None:
+        self.plant, self.spec, self.curriculum, self.s = plant, spec, curriculum, settings
+        self.out, self.verbose, self.progress_bar = out_dir, verbose, progress_bar
+        n = plant.n_sections
+        self.n = n
+        self.steps_per_iteration = settings.num_envs * spec.max_steps
+        gen = torch.Generator().manual_seed(int(settings.seed))
+        transform = ObservationTransform.for_task(spec, n, settings.tension_error, settings.velocity_error)
+        self.actor = AnchoredActor(7 * n + 1, n, settings.net_arch, transform, settings.out_scale, gen)
+        self.opt = torch.optim.Adam(self.actor.parameters(), lr=settings.learning_rate)
+        self.line = TorchLineTask(plant, spec, curriculum.phases[0].reference, num_envs=settings.num_envs)
+        self.design_c = self.line._c
+        self.selection = TorchLineTask(plant, spec, curriculum.phases[-1].reference,
+                                       num_envs=settings.selection_episodes)
+        self.env_rng = np.random.default_rng(int(settings.seed))
+        self.it, self.phase = 0, 0
+        self.curve: list[dict] = []
+        self.best, self.best_it = -math.inf, 0
+        self.wall_offset = 0.0
+        self._baselines: Optional[dict] = None
+        self._line_phase: Optional[int] = None  # the phase whose reference the training line holds
+
+    # ------------------------------------------------------------------ schedule
+    @property
+    def timesteps(self) -> int:
+        """Env steps so far (the curve's unit)."""
+        return self.it * self.steps_per_iteration
+
+    def learning_rate(self, it: int) -> float:
+        """Cosine from ``learning_rate`` (iteration 0) to ``final_learning_rate`` (the last)."""
+        s = self.s
+        frac = it / max(s.iterations - 1, 1)
+        return s.final_learning_rate + 0.5 * (s.learning_rate - s.final_learning_rate) * (1 + math.cos(math.pi * frac))
+
+    def _set_phase(self) -> None:
+        i = self.curriculum.phase_index(self.it / self.s.iterations)
+        if i == self._line_phase:
+            return
+        if self._line_phase is not None and self.verbose:
+            print(f"[apg] iteration {self.it}: phase {i + 1}/{len(self.curriculum.phases)}", flush=True)
+        self.phase = self._line_phase = i
+        self.line.set_reference(self.curriculum.phases[i].reference)
+
+    def _draw_lines(self) -> None:
+        """Each training episode's simulated line (the design line unless the curriculum randomises it)."""
+        rand = self.curriculum.line
+        if rand is None:
+            self.line._c = self.design_c
+            return
+        from r2r_toolkit.task.mismatch import simulated_line
+
+        lines = [simulated_line(self.plant, rand.sample(self.env_rng, self.n)) for _ in range(self.s.num_envs)]
+        self.line._c = stacked_coefficients(lines, self.line.T)
+
+    # ------------------------------------------------------------------ rollouts
+    def rollout(self, line: TorchLineTask, rng: np.random.Generator) -> torch.Tensor:
+        """Returns (B,) of one episode per line under the current actor (differentiable when
+        grad is enabled); rewards after a hard-limit termination are not counted."""
+        for name in ("T", "v", "a_filt", "a_prev_raw"):  # a new graph per episode
+            setattr(line, name, getattr(line, name).detach())
+        obs = line.reset(rng)
+        ret = torch.zeros(line.num_envs, dtype=line.dtype)
+        alive = torch.ones(line.num_envs, dtype=torch.bool)
+        for _ in range(self.spec.max_steps):
+            res = line.step(self.actor(obs))
+            ret = ret + torch.where(alive, res.reward, torch.zeros_like(res.reward))
+            alive = alive & ~res.terminated
+            obs = res.obs
+        return ret
+
+    def iteration(self) -> dict[str, float]:
+        """One gradient step on ``num_envs`` fresh episodes; its statistics."""
+        self._set_phase()
+        self._draw_lines()
+        lr = self.learning_rate(self.it)
+        for g in self.opt.param_groups:
+            g["lr"] = lr
+        returns = self.rollout(self.line, self.env_rng)
+        loss = episode_objective(returns, self.spec, self.s.objective)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        params = list(self.actor.parameters())
+        norm = torch.nn.utils.clip_grad_norm_(params, self.s.grad_clip if self.s.grad_clip > 0 else math.inf)
+        self.opt.step()
+        self.it += 1
+        return {"loss": float(loss.detach()), "train_mean_return": float(returns.detach().mean()), "grad_norm": float(norm), "lr": lr}
+
+    def evaluate(self) -> tuple[float, float]:
+        """Mean and std of the return on the fixed selection episodes."""
+        with torch.no_grad():
+            ret = self.rollout(self.selection, self.selection_rng())
+        return float(ret.mean()), float(ret.std())
+
+    def selection_rng(self) -> np.random.Generator:
+        """The selection episodes' generator: the same at every evaluation (``seed + eval_seed``)."""
+        return np.random.default_rng(int(self.s.seed) + int(self.s.eval_seed))
+
+    def baseline_returns(self) -> dict[str, float]:
+        """The tuned LQR's and the feed-forward's mean return on the selection episodes."""
+        if self._baselines is None:
+            from r2r_toolkit.training.baselines import selection_returns
+
+            self._baselines = selection_returns(self.plant, self.spec, self.selection.reference,
+                                                self.s.selection_episodes, self.selection_rng())
+        return self._baselines
+
+    # ------------------------------------------------------------------ artefacts
+    def save_actor(self, name: str) -> None:
+        if self.out is not None:
+            import io
+
+            buf = io.BytesIO()
+            np.savez(buf, **self.actor.numpy_weights())
+            atomic_write_bytes(self.out / name, buf.getvalue())
+
+    def _record(self, wall: float, rate: float, stats: dict) -> None:
+        mean, std = self.evaluate()
+        base = self.baseline_returns() if self.s.baselines else {}
+        row = {"timesteps": self.timesteps, "phase": self.phase + 1, "eval_mean_reward": mean, "eval_std_reward": std,
+               "wall_time_s": wall, "steps_per_s": rate, "lqr_eval_reward": base.get("lqr"),
+               "feedforward_eval_reward": base.get("feedforward")}
+        self.curve.append(row)
+        if mean > self.best:
+            self.best, self.best_it = mean, self.it
+            self.save_actor("best_actor.npz")
+        if self.out is not None:
+            write_curve(self.out / "curve.csv", self.curve)
+        if self.verbose:
+            ref = f" (LQR {base['lqr']:.2f}, feed-forward {base['feedforward']:.2f})" if base else ""
+            print(f"[apg] iteration {self.it}/{self.s.iterations}: selection return {mean:.2f}{ref}, "
+                  f"train {stats.get('train_mean_return', float('nan')):.2f}", flush=True)
+
+    def state(self) -> dict:
+        """Everything needed to continue with identical numbers."""
+        return {"it": self.it, "actor": dict(self.actor.state_dict()), "opt": self.opt.state_dict(),
+                "env_rng": self.env_rng, "curve": self.curve, "best": self.best, "best_it": self.best_it,
+                "wall": self.wall_offset, "iterations": self.s.iterations, "phase": self.phase}
+
+    def load_state(self, d: dict) -> None:
+        if int(d["iterations"]) != self.s.iterations:
+            raise ValueError(f"checkpoint iterations={d['iterations']} != {self.s.iterations}")
+        self.it, self.phase = int(d["it"]), int(d["phase"])
+        self.actor.load_state_dict(d["actor"])
+        self.opt.load_state_dict(d["opt"])
+        self.env_rng = d["env_rng"]
+        self.curve, self.best, self.best_it = list(d["curve"]), float(d["best"]), int(d["best_it"])
+        self.wall_offset = float(d["wall"])
+
+    def save_checkpoint(self) -> Path:
+        """Write ``checkpoints/it_<i>/state.npz``, then ``latest.json``; keep the newest ``keep``."""
+        from r2r_toolkit.training.safe_state import dumps_state
+
+        assert self.out is not None
+        root = self.out / "checkpoints"
+        folder = root / f"it_{self.it}"
+        atomic_write_bytes(folder / STATE_FILE, dumps_state(self.state()))
+        atomic_write_json(root / "latest.json", {"iteration": self.it, "folder": folder.name})
+        old = sorted((p for p in root.glob("it_*") if p.is_dir()), key=lambda p: int(p.name[3:]))
+        for p in old[:-max(1, self.s.keep)]:
+            shutil.rmtree(p, ignore_errors=True)
+        return folder
+
+    def resume(self) -> bool:
+        """Load the latest checkpoint under the run folder; False when there is none."""
+        from r2r_toolkit.errors import CheckpointError
+        from r2r_toolkit.training.safe_state import inside, load_state, read_json
+
+        if self.out is None or not (self.out / "checkpoints" / "latest.json").is_file():
+            return False
+        root = self.out / "checkpoints"
+        latest = read_json(root / "latest.json", "checkpoints/latest.json")
+        folder = inside(root, latest.get("folder") if isinstance(latest, dict) else None,
+                        f"{root / 'latest.json'}: folder")
+        try:
+            self.load_state(load_state(folder / STATE_FILE))
+        except (KeyError, TypeError, IndexError, AttributeError, RuntimeError) as err:
+            raise CheckpointError(f"{folder / STATE_FILE}: not an APG state ({type(err).__name__}: {err})") from None
+        return True
+
+    # ------------------------------------------------------------------ the loop
+    def train(self, until: Optional[int] = None) -> dict:
+        """Run to ``iterations`` (``until``: pause at that iteration, checkpointed); the run's summary."""
+        s = self.s
+        stop = s.iterations if until is None else min(int(until), s.iterations)
+        bar = None
+        if self.progress_bar:
+            from tqdm import tqdm
+
+            bar = tqdm(total=s.iterations, initial=self.it, unit="it", desc="apg", file=sys.stderr, mininterval=2.0)
+        if self.it == 0:
+            self._record(self.wall_offset, 0.0, {})  # the first actor: the feed-forward
+        t0 = w_mark = time.perf_counter()
+        it_mark = self.it
+        while self.it < stop:
+            stats = self.iteration()
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(phase=self.phase + 1, ret=f"{stats['train_mean_return']:.1f}")
+            if self.it % s.eval_every == 0 or self.it == s.iterations:
+                now = time.perf_counter()
+                rate = (self.it - it_mark) * self.steps_per_iteration / max(now - w_mark, 1e-9)
+                self._record(self.wall_offset + now - t0, rate, stats)
+                it_mark, w_mark = self.it, time.perf_counter()
+            if self.out is not None and (self.it % s.checkpoint_every == 0 or self.it == stop):
+                self.wall_offset += time.perf_counter() - t0
+                t0 = time.perf_counter()
+                self.save_checkpoint()
+        self.wall_offset += time.perf_counter() - t0
+        if bar is not None:
+            bar.close()
+        if self.it < s.iterations:
+            return {"seed": s.seed, "iterations": self.it, "paused": True}
+        self.save_actor("last_actor.npz")
+        last = self.curve[-1]["eval_mean_reward"] if self.curve else None
+        summary = {"seed": s.seed, "curriculum": self.curriculum.name, "timesteps": self.timesteps,
+                   "iterations": self.it, "best_timesteps": self.best_it * self.steps_per_iteration,
+                   "best_eval_mean_reward": self.best, "last_eval_mean_reward": last,
+                   "wall_time_s": self.wall_offset, "columns": list(CURVE_COLUMNS)}
+        if self.out is not None:
+            atomic_write_json(self.out / "summary.json", summary)
+        return summary

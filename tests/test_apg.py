@@ -1,0 +1,150 @@
+"""Analytic policy gradients (``algo=apg``): the gradient is the simulator's, the first policy is the
+feed-forward, a few iterations learn, a resumed run is the same run, and the learner plugs into
+``r2r train`` and ``r2r eval`` like the others."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from r2r_toolkit.config import compose
+from r2r_toolkit.controllers.numpy_actor import NumpyActor
+from r2r_toolkit.plant import PlantParams
+from r2r_toolkit.plant.dynamics import coefficients
+from r2r_toolkit.task import TaskSpec
+from r2r_toolkit.task.mismatch import simulated_line
+from r2r_toolkit.task.references import ReferenceDistribution
+from r2r_toolkit.training.apg.run import APG, iterations, trainer_from_cfg
+from r2r_toolkit.training.apg.trainer import (
+    APGSettings,
+    APGTrainer,
+    episode_objective,
+    max_return,
+    stacked_coefficients,
+)
+from r2r_toolkit.training.curriculum import Curriculum, Phase
+from r2r_toolkit.training.learners import learner_for
+
+ROOT = Path(__file__).resolve().parents[1]
+
+STEPPY = ReferenceDistribution((25.0, 35.0), (0.009, 0.011), 0.5)
+
+
+def _trainer(tmp_path=None, spec=None, iters=4, **kw):
+    spec = spec or TaskSpec(max_steps=60)
+    cur = Curriculum("one_phase", (Phase(end=1.0, reference=STEPPY),))
+    s = APGSettings(seed=3, iterations=iters, num_envs=6, selection_episodes=4, eval_every=2, checkpoint_every=2, **kw)
+    return APGTrainer(PlantParams(), spec, cur, s, tmp_path, verbose=0)
+
+
+def test_the_gradient_is_the_simulators():
+    """d(objective)/d(output weights) along a direction, by autograd through the rollout, equals
+    central finite differences (the output bias cancels in the anchored actor: its gradient is 0)."""
+    tr = _trainer(spec=TaskSpec(max_steps=40), out_scale=0.05)
+    w = tr.actor.layers[-1].weight
+
+    def objective() -> torch.Tensor:
+        return episode_objective(tr.rollout(tr.line, np.random.default_rng(11)), tr.spec, "return")
+
+    tr.line.set_reference(STEPPY)
+    loss = objective()
+    grad, bias_grad = torch.autograd.grad(loss, (w, tr.actor.layers[-1].bias))
+    assert float(bias_grad.abs().max()) < 1e-6 * float(grad.abs().max())
+    d = torch.randn(w.shape, generator=torch.Generator().manual_seed(1))
+    h = 1e-3
+    with torch.no_grad():
+        w += h * d
+        up = objective()
+        w -= 2 * h * d
+        down = objective()
+        w += h * d
+    fd = float(up - down) / (2 * h)
+    assert float((grad * d).sum()) == pytest.approx(fd, rel=0.02)
+    assert abs(fd) > 1e-3  # the direction matters: the test is not 0 == 0
+
+
+def test_the_first_policy_is_the_feed_forward_and_the_objective_is_bounded():
+    tr = _trainer()
+    mean, _ = tr.evaluate()
+    assert mean == pytest.approx(tr.baseline_returns()["feedforward"], rel=1e-5)
+    R = torch.tensor([max_return(tr.spec), -50.0])
+    assert torch.isfinite(episode_objective(R, tr.spec, "log_cost"))
+    worse = episode_objective(torch.tensor([max_return(tr.spec), -60.0]), tr.spec, "log_cost")
+    assert worse > episode_objective(R, tr.spec, "log_cost")
+
+
+def test_a_few_iterations_learn(tmp_path):
+    tr = _trainer(tmp_path, iters=8)
+    summary = tr.train()
+    curve = tr.curve
+    assert curve[0]["eval_mean_reward"] == pytest.approx(curve[0]["feedforward_eval_reward"], rel=1e-5)
+    assert summary["best_eval_mean_reward"] > curve[0]["eval_mean_reward"] + 0.2 * abs(curve[0]["eval_mean_reward"])
+    for name in ("best_actor.npz", "last_actor.npz", "curve.csv", "summary.json"):
+        assert (tmp_path / name).is_file()
+    # the saved actor is the trained one: the numpy actor acts as the torch actor
+    obs = tr.selection.reset(np.random.default_rng(0))
+    with torch.no_grad():
+        want = tr.actor(obs).numpy()
+    np.testing.assert_allclose(NumpyActor.load(tmp_path / "last_actor.npz")(obs.numpy()), want, atol=1e-5)
+
+
+def test_resume_continues_the_same_run(tmp_path):
+    whole = _trainer(tmp_path / "whole", iters=4)
+    whole.train()
+    part = _trainer(tmp_path / "part", iters=4)
+    assert part.train(until=2)["paused"] and not (tmp_path / "part" / "last_actor.npz").exists()
+    again = _trainer(tmp_path / "part", iters=4)
+    assert again.resume() and again.it == 2
+    again.train()
+    for a, b in zip(whole.actor.parameters(), again.actor.parameters(), strict=True):
+        assert torch.equal(a, b)
+    assert [r["eval_mean_reward"] for r in whole.curve] == [r["eval_mean_reward"] for r in again.curve]
+
+
+def test_randomised_lines_step_each_line_with_its_own_coefficients():
+    design = PlantParams()
+    other = simulated_line(design, {"f_b": [1.3, 0.7, 1.1], "J": [0.8, 1.2, 1.0], "E": 0.9})
+    like = torch.zeros(2, 3, dtype=torch.float64)
+    c = stacked_coefficients([design, other], like)
+    for row, p in enumerate((design, other)):
+        one = coefficients(p, like=like)
+        for k in ("EA_over_L", "inv_L", "R2_over_J", "f_over_J", "R_over_J"):
+            assert torch.equal(getattr(c, k)[row], getattr(one, k))
+    assert not torch.equal(c.f_over_J[0], c.f_over_J[1])
+
+
+def test_the_learner_is_one_module_and_a_conf_entry():
+    cfg = compose("train", ["algo=apg"])
+    assert learner_for(cfg.algo) is APG
+    APG.validate(cfg)
+    assert iterations(cfg.algo, 500) == 100
+    tr = trainer_from_cfg(cfg, None)
+    assert tr.s.iterations == 100 and tr.s.num_envs == 64 and tr.s.objective == "log_cost"
+
+
+@pytest.mark.slow
+def test_r2r_train_then_eval_an_apg_run(tmp_path):
+    """``r2r train algo=apg`` writes a run whose final table holds the LQR beside both models, and
+    ``r2r eval controller=sac checkpoint=<run dir>`` scores it."""
+    run = tmp_path / "run"
+    args = [sys.executable, "-m", "r2r_cli.main", "train", "algo=apg", "seed=5", "algo.total_timesteps=12000",
+            "algo.num_envs=8", "algo.eval_every=1", "algo.selection_episodes=4", "final_eval.n_episodes=2",
+            "final_eval.baselines=[lqr]", "progress_bar=false", f"hydra.run.dir={run}"]
+    out = subprocess.run(args, capture_output=True, text=True, timeout=900, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    scores = json.loads((run / "final_scores.json").read_text())
+    assert set(scores) == {"nominal", "step"}
+    assert set(scores["step"]["models"]) == {"best", "last"} and "lqr" in scores["step"]["baselines"]
+    curve = (run / "curve.csv").read_text().splitlines()
+    assert len(curve) == 1 + 4  # header, the first actor and three iterations
+    ev = subprocess.run([sys.executable, "-m", "r2r_cli.main", "eval", "case=nominal", "controller=sac",
+                         f"checkpoint={run}", "controller.model=last", "case.n_episodes=1",
+                         f"hydra.run.dir={tmp_path / 'eval'}"], capture_output=True, text=True, timeout=900, cwd=ROOT)
+    assert ev.returncode == 0, ev.stderr[-2000:]
+    assert (tmp_path / "eval" / "metrics.json").is_file()
