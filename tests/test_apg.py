@@ -80,18 +80,21 @@ def test_the_first_policy_is_the_feed_forward_and_the_objective_is_bounded():
 
 
 def test_a_few_iterations_learn(tmp_path):
-    tr = _trainer(tmp_path, iters=8)
+    tr = _trainer(tmp_path, iters=8, out_gain=1.5, final_learning_rate=1e-2)
     summary = tr.train()
     curve = tr.curve
     assert curve[0]["eval_mean_reward"] == pytest.approx(curve[0]["feedforward_eval_reward"], rel=1e-5)
     assert summary["best_eval_mean_reward"] > curve[0]["eval_mean_reward"] + 0.2 * abs(curve[0]["eval_mean_reward"])
     for name in ("best_actor.npz", "last_actor.npz", "curve.csv", "summary.json"):
         assert (tmp_path / name).is_file()
-    # the saved actor is the trained one: the numpy actor acts as the torch actor
+    # the saved actor is the trained one: the numpy actor acts as the torch actor, its gain and clip included
     obs = tr.selection.reset(np.random.default_rng(0))
+    obs[:, :3] += torch.tensor([0.5, -0.5, 0.0])  # far off the reference: some actions at the bounds
     with torch.no_grad():
         want = tr.actor(obs).numpy()
-    np.testing.assert_allclose(NumpyActor.load(tmp_path / "last_actor.npz")(obs.numpy()), want, atol=1e-5)
+    got = NumpyActor.load(tmp_path / "last_actor.npz")(obs.numpy())
+    np.testing.assert_allclose(got, want, atol=1e-5)
+    assert np.abs(got).max() <= 1.0
 
 
 def test_resume_continues_the_same_run(tmp_path):

@@ -2,7 +2,7 @@
 
     python tools/seed_scores.py <folder holding run folders> [--baselines lqr,pi,feedforward]
 
-Reads every ``<run>/<member>/final_scores.json`` under the folder and prints, per run and model,
+Reads every ``<run>/final_scores.json`` and ``<run>/<member>/final_scores.json`` under the folder and prints, per run and model,
 nominal tension MAE, step section-2 MAE and both episode rewards, then how many seeds' models beat
 each baseline on both cases (MAE lower on nominal and on the step) and in reward (higher on both).
 These are the per-seed facts a multi-seed table's intervals summarise.
@@ -22,9 +22,9 @@ def main() -> None:
     p.add_argument("folder", type=Path)
     p.add_argument("--baselines", default="lqr,pi,feedforward", help="comma-separated baseline names")
     args = p.parse_args()
-    files = sorted(args.folder.glob("*/*/final_scores.json"))
+    files = sorted([*args.folder.glob("*/final_scores.json"), *args.folder.glob("*/*/final_scores.json")])
     if not files:
-        raise SystemExit(f"{args.folder}: no <run>/<member>/final_scores.json under it")
+        raise SystemExit(f"{args.folder}: no <run>/final_scores.json or <run>/<member>/final_scores.json under it")
     names = [b for b in args.baselines.split(",") if b]
     print(f"{'run':<14} {'model':<5} {'nominal MAE (N)':>15} {'step MAE (N)':>13} {'nominal reward':>15} {'step reward':>12}")
     base, wins = None, {}
@@ -36,7 +36,8 @@ def main() -> None:
         base = base or b
         for model in ("best", "last"):
             v = [d[c]["models"][model]["summary"][m]["mean"] for c, m in CELLS]
-            print(f"{f.parent.parent.name:<14} {model:<5} {v[0]:>15.4g} {v[1]:>13.4g} {v[2]:>15.4g} {v[3]:>12.5g}")
+            run = f.parent.name if f.parent.parent == args.folder else f.parent.parent.name
+            print(f"{run:<14} {model:<5} {v[0]:>15.4g} {v[1]:>13.4g} {v[2]:>15.4g} {v[3]:>12.5g}")
             for n, bv in b.items():
                 w = wins.setdefault((model, n), [0, 0, 0])
                 w[0] += v[0] < bv[0] and v[1] < bv[1]

@@ -19,7 +19,7 @@ from r2r_toolkit.cpu import cpu_label
 def main() -> None:
     root = Path(sys.argv[1]).resolve()
     rows = []
-    for summ in sorted(root.glob("*/*/summary.json")):
+    for summ in sorted([*root.glob("*/summary.json"), *root.glob("*/*/summary.json")]):
         d = json.loads(summ.read_text())
         if "wall_time_s" in d and "seed" in d:
             rows.append((int(d["seed"]), int(d["timesteps"]), float(d["wall_time_s"])))

@@ -32,6 +32,8 @@ class NumpyActor:
         # an anchored actor (fast SAC ``anchor``): mean(s) - mean(anchor(s))
         self.anchor = (tuple(int(i) for i in weights["anchor_src"]), tuple(int(i) for i in weights["anchor_dst"]),
                        tuple(int(i) for i in weights["anchor_zero"])) if "anchor_src" in weights else None
+        # actions clip(out_gain tanh(m), -1, 1): a gain above 1 lets the actor reach the bounds (apg)
+        self.out_gain = float(np.asarray(weights["out_gain"])) if "out_gain" in weights else 1.0
         # what the residual is added to where it is not the feed-forward (r2r_toolkit.controllers.residual_base)
         self.base_arrays = {k: np.asarray(weights[k]) for k in ("base", "base_settings", "residual_scale")
                             if k in weights}
@@ -61,6 +63,8 @@ class NumpyActor:
 
             m = m - self.mean(anchor_numpy(x, self.anchor))
         y = np.tanh(m)
+        if self.out_gain != 1.0:
+            y = np.clip(self.out_gain * y, -1.0, 1.0)
         return y[0] if single else y
 
     def mean(self, x: np.ndarray) -> np.ndarray:

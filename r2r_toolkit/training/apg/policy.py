@@ -36,11 +36,16 @@ class AnchoredActor(nn.Module):
         the first update on, through the output weights).
     generator : torch.Generator
         Draws the initial weights (the run's seed).
+    out_gain : float
+        Actions are ``clip(out_gain tanh(z), -1, 1)``: above 1 the bounds are reached at a finite
+        ``z`` with a non-vanishing gradient up to them (a tanh alone reaches 0.99 only at z = 2.6,
+        where its slope is 0.02, so a squashed actor saturates less than the LQR does in a step).
     """
 
     def __init__(self, obs_dim: int, n_act: int, net_arch: Sequence[int], transform: ObservationTransform,
-                 out_scale: float, generator: torch.Generator) -> None:
+                 out_scale: float, generator: torch.Generator, out_gain: float = 1.0) -> None:
         super().__init__()
+        self.out_gain = float(out_gain)
         sizes = [obs_dim, *[int(w) for w in net_arch], n_act]
         self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:], strict=True))
         for i, lin in enumerate(self.layers):
@@ -77,7 +82,8 @@ class AnchoredActor(nn.Module):
         y[:, self._zero] = 0.0
         out = self.mean(torch.cat((x, y)))
         B = x.shape[0]
-        return torch.tanh(out[:B] - out[B:])
+        y = torch.tanh(out[:B] - out[B:])
+        return y if self.out_gain == 1.0 else (self.out_gain * y).clamp(-1.0, 1.0)
 
     def numpy_weights(self) -> dict[str, np.ndarray]:
         """The arrays of an ``actor.npz`` (:class:`~r2r_toolkit.controllers.numpy_actor.NumpyActor`)."""
@@ -86,5 +92,6 @@ class AnchoredActor(nn.Module):
             out[f"W{i}"] = lin.weight.detach().cpu().numpy().T.astype(np.float32)
             out[f"b{i}"] = lin.bias.detach().cpu().numpy().astype(np.float32)
         out.update(self.transform.arrays())
+        out["out_gain"] = np.asarray(self.out_gain, dtype=np.float64)
         out["anchor_src"], out["anchor_dst"], out["anchor_zero"] = (np.asarray(a, dtype=np.int64) for a in self.anchor)
         return out

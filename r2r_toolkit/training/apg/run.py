@@ -36,6 +36,7 @@ def validate(cfg: Any) -> None:
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(_int_at_least(h, 1) for h in a.net_arch),
          "one or more positive widths"),
         ("algo.out_scale", a.out_scale, a.out_scale == 0 or _positive(a.out_scale), "a number >= 0"),
+        ("algo.out_gain", a.out_gain, _positive(a.out_gain) and a.out_gain >= 1, "a number >= 1"),
         ("algo.eval_every", a.eval_every, _int_at_least(a.eval_every, 1), "an integer >= 1 [iterations]"),
         ("algo.selection_episodes", a.selection_episodes, _int_at_least(a.selection_episodes, 2), "an integer >= 2"),
         ("algo.checkpoint_every", a.checkpoint_every, _int_at_least(a.checkpoint_every, 1),
@@ -47,8 +48,12 @@ def validate(cfg: Any) -> None:
     for name, value, ok, allowed in checks:
         if not ok:
             raise ConfigError(f"{name}={value}: must be {allowed}")
-    if (a.obs_transform or {}).get("keep") is not None:
-        raise ConfigError(f"algo.obs_transform.keep={list(a.obs_transform.keep)}: apg sees every block (must be null)")
+    from r2r_toolkit.controllers.obs_transform import OBS_BLOCKS
+
+    keep = (a.obs_transform or {}).get("keep")
+    keep = None if keep is None else [str(k) for k in keep]
+    if keep is not None and not (keep and set(keep) <= set(OBS_BLOCKS)):
+        raise ConfigError(f"algo.obs_transform.keep={keep}: must be null or one or more of {', '.join(OBS_BLOCKS)}")
     try:
         from r2r_toolkit.config.build import task_from_cfg
 
@@ -73,12 +78,13 @@ def settings_from_cfg(cfg: Any):
         seed=int(cfg.seed), iterations=iterations(a, spec.max_steps), num_envs=int(a.num_envs),
         learning_rate=float(a.learning_rate), final_learning_rate=float(a.final_learning_rate),
         objective=str(a.objective), grad_clip=float(a.grad_clip), net_arch=tuple(int(h) for h in a.net_arch),
-        out_scale=float(a.out_scale),
+        out_scale=float(a.out_scale), out_gain=float(a.out_gain),
         tension_error=None if ot.get("tension_error") is None else float(ot["tension_error"]),
         velocity_error=None if ot.get("velocity_error") is None else float(ot["velocity_error"]),
+        keep=None if ot.get("keep") is None else tuple(str(k) for k in ot["keep"]),
         eval_every=int(a.eval_every), selection_episodes=int(a.selection_episodes),
         eval_seed=int(cfg.eval.seed), baselines=bool(cfg.eval.get("baselines", True)),
-        checkpoint_every=int(a.checkpoint_every), keep=int(cfg.checkpoint.get("keep", 2)))
+        checkpoint_every=int(a.checkpoint_every), keep_checkpoints=int(cfg.checkpoint.get("keep", 2)))
 
 
 def trainer_from_cfg(cfg: Any, out: Optional[Path]):

@@ -36,6 +36,7 @@ from typing import Optional
 import numpy as np
 import torch
 
+from r2r_toolkit.config.algos import APGOptions
 from r2r_toolkit.controllers.obs_transform import ObservationTransform
 from r2r_toolkit.envs.torch_line import TorchLineTask
 from r2r_toolkit.plant import PlantParams
@@ -47,6 +48,7 @@ from r2r_toolkit.training.checkpoint import atomic_write_bytes, atomic_write_jso
 from r2r_toolkit.training.curriculum import Curriculum
 
 OBJECTIVES = ("log_cost", "return")
+_OPTIONS = APGOptions()  # the defaults, stated once (r2r_toolkit/config/algos.py)
 STATE_FILE = "state.npz"
 
 
@@ -68,34 +70,39 @@ class APGSettings:
     grad_clip : float
         Global gradient-norm clip; 0: none.
     net_arch : tuple of int
-    out_scale : float
+    out_scale, out_gain : float
+        The actor's output layer initialisation and action gain (:class:`AnchoredActor`).
     tension_error, velocity_error : float or None
         Units of the networks' symlog error features [N], [m/s].
+    keep : tuple of str or None
+        The observation blocks the networks see (the others reach them as 0); None: all.
     eval_every, selection_episodes, eval_seed : int
         Iterations between evaluations; fixed selection episodes; their stream's offset from ``seed``.
     baselines : bool
         Score the LQR and the feed-forward on the selection episodes (curve columns).
-    checkpoint_every, keep : int
+    checkpoint_every, keep_checkpoints : int
         Iterations between checkpoints; checkpoints kept.
     """
 
     seed: int
     iterations: int
-    num_envs: int = 64
-    learning_rate: float = 3e-3
-    final_learning_rate: float = 3e-4
-    objective: str = "log_cost"
-    grad_clip: float = 1.0
-    net_arch: tuple[int, ...] = (64, 64)
-    out_scale: float = 0.0
-    tension_error: Optional[float] = 0.05
-    velocity_error: Optional[float] = 1e-4
-    eval_every: int = 5
-    selection_episodes: int = 20
+    num_envs: int = _OPTIONS.num_envs
+    learning_rate: float = _OPTIONS.learning_rate
+    final_learning_rate: float = _OPTIONS.final_learning_rate
+    objective: str = _OPTIONS.objective
+    grad_clip: float = _OPTIONS.grad_clip
+    net_arch: tuple[int, ...] = tuple(_OPTIONS.net_arch)
+    out_scale: float = _OPTIONS.out_scale
+    out_gain: float = _OPTIONS.out_gain
+    tension_error: Optional[float] = _OPTIONS.obs_transform.tension_error
+    velocity_error: Optional[float] = _OPTIONS.obs_transform.velocity_error
+    keep: Optional[tuple[str, ...]] = None
+    eval_every: int = _OPTIONS.eval_every
+    selection_episodes: int = _OPTIONS.selection_episodes
     eval_seed: int = 100_000
     baselines: bool = True
-    checkpoint_every: int = 10
-    keep: int = 2
+    checkpoint_every: int = _OPTIONS.checkpoint_every
+    keep_checkpoints: int = 2
 
 
 def max_return(spec: TaskSpec) -> float:
@@ -145,8 +152,10 @@ class APGTrainer:
         self.n = n
         self.steps_per_iteration = settings.num_envs * spec.max_steps
         gen = torch.Generator().manual_seed(int(settings.seed))
-        transform = ObservationTransform.for_task(spec, n, settings.tension_error, settings.velocity_error)
-        self.actor = AnchoredActor(7 * n + 1, n, settings.net_arch, transform, settings.out_scale, gen)
+        transform = ObservationTransform.for_task(spec, n, settings.tension_error, settings.velocity_error,
+                                                 keep=settings.keep)
+        self.actor = AnchoredActor(7 * n + 1, n, settings.net_arch, transform, settings.out_scale, gen,
+                                   settings.out_gain)
         self.opt = torch.optim.Adam(self.actor.parameters(), lr=settings.learning_rate)
         self.line = TorchLineTask(plant, spec, curriculum.phases[0].reference, num_envs=settings.num_envs)
         self.design_c = self.line._c
@@ -296,7 +305,7 @@ class APGTrainer:
         atomic_write_bytes(folder / STATE_FILE, dumps_state(self.state()))
         atomic_write_json(root / "latest.json", {"iteration": self.it, "folder": folder.name})
         old = sorted((p for p in root.glob("it_*") if p.is_dir()), key=lambda p: int(p.name[3:]))
-        for p in old[:-max(1, self.s.keep)]:
+        for p in old[:-max(1, self.s.keep_checkpoints)]:
             shutil.rmtree(p, ignore_errors=True)
         return folder
 
