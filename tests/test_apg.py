@@ -151,3 +151,8 @@ def test_r2r_train_then_eval_an_apg_run(tmp_path):
                          f"hydra.run.dir={tmp_path / 'eval'}"], capture_output=True, text=True, timeout=900, cwd=ROOT)
     assert ev.returncode == 0, ev.stderr[-2000:]
     assert (tmp_path / "eval" / "metrics.json").is_file()
+    rep = subprocess.run([sys.executable, "-m", "r2r_cli.main", "report", f"runs=[{run}]", f"out={tmp_path / 'rep'}",
+                          "baselines=[lqr]"], capture_output=True, text=True, timeout=900, cwd=ROOT)
+    assert rep.returncode == 0, rep.stderr[-2000:]
+    assert "apg" in (tmp_path / "rep" / "tables" / "seed_stats.md").read_text()
+    assert (tmp_path / "rep" / "figures" / "step_tension.png").is_file()  # the apg model's trajectories found

@@ -6,7 +6,7 @@
 # labelled apg in every table. Its values are the defaults of APGOptions (r2r_toolkit/config/algos.py,
 # each stated there once with units); every one is an override:
 #   r2r train algo=apg curriculum=three_phase seed=43
-#   r2r train algo=apg algo.objective=return      # the plain mean return (docs/apg.md: loses the nominal point)
+#   r2r train algo=apg algo.objective=return      # the plain mean return in place of the log-cost (docs/apg.md)
 defaults:
   - base_apg
   - _self_

@@ -229,7 +229,11 @@ def build_report(paths: Sequence[Path], out_dir: Path, paper: Optional[dict] = N
     for case in ("nominal", "step"):
         series: dict[str, Any] = {}
         if main and main[0].trajectories(case):
-            series["sac"] = load_trajectories(main[0].trajectories(case), "sac")
+            for label in ("sac", main[0].learner):  # SAC learners' models are labelled sac; apg's apg
+                traj = load_trajectories(main[0].trajectories(case), label)
+                if "T" in traj:
+                    series[label] = traj
+                    break
         for ev in evals:
             if ev.case == case and ev.trajectories():
                 for b in baselines:
