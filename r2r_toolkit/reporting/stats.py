@@ -441,8 +441,8 @@ def case_metrics(run: TrainingRun, case: str, model: str = "best") -> Optional[d
 
 
 #: the harness's labels of each model of a run in its final evaluation (training/scoring.py:
-#: ``Learner.model_label``, ``sac`` for the SAC learners, ``marl`` for the multi-agent ones)
-MODEL_ENTRIES = {"best": ("sac", "marl", "ppo"), "last": ("sac_last", "marl_last", "ppo_last")}
+#: ``Learner.model_label``, ``sac`` for the SAC learners, ``marl`` for the multi-agent ones, ``apg``)
+MODEL_ENTRIES = {"best": ("sac", "marl", "ppo", "apg"), "last": ("sac_last", "marl_last", "ppo_last", "apg_last")}
 #: the suffix of a group's name for its runs' last models
 LAST_SUFFIX = ", last model"
 
