@@ -154,5 +154,50 @@ def test_r2r_train_then_eval_an_apg_run(tmp_path):
     rep = subprocess.run([sys.executable, "-m", "r2r_cli.main", "report", f"runs=[{run}]", f"out={tmp_path / 'rep'}",
                           "baselines=[lqr]"], capture_output=True, text=True, timeout=900, cwd=ROOT)
     assert rep.returncode == 0, rep.stderr[-2000:]
-    assert "apg" in (tmp_path / "rep" / "tables" / "seed_stats.md").read_text()
+    assert "apg" in (tmp_path / "rep" / "tables" / "table3_step.md").read_text()
     assert (tmp_path / "rep" / "figures" / "step_tension.png").is_file()  # the apg model's trajectories found
+
+
+def test_episodes_ended_at_a_hard_limit_leave_the_gradient_finite():
+    """Lines that hit a hard limit are parked on their reference: their later rewards do not count
+    and no inf or NaN reaches the update (an unstable actor on a tight limit ends most episodes)."""
+    spec = TaskSpec(max_steps=80, tension_hard_limits=(0.0, 33.0))
+    tr = _trainer(spec=spec, out_scale=1.0)
+    with torch.no_grad():
+        tr.actor.layers[-1].weight.mul_(50.0)  # a violent actor
+    tr.line.set_reference(STEPPY)
+    ret = tr.rollout(tr.line, np.random.default_rng(4))
+    assert bool(torch.isfinite(ret).all())
+    assert 0 < tr.last_ended < 6  # some episodes ended at the limit, some ran to the end
+    episode_objective(ret, spec, "log_cost").backward()
+    grads = [p.grad for p in tr.actor.parameters() if p.grad is not None]
+    assert grads and all(bool(torch.isfinite(g).all()) for g in grads)
+
+
+def test_a_parked_line_sits_on_its_reference_and_the_others_run_on():
+    tr = _trainer()
+    line = tr.line
+    line.reset(np.random.default_rng(0))
+    line.T = line.T + 1e6  # far outside any limit
+    before = line.T.clone()
+    dead = torch.tensor([True, False, True, False, False, False])
+    APGTrainer._park(line, dead)
+    k = line.k.clamp(max=line.spec.max_steps - 1)
+    assert torch.equal(line.T[dead], line.T_ref[torch.arange(6), k][dead])
+    assert torch.equal(line.T[~dead], before[~dead])
+    assert bool((line.a_filt[dead] == 0).all())
+
+
+def test_a_bptt_window_cuts_the_gradient_of_earlier_actions():
+    """With a window of W steps the return is the same number and the gradient differs (the
+    later rewards no longer reach the earlier actions)."""
+    spec = TaskSpec(max_steps=40)
+    whole, cut = _trainer(spec=spec, out_scale=0.05), _trainer(spec=spec, out_scale=0.05, bptt_window=10)
+    grads = []
+    for tr in (whole, cut):
+        tr.line.set_reference(STEPPY)
+        ret = tr.rollout(tr.line, np.random.default_rng(2))
+        episode_objective(ret, spec, "return").backward()
+        grads.append((float(ret.sum()), tr.actor.layers[-1].weight.grad.clone()))
+    assert grads[0][0] == pytest.approx(grads[1][0], rel=1e-6)
+    assert not torch.allclose(grads[0][1], grads[1][1])

@@ -81,6 +81,7 @@ CASES = [
     ("train algo=residual_sac algo.obs_transform.keep=[speed]", "algo.obs_transform.keep"),
     ("train algo=apg algo.objective=mean", "algo.objective=mean"),
     ("train algo=apg algo.num_envs=0", "algo.num_envs=0"),
+    ("train algo=apg algo.bptt_window=0", "algo.bptt_window=0"),
     ("train algo=apg algo.learning_rate=-1", "algo.learning_rate=-1"),
     ("train algo=apg algo.grad_clip=nan", "algo.grad_clip"),
     ("train algo=apg algo.obs_transform.tension_error=0", "algo.obs_transform.tension_error=0"),

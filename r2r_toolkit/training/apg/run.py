@@ -36,6 +36,8 @@ def validate(cfg: Any) -> None:
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(_int_at_least(h, 1) for h in a.net_arch),
          "one or more positive widths"),
         ("algo.out_scale", a.out_scale, a.out_scale == 0 or _positive(a.out_scale), "a number >= 0"),
+        ("algo.bptt_window", a.bptt_window, a.bptt_window is None or _int_at_least(a.bptt_window, 1),
+         "null or an integer >= 1 [steps]"),
         ("algo.out_gain", a.out_gain, _positive(a.out_gain) and a.out_gain >= 1, "a number >= 1"),
         ("algo.eval_every", a.eval_every, _int_at_least(a.eval_every, 1), "an integer >= 1 [iterations]"),
         ("algo.selection_episodes", a.selection_episodes, _int_at_least(a.selection_episodes, 2), "an integer >= 2"),
@@ -82,6 +84,7 @@ def settings_from_cfg(cfg: Any):
         tension_error=None if ot.get("tension_error") is None else float(ot["tension_error"]),
         velocity_error=None if ot.get("velocity_error") is None else float(ot["velocity_error"]),
         keep=None if ot.get("keep") is None else tuple(str(k) for k in ot["keep"]),
+        bptt_window=None if a.bptt_window is None else int(a.bptt_window),
         eval_every=int(a.eval_every), selection_episodes=int(a.selection_episodes),
         eval_seed=int(cfg.eval.seed), baselines=bool(cfg.eval.get("baselines", True)),
         checkpoint_every=int(a.checkpoint_every), keep_checkpoints=int(cfg.checkpoint.get("keep", 2)))

@@ -76,6 +76,9 @@ class APGSettings:
         Units of the networks' symlog error features [N], [m/s].
     keep : tuple of str or None
         The observation blocks the networks see (the others reach them as 0); None: all.
+    bptt_window : int or None
+        Back-propagate through windows of this many steps (the state is cut from the graph
+        between them; every reward still counts); None: the whole episode.
     eval_every, selection_episodes, eval_seed : int
         Iterations between evaluations; fixed selection episodes; their stream's offset from ``seed``.
     baselines : bool
@@ -97,6 +100,7 @@ class APGSettings:
     tension_error: Optional[float] = _OPTIONS.obs_transform.tension_error
     velocity_error: Optional[float] = _OPTIONS.obs_transform.velocity_error
     keep: Optional[tuple[str, ...]] = None
+    bptt_window: Optional[int] = _OPTIONS.bptt_window
     eval_every: int = _OPTIONS.eval_every
     selection_episodes: int = _OPTIONS.selection_episodes
     eval_seed: int = 100_000
@@ -166,6 +170,8 @@ class APGTrainer:
         self.curve: list[dict] = []
         self.best, self.best_it = -math.inf, 0
         self.wall_offset = 0.0
+        self.skipped = 0  # updates left out for a non-finite gradient
+        self.last_ended = 0  # episodes of the last rollout that ended at a hard limit
         self._baselines: Optional[dict] = None
         self._line_phase: Optional[int] = None  # the phase whose reference the training line holds
 
@@ -210,12 +216,37 @@ class APGTrainer:
         obs = line.reset(rng)
         ret = torch.zeros(line.num_envs, dtype=line.dtype)
         alive = torch.ones(line.num_envs, dtype=torch.bool)
-        for _ in range(self.spec.max_steps):
+        window = self.s.bptt_window
+        for k in range(self.spec.max_steps):
+            if window and k and k % window == 0 and torch.is_grad_enabled():  # truncated BPTT: cut the graph
+                for name in ("T", "v", "a_filt", "a_prev_raw"):
+                    setattr(line, name, getattr(line, name).detach())
+                obs = line.observation()
             res = line.step(self.actor(obs))
             ret = ret + torch.where(alive, res.reward, torch.zeros_like(res.reward))
+            ended = alive & res.terminated
             alive = alive & ~res.terminated
-            obs = res.obs
+            if bool(ended.any()):
+                self._park(line, ~alive)
+                obs = line.observation()
+            else:
+                obs = res.obs
+        self.last_ended = int((~alive).sum())
         return ret
+
+    @staticmethod
+    def _park(line: TorchLineTask, dead: torch.Tensor) -> None:
+        """Put lines whose episode ended at a hard limit on their reference, cut from the graph.
+
+        Their later rewards are not counted; parked, their states stay finite, so no inf or NaN
+        enters the backward pass (a zero upstream gradient times an infinite local one is NaN)."""
+        rows = torch.arange(line.num_envs)
+        k = line.k.clamp(max=line.spec.max_steps - 1)
+        d = dead[:, None]
+        line.T = torch.where(d, line.T_ref[rows, k].detach(), line.T)
+        line.v = torch.where(d, line.v_ref[rows, k].detach(), line.v)
+        line.a_filt = torch.where(d, torch.zeros_like(line.a_filt), line.a_filt)
+        line.a_prev_raw = torch.where(d, torch.zeros_like(line.a_prev_raw), line.a_prev_raw)
 
     def iteration(self) -> dict[str, float]:
         """One gradient step on ``num_envs`` fresh episodes; its statistics."""
@@ -230,9 +261,13 @@ class APGTrainer:
         loss.backward()
         params = list(self.actor.parameters())
         norm = torch.nn.utils.clip_grad_norm_(params, self.s.grad_clip if self.s.grad_clip > 0 else math.inf)
-        self.opt.step()
+        if torch.isfinite(norm):
+            self.opt.step()
+        else:  # a non-finite gradient is never applied (counted in the summary)
+            self.skipped += 1
         self.it += 1
-        return {"loss": float(loss.detach()), "train_mean_return": float(returns.detach().mean()), "grad_norm": float(norm), "lr": lr}
+        return {"loss": float(loss.detach()), "train_mean_return": float(returns.detach().mean()), "grad_norm": float(norm),
+                "lr": lr, "ended_at_limit": self.last_ended}
 
     def evaluate(self) -> tuple[float, float]:
         """Mean and std of the return on the fixed selection episodes."""
@@ -283,7 +318,8 @@ class APGTrainer:
         """Everything needed to continue with identical numbers."""
         return {"it": self.it, "actor": dict(self.actor.state_dict()), "opt": self.opt.state_dict(),
                 "env_rng": self.env_rng, "curve": self.curve, "best": self.best, "best_it": self.best_it,
-                "wall": self.wall_offset, "iterations": self.s.iterations, "phase": self.phase}
+                "wall": self.wall_offset, "iterations": self.s.iterations, "phase": self.phase,
+                "skipped": self.skipped}
 
     def load_state(self, d: dict) -> None:
         if int(d["iterations"]) != self.s.iterations:
@@ -294,6 +330,7 @@ class APGTrainer:
         self.env_rng = d["env_rng"]
         self.curve, self.best, self.best_it = list(d["curve"]), float(d["best"]), int(d["best_it"])
         self.wall_offset = float(d["wall"])
+        self.skipped = int(d.get("skipped", 0))
 
     def save_checkpoint(self) -> Path:
         """Write ``checkpoints/it_<i>/state.npz``, then ``latest.json``; keep the newest ``keep``."""
@@ -364,7 +401,7 @@ class APGTrainer:
         summary = {"seed": s.seed, "curriculum": self.curriculum.name, "timesteps": self.timesteps,
                    "iterations": self.it, "best_timesteps": self.best_it * self.steps_per_iteration,
                    "best_eval_mean_reward": self.best, "last_eval_mean_reward": last,
-                   "wall_time_s": self.wall_offset, "columns": list(CURVE_COLUMNS)}
+                   "wall_time_s": self.wall_offset, "skipped_updates": self.skipped, "columns": list(CURVE_COLUMNS)}
         if self.out is not None:
             atomic_write_json(self.out / "summary.json", summary)
         return summary
