@@ -201,3 +201,12 @@ def test_a_bptt_window_cuts_the_gradient_of_earlier_actions():
         grads.append((float(ret.sum()), tr.actor.layers[-1].weight.grad.clone()))
     assert grads[0][0] == pytest.approx(grads[1][0], rel=1e-6)
     assert not torch.allclose(grads[0][1], grads[1][1])
+
+
+def test_the_gradient_instrument_prints_every_iteration():
+    out = subprocess.run([sys.executable, str(ROOT / "tools" / "apg_gradients.py"), "--iterations", "2", "seed=1",
+                          "algo.num_envs=2"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = [line.split() for line in out.stdout.splitlines()[1:3]]
+    assert [r[0] for r in rows] == ["0", "1"] and all(float(r[2]) > 0 for r in rows)
+    assert "updates skipped (non-finite gradient): 0" in out.stdout
