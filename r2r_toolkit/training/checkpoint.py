@@ -148,6 +148,48 @@ def checkpoint_root(run_dir: PathLike) -> Path:
     return Path(run_dir) / "checkpoints"
 
 
+def write_state_checkpoint(run_dir: PathLike, prefix: str, index: int, state: dict[str, Any], keep: int) -> Path:
+    """Write ``checkpoints/<prefix>_<index>/state.npz``, then ``latest.json`` naming it (key
+    ``folder``); keep the newest ``keep`` folders of that prefix. The layout of the learners whose
+    whole state is one tree (fast SAC, apg)."""
+    root = checkpoint_root(run_dir)
+    folder = root / f"{prefix}_{int(index)}"
+    atomic_write_bytes(folder / STATE_FILE, dumps_state(state))
+    atomic_write_json(root / "latest.json", {prefix: int(index), "folder": folder.name})
+    n = len(prefix) + 1
+    old = sorted((p for p in root.glob(f"{prefix}_*") if p.is_dir() and p.name[n:].isdigit()),
+                 key=lambda p: int(p.name[n:]))
+    for p in old[:-max(1, keep)]:
+        shutil.rmtree(p, ignore_errors=True)
+    return folder
+
+
+def latest_state_checkpoint(run_dir: PathLike) -> Optional[Path]:
+    """The folder ``checkpoints/latest.json`` names (:func:`write_state_checkpoint`), or None when
+    the run has none.
+
+    Raises
+    ------
+    CheckpointError
+        One line: ``latest.json`` is malformed or names a folder outside ``checkpoints/``.
+    """
+    root = checkpoint_root(run_dir)
+    marker = root / "latest.json"
+    if not marker.is_file():
+        return None
+    doc = read_json(marker, "checkpoints/latest.json")
+    return inside(root, doc.get("folder") if isinstance(doc, dict) else None, f"{marker}: folder")
+
+
+def state_resume_point(run_dir: PathLike) -> Optional[Path]:
+    """What resuming a run of :func:`write_state_checkpoint`'s layout reads: its latest folder,
+    the state loaded and checked (None when it has none)."""
+    folder = latest_state_checkpoint(run_dir)
+    if folder is not None:
+        _load_tree(folder / STATE_FILE)
+    return folder
+
+
 def save_checkpoint(run_dir: PathLike, model, state: dict[str, Any], keep: int = 2) -> Path:
     """Write a full checkpoint of ``model`` at its current timestep; keep the newest ``keep``."""
     root = checkpoint_root(run_dir)

@@ -102,19 +102,6 @@ def trainer_from_cfg(cfg: Any, out: Optional[Path]):
                       progress_bar=bool(cfg.get("progress_bar", False)))
 
 
-def resume_point(run_dir: Any) -> Optional[Path]:
-    """The checkpoint a resume of ``run_dir`` reads (loaded and checked), or None when it has none."""
-    from r2r_toolkit.training.safe_state import inside, load_state, read_json
-
-    root = Path(run_dir) / "checkpoints"
-    if not (root / "latest.json").is_file():
-        return None
-    doc = read_json(root / "latest.json", "checkpoints/latest.json")
-    folder = inside(root, doc.get("folder") if isinstance(doc, dict) else None, f"{root / 'latest.json'}: folder")
-    load_state(folder / "state.npz")
-    return folder
-
-
 def train(cfg: Any, run_dir: Optional[str] = None) -> dict:
     """Train (or, given ``resume=<run dir>``, continue) one APG run; its summary."""
     import json
@@ -144,5 +131,5 @@ _MODEL = "r2r_toolkit.controllers.learned:resolve_checkpoint"
 
 #: analytic policy gradients through the differentiable line (``algo=apg``); scored after training
 APG = Learner("r2r_toolkit.training.apg.run:validate", "r2r_toolkit.training.apg.run:train",
-              resume_fn="r2r_toolkit.training.apg.run:resume_point", model_fn=_MODEL, controller="sac",
+              resume_fn="r2r_toolkit.training.checkpoint:state_resume_point", model_fn=_MODEL, controller="sac",
               curve_file="curve.csv", scores_in_train=False, run_dir_from_hydra=True, model_label="apg")

@@ -26,7 +26,6 @@ the same at every evaluation, with the tuned LQR and the feed-forward scored on 
 from __future__ import annotations
 
 import math
-import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -44,12 +43,17 @@ from r2r_toolkit.plant.dynamics import Coefficients, coefficients
 from r2r_toolkit.task import TaskSpec
 from r2r_toolkit.training.apg.policy import AnchoredActor
 from r2r_toolkit.training.callbacks import CURVE_COLUMNS, write_curve
-from r2r_toolkit.training.checkpoint import atomic_write_bytes, atomic_write_json
+from r2r_toolkit.training.checkpoint import (
+    STATE_FILE,
+    atomic_write_bytes,
+    atomic_write_json,
+    latest_state_checkpoint,
+    write_state_checkpoint,
+)
 from r2r_toolkit.training.curriculum import Curriculum
 
 OBJECTIVES = ("log_cost", "return")
 _OPTIONS = APGOptions()  # the defaults, stated once (r2r_toolkit/config/algos.py)
-STATE_FILE = "state.npz"
 
 
 @dataclass(frozen=True)
@@ -333,30 +337,18 @@ class APGTrainer:
         self.skipped = int(d.get("skipped", 0))
 
     def save_checkpoint(self) -> Path:
-        """Write ``checkpoints/it_<i>/state.npz``, then ``latest.json``; keep the newest ``keep``."""
-        from r2r_toolkit.training.safe_state import dumps_state
-
+        """Write ``checkpoints/it_<i>/state.npz``, then ``latest.json``; keep the newest ``keep_checkpoints``."""
         assert self.out is not None
-        root = self.out / "checkpoints"
-        folder = root / f"it_{self.it}"
-        atomic_write_bytes(folder / STATE_FILE, dumps_state(self.state()))
-        atomic_write_json(root / "latest.json", {"iteration": self.it, "folder": folder.name})
-        old = sorted((p for p in root.glob("it_*") if p.is_dir()), key=lambda p: int(p.name[3:]))
-        for p in old[:-max(1, self.s.keep_checkpoints)]:
-            shutil.rmtree(p, ignore_errors=True)
-        return folder
+        return write_state_checkpoint(self.out, "it", self.it, self.state(), self.s.keep_checkpoints)
 
     def resume(self) -> bool:
         """Load the latest checkpoint under the run folder; False when there is none."""
         from r2r_toolkit.errors import CheckpointError
-        from r2r_toolkit.training.safe_state import inside, load_state, read_json
+        from r2r_toolkit.training.safe_state import load_state
 
-        if self.out is None or not (self.out / "checkpoints" / "latest.json").is_file():
+        folder = None if self.out is None else latest_state_checkpoint(self.out)
+        if folder is None:
             return False
-        root = self.out / "checkpoints"
-        latest = read_json(root / "latest.json", "checkpoints/latest.json")
-        folder = inside(root, latest.get("folder") if isinstance(latest, dict) else None,
-                        f"{root / 'latest.json'}: folder")
         try:
             self.load_state(load_state(folder / STATE_FILE))
         except (KeyError, TypeError, IndexError, AttributeError, RuntimeError) as err:

@@ -55,15 +55,9 @@ def resume_point(run_dir: Any) -> Optional[Path]:
     CheckpointError
         One line: ``latest.json`` or the state is malformed, or names a path outside the run.
     """
-    from r2r_toolkit.training.safe_state import inside, load_state, read_json
+    from r2r_toolkit.training.checkpoint import state_resume_point
 
-    root = Path(run_dir) / "checkpoints"
-    if not (root / "latest.json").is_file():
-        return None
-    doc = read_json(root / "latest.json", "checkpoints/latest.json")
-    folder = inside(root, doc.get("folder") if isinstance(doc, dict) else None, f"{root / 'latest.json'}: folder")
-    load_state(folder / "state.npz")
-    return folder
+    return state_resume_point(run_dir)
 
 
 def saved_with_defaults(saved: Any) -> Any:

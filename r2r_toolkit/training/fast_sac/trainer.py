@@ -25,7 +25,6 @@ Folder layout::
 from __future__ import annotations
 
 import io
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,7 +38,13 @@ from r2r_toolkit.controllers.obs_transform import ObservationTransform, symlog
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.task import LineTask, TaskSpec
 from r2r_toolkit.training.callbacks import CURVE_COLUMNS, write_curve
-from r2r_toolkit.training.checkpoint import STATE_FILE, atomic_write_bytes, atomic_write_json
+from r2r_toolkit.training.checkpoint import (
+    STATE_FILE,
+    atomic_write_bytes,
+    atomic_write_json,
+    latest_state_checkpoint,
+    write_state_checkpoint,
+)
 from r2r_toolkit.training.curriculum import Curriculum
 from r2r_toolkit.training.diagnostics import (
     MC_TAIL,
@@ -53,7 +58,7 @@ from r2r_toolkit.training.diagnostics import (
 from r2r_toolkit.training.fast_sac.buffer import ReplayBuffer
 from r2r_toolkit.training.fast_sac.nstep import NStepWindow
 from r2r_toolkit.training.fast_sac.sac import BatchedSAC, SACHyper
-from r2r_toolkit.training.safe_state import CheckpointError, dumps_state, inside, load_state, read_json
+from r2r_toolkit.training.safe_state import CheckpointError, load_state
 
 WARMUPS = ("uniform", "gaussian")
 REWARD_TRANSFORMS = ("linear", "symlog", "sqrt")
@@ -533,14 +538,7 @@ class FastSACTrainer:
     def save_checkpoint(self) -> Path:
         """Write ``checkpoints/step_<t>/state.npz``, then ``latest.json``; keep the newest ``keep``."""
         assert self.out is not None
-        root = self.out / "checkpoints"
-        folder = root / f"step_{self.t}"
-        atomic_write_bytes(folder / STATE_FILE, dumps_state(self.state()))
-        atomic_write_json(root / "latest.json", {"step": self.t, "folder": folder.name})
-        old = sorted((p for p in root.glob("step_*") if p.is_dir()), key=lambda p: int(p.name[5:]))
-        for p in old[:-max(1, self.sched.keep)]:
-            shutil.rmtree(p, ignore_errors=True)
-        return folder
+        return write_state_checkpoint(self.out, "step", self.t, self.state(), self.sched.keep)
 
     def resume(self) -> bool:
         """Load the latest complete checkpoint under ``out_dir``; False when there is none.
@@ -548,12 +546,9 @@ class FastSACTrainer:
         The state is JSON plus arrays (never unpickled); the folder ``latest.json`` names must
         resolve inside ``checkpoints/`` (else :class:`CheckpointError`).
         """
-        if self.out is None or not (self.out / "checkpoints" / "latest.json").is_file():
+        folder = None if self.out is None else latest_state_checkpoint(self.out)
+        if folder is None:
             return False
-        root = self.out / "checkpoints"
-        latest = read_json(root / "latest.json", "checkpoints/latest.json")
-        folder = inside(root, latest.get("folder") if isinstance(latest, dict) else None,
-                        f"{root / 'latest.json'}: folder")
         state = load_state(folder / STATE_FILE)
         try:
             self.load_state(state)
