@@ -229,11 +229,10 @@ def build_report(paths: Sequence[Path], out_dir: Path, paper: Optional[dict] = N
     for case in ("nominal", "step"):
         series: dict[str, Any] = {}
         if main and main[0].trajectories(case):
-            for label in ("sac", main[0].learner):  # SAC learners' models are labelled sac; apg's apg
-                traj = load_trajectories(main[0].trajectories(case), label)
-                if "T" in traj:
-                    series[label] = traj
-                    break
+            label = main[0].model_label  # the learner's label of its models in the final evaluation
+            traj = load_trajectories(main[0].trajectories(case), label)
+            if "T" in traj:
+                series[label] = traj
         for ev in evals:
             if ev.case == case and ev.trajectories():
                 for b in baselines:

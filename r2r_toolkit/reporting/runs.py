@@ -35,6 +35,7 @@ class TrainingRun:
     learner: str = "sac"  # algo.label of its config
     diagnostics: object = None  # pandas.DataFrame of diagnostics.csv, where the run has one
     preset: Optional[str] = None  # preset_label of its config (quick: a pipeline check, not a result)
+    model_label: str = "sac"  # how its final evaluation labels its models (Learner.model_label; last: <it>_last)
 
     @property
     def paper_recipe(self) -> bool:
@@ -139,7 +140,8 @@ def load_training_run(path: Path) -> Optional[TrainingRun]:
     diag = pd.read_csv(path / "diagnostics.csv") if (path / "diagnostics.csv").is_file() else None
     return TrainingRun(path, str(cfg.curriculum.name), int(cfg.seed), trainer.total_timesteps(cfg.algo), ends, curve,
                        summary, scores, None if variant is None else str(variant), learner, diag,
-                       None if cfg.get("preset_label") is None else str(cfg.preset_label))
+                       None if cfg.get("preset_label") is None else str(cfg.preset_label),
+                       str(getattr(trainer, "model_label", "sac")))
 
 
 def load_eval_run(path: Path) -> Optional[EvalRun]:

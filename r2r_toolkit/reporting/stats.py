@@ -431,7 +431,8 @@ def case_metrics(run: TrainingRun, case: str, model: str = "best") -> Optional[d
     if f.is_file():
         d = read_metrics(f)
         if d:
-            found = next((d[e] for e in MODEL_ENTRIES[model] if e in d), None)
+            own = getattr(run, "model_label", "sac") + ("" if model == "best" else "_last")
+            found = next((d[e] for e in (own, *MODEL_ENTRIES[model]) if e in d), None)
             if model != "best" or found is not None:
                 return found
             return next(iter(d.values()))
@@ -441,8 +442,9 @@ def case_metrics(run: TrainingRun, case: str, model: str = "best") -> Optional[d
 
 
 #: the harness's labels of each model of a run in its final evaluation (training/scoring.py:
-#: ``Learner.model_label``, ``sac`` for the SAC learners, ``marl`` for the multi-agent ones, ``apg``)
-MODEL_ENTRIES = {"best": ("sac", "marl", "ppo", "apg"), "last": ("sac_last", "marl_last", "ppo_last", "apg_last")}
+#: ``Learner.model_label``, ``sac`` for the SAC learners, ``marl`` for the multi-agent ones), looked for
+#: after the run's own label (:attr:`TrainingRun.model_label`)
+MODEL_ENTRIES = {"best": ("sac", "marl", "ppo"), "last": ("sac_last", "marl_last", "ppo_last")}
 #: the suffix of a group's name for its runs' last models
 LAST_SUFFIX = ", last model"
 
