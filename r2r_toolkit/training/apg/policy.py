@@ -56,8 +56,6 @@ class AnchoredActor(nn.Module):
                 nn.init.orthogonal_(lin.weight, gain=out_scale if last else float(np.sqrt(2.0)), generator=generator)
             nn.init.zeros_(lin.bias)
         self.transform = transform
-        self.register_buffer("obs_scale", torch.as_tensor(transform.scale, dtype=torch.float32))
-        self.register_buffer("obs_symlog", torch.as_tensor(transform.mask))
         n = n_act
         src, dst, zero = reference_anchor(n)
         self.anchor = (src, dst, zero)
@@ -69,14 +67,9 @@ class AnchoredActor(nn.Module):
             x = torch.nn.functional.elu(lin(x))
         return self.layers[-1](x)
 
-    def view(self, obs: torch.Tensor) -> torch.Tensor:
-        """The transform of :class:`ObservationTransform`, in torch (differentiable)."""
-        x = obs * self.obs_scale
-        return torch.where(self.obs_symlog, x.sign() * x.abs().log1p(), x)
-
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Actions (B, N) in (-1, 1) for observations (B, obs_dim)."""
-        x = self.view(obs)
+        x = self.transform(obs)  # differentiable in torch
         y = x.clone()
         y[:, self._dst] = x[:, self._src]
         y[:, self._zero] = 0.0
