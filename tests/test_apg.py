@@ -198,7 +198,7 @@ def test_a_bptt_window_cuts_the_gradient_of_earlier_actions():
         tr.line.set_reference(STEPPY)
         ret = tr.rollout(tr.line, np.random.default_rng(2))
         episode_objective(ret, spec, "return").backward()
-        grads.append((float(ret.sum()), tr.actor.layers[-1].weight.grad.clone()))
+        grads.append((float(ret.detach().sum()), tr.actor.layers[-1].weight.grad.clone()))
     assert grads[0][0] == pytest.approx(grads[1][0], rel=1e-6)
     assert not torch.allclose(grads[0][1], grads[1][1])
 
