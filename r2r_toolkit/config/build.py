@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -93,6 +94,30 @@ def check_finite(node: Any, path: str = "") -> None:
             check_finite(v, f"{path}.{i}")
     elif isinstance(node, float) and not math.isfinite(node):
         raise ConfigError(f"{path}={node}: must be a finite number")
+
+
+def positive_number(v: Any) -> bool:
+    """Whether ``v`` reads as a finite number > 0 (the learners' option checks)."""
+    try:
+        return math.isfinite(float(v)) and float(v) > 0
+    except (TypeError, ValueError):
+        return False
+
+
+def finite_number(v: Any) -> bool:
+    """Whether ``v`` reads as a finite number."""
+    try:
+        return math.isfinite(float(v))
+    except (TypeError, ValueError):
+        return False
+
+
+def int_at_least(v: Any, lo: int) -> bool:
+    """Whether ``v`` reads as an integer >= ``lo``."""
+    try:
+        return int(v) == float(v) and int(v) >= lo
+    except (TypeError, ValueError):
+        return False
 
 
 def check_int(field: str, value: Any, low: int) -> int:

@@ -6,15 +6,10 @@ import math
 from pathlib import Path
 from typing import Any, Optional
 
+from r2r_toolkit.config.build import finite_number as _finite
+from r2r_toolkit.config.build import int_at_least as _int_at_least
+from r2r_toolkit.config.build import positive_number as _positive
 from r2r_toolkit.training.learners import Learner
-
-
-def _positive(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
-
-
-def _int_at_least(v: Any, lo: int) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool) and v >= lo
 
 
 def validate(cfg: Any) -> None:
@@ -31,8 +26,7 @@ def validate(cfg: Any) -> None:
         ("algo.learning_rate", a.learning_rate, _positive(a.learning_rate), "a positive number"),
         ("algo.final_learning_rate", a.final_learning_rate, _positive(a.final_learning_rate), "a positive number"),
         ("algo.objective", a.objective, a.objective in OBJECTIVES, " or ".join(OBJECTIVES)),
-        ("algo.grad_clip", gc, isinstance(gc, (int, float)) and not isinstance(gc, bool) and math.isfinite(gc)
-         and gc >= 0, "a number >= 0 (0: no clip)"),
+        ("algo.grad_clip", gc, _finite(gc) and float(gc) >= 0, "a number >= 0 (0: no clip)"),
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(_int_at_least(h, 1) for h in a.net_arch),
          "one or more positive widths"),
         ("algo.out_scale", a.out_scale, a.out_scale == 0 or _positive(a.out_scale), "a number >= 0"),

@@ -6,6 +6,9 @@ import math
 from pathlib import Path
 from typing import Any, Optional
 
+from r2r_toolkit.config.build import finite_number as _finite
+from r2r_toolkit.config.build import int_at_least as _int_at_least
+from r2r_toolkit.config.build import positive_number as _positive
 from r2r_toolkit.controllers.obs_transform import OBS_BLOCKS, ObservationTransform, reference_anchor
 from r2r_toolkit.controllers.residual_base import BASES
 from r2r_toolkit.training.fast_sac import kernels
@@ -134,27 +137,6 @@ def validate_fast_sac(cfg: Any) -> None:
 
 
 ANCHORS = ("off", "train", "deploy", "false", "true")  # false/true: off/train
-
-
-def _positive(v: Any) -> bool:
-    try:
-        return math.isfinite(float(v)) and float(v) > 0
-    except (TypeError, ValueError):
-        return False
-
-
-def _finite(v: Any) -> bool:
-    try:
-        return math.isfinite(float(v))
-    except (TypeError, ValueError):
-        return False
-
-
-def _int_at_least(v: Any, lo: int) -> bool:
-    try:
-        return int(v) == float(v) and int(v) >= lo
-    except (TypeError, ValueError):
-        return False
 
 
 def resolve_bf16(value: Any) -> bool:
