@@ -25,6 +25,7 @@ the same at every evaluation, with the tuned LQR and the feed-forward scored on 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
@@ -129,10 +130,9 @@ def episode_objective(returns: torch.Tensor, spec: TaskSpec, objective: str) -> 
 def stacked_coefficients(lines: list[PlantParams], like: torch.Tensor) -> Coefficients:
     """Coefficients of Eqs. 1-2 with one row per line, (B, N) tensors (lines may differ)."""
     cs = [coefficients(p, like=like) for p in lines]
-    first = cs[0]
-    return Coefficients(T_in=first.T_in, T_out=first.T_out,
-                        **{k: torch.stack([getattr(c, k) for c in cs]) for k in
-                           ("EA_over_L", "inv_L", "R2_over_J", "f_over_J", "R_over_J")})
+    per_element = [f.name for f in dataclasses.fields(Coefficients) if f.name not in ("T_in", "T_out")]
+    return Coefficients(T_in=cs[0].T_in, T_out=cs[0].T_out,
+                        **{k: torch.stack([getattr(c, k) for c in cs]) for k in per_element})
 
 
 class APGTrainer:
