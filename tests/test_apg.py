@@ -97,6 +97,23 @@ def test_a_few_iterations_learn(tmp_path):
     assert np.abs(got).max() <= 1.0
 
 
+def test_the_linear_path_starts_at_the_feed_forward_learns_and_exports(tmp_path):
+    tr = _trainer(tmp_path, iters=4, linear_path=True, final_learning_rate=1e-2)
+    tr.train()
+    assert tr.curve[0]["eval_mean_reward"] == pytest.approx(tr.curve[0]["feedforward_eval_reward"], rel=1e-5)
+    W = tr.actor.linear.weight.detach().numpy()
+    assert np.abs(W).max() > 0  # the linear path is trained
+    obs = tr.selection.reset(np.random.default_rng(1))
+    obs[:, :3] += torch.tensor([0.05, -0.05, 0.0])
+    with torch.no_grad():
+        want = tr.actor(obs).numpy()
+    actor = NumpyActor.load(tmp_path / "last_actor.npz")
+    np.testing.assert_allclose(actor(obs.numpy()), want, atol=1e-5)
+    # the linear path alone moves the action: without it the export differs
+    actor.W_linear = None
+    assert np.abs(actor(obs.numpy()) - want).max() > 1e-4
+
+
 def test_resume_continues_the_same_run(tmp_path):
     whole = _trainer(tmp_path / "whole", iters=4)
     whole.train()

@@ -233,6 +233,7 @@ class APGOptions:
     net_arch: List[int] = field(default_factory=lambda: [64, 64])  # hidden widths (ELU)
     out_gain: float = 1.0  # actions clip(out_gain tanh(z), -1, 1); above 1 the actor reaches the torque bounds
     out_scale: float = 0.0  # orthogonal gain of the output layer; 0: zero weights (the first policy is the feed-forward)
+    linear_path: bool = False  # add a linear feedback of the uncompressed scaled errors to the pre-tanh output (zero at start)
     obs_transform: ObsTransformOptions = field(
         default_factory=lambda: ObsTransformOptions(tension_error=1.0, velocity_error=1.0e-4))
     eval_every: int = 5  # iterations between evaluations on the selection episodes

@@ -34,6 +34,8 @@ class NumpyActor:
                        tuple(int(i) for i in weights["anchor_zero"])) if "anchor_src" in weights else None
         # actions clip(out_gain tanh(m), -1, 1): a gain above 1 lets the actor reach the bounds (apg)
         self.out_gain = float(np.asarray(weights["out_gain"])) if "out_gain" in weights else 1.0
+        # a linear path on the scaled, uncompressed observation (apg ``linear_path``), anchored like the network
+        self.W_linear = np.asarray(weights["W_linear"], dtype=np.float32) if "W_linear" in weights else None
         # what the residual is added to where it is not the feed-forward (r2r_toolkit.controllers.residual_base)
         self.base_arrays = {k: np.asarray(weights[k]) for k in ("base", "base_settings", "residual_scale")
                             if k in weights}
@@ -55,6 +57,7 @@ class NumpyActor:
         x = np.asarray(obs, dtype=np.float32)
         single = x.ndim == 1
         x = x.reshape(1, -1) if single else x
+        raw = x
         if self.transform is not None:
             x = self.transform(x)
         m = self.mean(x)
@@ -62,6 +65,11 @@ class NumpyActor:
             from r2r_toolkit.controllers.obs_transform import anchor_numpy
 
             m = m - self.mean(anchor_numpy(x, self.anchor))
+        if self.W_linear is not None:
+            from r2r_toolkit.controllers.obs_transform import anchor_numpy
+
+            s = raw * self.transform.scale if self.transform is not None else raw
+            m = m + ((s - anchor_numpy(s, self.anchor)) if self.anchor is not None else s) @ self.W_linear
         y = np.tanh(m)
         if self.out_gain != 1.0:
             y = np.clip(self.out_gain * y, -1.0, 1.0)

@@ -40,10 +40,16 @@ class AnchoredActor(nn.Module):
         Actions are ``clip(out_gain tanh(z), -1, 1)``: above 1 the bounds are reached at a finite
         ``z`` with a non-vanishing gradient up to them (a tanh alone reaches 0.99 only at z = 2.6,
         where its slope is 0.02, so a squashed actor saturates less than the LQR does in a step).
+    linear_path : bool
+        Add a linear map of the scaled errors (before the symlog), zero at the start, to the
+        pre-tanh output: ``z = m(x) - m(anchor(x)) + L (s - anchor(s))``, ``s = scale * obs``. It
+        gives the actor a fixed-gain feedback of the errors in their own units, as the LQR is,
+        beside the network's compressed view of them.
     """
 
     def __init__(self, obs_dim: int, n_act: int, net_arch: Sequence[int], transform: ObservationTransform,
-                 out_scale: float, generator: torch.Generator, out_gain: float = 1.0) -> None:
+                 out_scale: float, generator: torch.Generator, out_gain: float = 1.0,
+                 linear_path: bool = False) -> None:
         super().__init__()
         self.out_gain = float(out_gain)
         sizes = [obs_dim, *[int(w) for w in net_arch], n_act]
@@ -56,6 +62,10 @@ class AnchoredActor(nn.Module):
                 nn.init.orthogonal_(lin.weight, gain=out_scale if last else float(np.sqrt(2.0)), generator=generator)
             nn.init.zeros_(lin.bias)
         self.transform = transform
+        self.linear = nn.Linear(obs_dim, n_act, bias=False) if linear_path else None
+        if self.linear is not None:
+            nn.init.zeros_(self.linear.weight)  # the first policy stays the feed-forward
+            self.register_buffer("_scale", torch.as_tensor(transform.scale, dtype=torch.float32), persistent=False)
         n = n_act
         src, dst, zero = reference_anchor(n)
         self.anchor = (src, dst, zero)
@@ -75,7 +85,14 @@ class AnchoredActor(nn.Module):
         y[:, self._zero] = 0.0
         out = self.mean(torch.cat((x, y)))
         B = x.shape[0]
-        y = torch.tanh(out[:B] - out[B:])
+        z = out[:B] - out[B:]
+        if self.linear is not None:
+            d = obs * self._scale.to(obs.dtype)  # the scaled errors, not compressed
+            d_anchor = d.clone()
+            d_anchor[:, self._dst] = d[:, self._src]
+            d_anchor[:, self._zero] = 0.0
+            z = z + self.linear(d - d_anchor)
+        y = torch.tanh(z)
         return y if self.out_gain == 1.0 else (self.out_gain * y).clamp(-1.0, 1.0)
 
     def numpy_weights(self) -> dict[str, np.ndarray]:
@@ -85,6 +102,8 @@ class AnchoredActor(nn.Module):
             out[f"W{i}"] = lin.weight.detach().cpu().numpy().T.astype(np.float32)
             out[f"b{i}"] = lin.bias.detach().cpu().numpy().astype(np.float32)
         out.update(self.transform.arrays())
+        if self.linear is not None:
+            out["W_linear"] = self.linear.weight.detach().cpu().numpy().T.astype(np.float32)
         out["out_gain"] = np.asarray(self.out_gain, dtype=np.float64)
         out["anchor_src"], out["anchor_dst"], out["anchor_zero"] = (np.asarray(a, dtype=np.int64) for a in self.anchor)
         return out

@@ -32,6 +32,7 @@ def validate(cfg: Any) -> None:
         ("algo.out_scale", a.out_scale, a.out_scale == 0 or _positive(a.out_scale), "a number >= 0"),
         ("algo.bptt_window", a.bptt_window, a.bptt_window is None or _int_at_least(a.bptt_window, 1),
          "null or an integer >= 1 [steps]"),
+        ("algo.linear_path", a.get("linear_path", False), isinstance(a.get("linear_path", False), bool), "true or false"),
         ("algo.out_gain", a.out_gain, _positive(a.out_gain) and a.out_gain >= 1, "a number >= 1"),
         ("algo.eval_every", a.eval_every, _int_at_least(a.eval_every, 1), "an integer >= 1 [iterations]"),
         ("algo.selection_episodes", a.selection_episodes, _int_at_least(a.selection_episodes, 2), "an integer >= 2"),
@@ -75,6 +76,7 @@ def settings_from_cfg(cfg: Any):
         learning_rate=float(a.learning_rate), final_learning_rate=float(a.final_learning_rate),
         objective=str(a.objective), grad_clip=float(a.grad_clip), net_arch=tuple(int(h) for h in a.net_arch),
         out_scale=float(a.out_scale), out_gain=float(a.out_gain),
+        linear_path=bool(a.get("linear_path", False)),  # runs before the option: none
         tension_error=None if ot.get("tension_error") is None else float(ot["tension_error"]),
         velocity_error=None if ot.get("velocity_error") is None else float(ot["velocity_error"]),
         keep=None if ot.get("keep") is None else tuple(str(k) for k in ot["keep"]),

@@ -77,6 +77,8 @@ class APGSettings:
     net_arch : tuple of int
     out_scale, out_gain : float
         The actor's output layer initialisation and action gain (:class:`AnchoredActor`).
+    linear_path : bool
+        The actor's linear feedback path (:class:`AnchoredActor`).
     tension_error, velocity_error : float or None
         Units of the networks' symlog error features [N], [m/s].
     keep : tuple of str or None
@@ -102,6 +104,7 @@ class APGSettings:
     net_arch: tuple[int, ...] = tuple(_OPTIONS.net_arch)
     out_scale: float = _OPTIONS.out_scale
     out_gain: float = _OPTIONS.out_gain
+    linear_path: bool = _OPTIONS.linear_path
     tension_error: Optional[float] = _OPTIONS.obs_transform.tension_error
     velocity_error: Optional[float] = _OPTIONS.obs_transform.velocity_error
     keep: Optional[tuple[str, ...]] = None
@@ -163,7 +166,7 @@ class APGTrainer:
         transform = ObservationTransform.for_task(spec, n, settings.tension_error, settings.velocity_error,
                                                  keep=settings.keep)
         self.actor = AnchoredActor(7 * n + 1, n, settings.net_arch, transform, settings.out_scale, gen,
-                                   settings.out_gain)
+                                   settings.out_gain, settings.linear_path)
         self.opt = torch.optim.Adam(self.actor.parameters(), lr=settings.learning_rate)
         self.line = TorchLineTask(plant, spec, curriculum.phases[0].reference, num_envs=settings.num_envs)
         self.design_c = self.line._c
