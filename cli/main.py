@@ -52,7 +52,7 @@ def eval_(ctx: typer.Context) -> None:
     """Score controllers on a seeded test case; write metrics.json, CSV, npz and figures.
 
     A training run: controller=sac checkpoint=<run dir> (any SAC learner: sac, fast_sac,
-    residual_sac; controller.model=last for its last model), controller=ppo for algo=ppo.
+    residual_sac, apg; controller.model=last for its last model), controller=ppo for algo=ppo.
     Examples: r2r eval case=nominal controller=lqr;  r2r eval controller=lqr,mpc,pi -m;
     r2r eval case=step "controllers=\\[lqr,mpc,pi,feedforward]"
     """
@@ -80,12 +80,14 @@ def tune(ctx: typer.Context) -> None:
 def train(ctx: typer.Context) -> None:
     """Train a learner with a curriculum; checkpoints, learning curve, best model, final scores.
 
-    Learners (algo=, conf/algo/): sac (SB3 SAC, the paper's, the default), fast_sac (the same SAC,
-    batched: seeds x curricula in lockstep), residual_sac (the fast SAC with the aids that make it
-    learn this line), ppo (rsl-rl PPO on the batched torch line).
+    Learners (algo=, conf/algo/): apg (the default: analytic policy gradients through the
+    differentiable line, model-based), sac (SB3 SAC, the paper's recipe), fast_sac (the same SAC,
+    batched: seeds x curricula in lockstep), residual_sac (the model-free SAC with the aids that make
+    it learn this line), ppo (rsl-rl PPO on the batched torch line), isac, masac, mappo, ippo (one
+    agent per roller). preset=quick: a pipeline check with every learner.
     Examples: r2r train curriculum=three_phase seed=43;  r2r train -m seed=42,43,44;
-    r2r train algo.total_timesteps=20000 algo.net_arch=[64,64];  r2r train algo=residual_sac seed=43;
-    r2r train algo=ppo algo.max_iterations=50;  r2r train resume=<run dir>
+    r2r train algo=sac curriculum=three_phase seed=43;  r2r train algo=residual_sac seed=43;
+    r2r train algo=ppo algo.max_iterations=50;  r2r train preset=quick;  r2r train resume=<run dir>
     """
     from r2r_cli.hydra_app import hydra_output_dir, locked, run_hydra
     from r2r_cli.train_cmd import prepare_train_overrides, run_train

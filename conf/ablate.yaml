@@ -13,6 +13,7 @@ defaults:
   - train
   - ablation: curriculum
   - _self_
+  - override algo: sac   # the ablations are of the SAC recipe (each ablation's base names its learner)
 
 ablate_dir: runs/ablate/${ablation.name}/${preset_label}
 ablation_variant: null   # set per job by `r2r ablate` (recorded in each run's config.yaml)

@@ -1,18 +1,19 @@
 # `r2r train`: a learner (algo=, conf/algo/) trained with a curriculum, e.g.
-#   r2r train curriculum=three_phase seed=43      # residual_sac (the default): 100k steps, best and last models beside LQR and MPC
+#   r2r train curriculum=three_phase seed=43      # apg (the default, model-based): 100 iterations, best and last models beside LQR and MPC
 #   r2r train algo=sac curriculum=three_phase seed=43   # the paper's recipe: SB3 SAC on the centralised env, 500k steps
+#   r2r train algo=residual_sac seed=43           # the model-free SAC that learns this line (docs/sac_diagnosis.md)
 #   r2r train -m seed=42,43,44
 #   r2r train algo=fast_sac seed=43               # the same SAC, batched (algo.seeds x algo.curricula in lockstep)
-#   r2r train algo=residual_sac seed=43           # the fast SAC with the aids that make it learn this line
 #   r2r train algo=ppo                            # rsl-rl PPO on the batched torch line
 #   r2r train resume=<run dir>                    # the saved run's own learner continues it
 defaults:
   - plant: three_section
   - task: paper
-  - algo: residual_sac   # the learner that learns this line; algo=sac is the paper's recipe (SB3 SAC)
+  - algo: apg   # analytic policy gradients (docs/apg.md); algo=sac is the paper's recipe (SB3 SAC), algo=residual_sac the model-free one that learns
   - curriculum: three_phase
   - _self_
   - preset: paper     # budget preset (conf/preset/): paper | quick; applied after this file
+  - optional preset_algo: ${preset}_${algo}   # the learner's part of the preset (conf/preset_algo/quick_<algo>.yaml)
 
 seed: 42                 # python, numpy, torch, envs and the learner
 resume: null             # a run dir to continue to the same total_timesteps

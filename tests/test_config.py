@@ -31,6 +31,24 @@ def test_paper_defaults():
     assert t.reward.w_T == 100 and t.reward.w_v == 1000 and t.reward.scale == 0.01
 
 
+@pytest.mark.parametrize("algo", [a for a in group_options("algo")])
+def test_the_quick_preset_composes_with_every_learner(algo):
+    """preset=quick is a pipeline check for every learner: its common part and the learner's own
+    small budget (conf/preset_algo/quick_<algo>.yaml) compose, and the budget is smaller."""
+    from r2r_toolkit.training.learners import learner_for
+
+    full, quick = compose("train", [f"algo={algo}"]), compose("train", [f"algo={algo}", "preset=quick"])
+    assert quick.preset_label == "quick" and quick.final_eval.n_episodes == 3
+    budget = "max_iterations" if "max_iterations" in full.algo else "total_timesteps"
+    assert quick.algo[budget] < full.algo[budget]
+    learner_for(quick.algo).validate(quick)
+
+
+def test_the_default_learner_is_apg_and_the_ablations_the_papers_sac():
+    assert compose("train", []).algo.label == "apg"
+    assert compose("ablate", []).algo.name == "sac"
+
+
 @pytest.mark.parametrize(
     "override, field",
     [("plant.n_sections=0", "plant.n_sections"), ("plant.L=-1", "plant.L"), ("plant.J=0", "plant.J"),

@@ -6,6 +6,8 @@
 # scored at the end beside LQR, MPC, PI and the feed-forward in the same evaluations (the same seeded
 # episodes), on both test cases and on every mismatch and disturbance case; the table is IQM and mean
 # over the seeds with rliable's 95 % stratified-bootstrap intervals.
+# The command pins the settings of that study (the defaults of then; the linear path, the output gain
+# 1.5 and the final step size 1e-3 came after it: apg_linear_fresh_seeds.yaml).
 #   R2R_RUNS=/data/r2r r2r reproduce apg_fresh_seeds --jobs 2
 seeds: [107750, 160663, 207451, 347340, 573984, 633482, 725421, 739318, 792118, 887282]
 title: "apg on 10 fresh seeds: `r2r train algo=apg`, 3.2M env steps (100 iterations) per seed"
@@ -21,6 +23,7 @@ runs:
   - name: "s{seed}"
     command: >-
       OMP_NUM_THREADS=1 r2r train algo=apg seed={seed} progress_bar=false
+      algo.linear_path=false algo.out_gain=1.0 algo.final_learning_rate=0.0001
       final_eval.baselines=[lqr,mpc,pi,feedforward]
       final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
     done: ["final_scores.json"]

@@ -1,13 +1,8 @@
 # @package _global_
-# A few thousand steps with small networks: the whole pipeline end to end in minutes (CI runs it).
-# Numbers from this preset show the pipeline works; they are not a reproduction.
+# A pipeline check: the whole pipeline end to end in minutes (CI runs it). The learner's own small
+# budget comes from conf/preset_algo/quick_<algo>.yaml (composed after this file, so every learner
+# has one). Numbers from this preset show the pipeline works; they are not a reproduction.
 preset_label: quick
-algo:
-  total_timesteps: 3000
-  learning_starts: 500
-  net_arch: [32, 32]
-  batch_size: 64
-  buffer_size: 10000
 eval:
   freq: 1000
   n_episodes: 2

@@ -226,14 +226,14 @@ class APGOptions:
     total_timesteps: int = 3_200_000  # env steps; one iteration is num_envs full episodes (64 x 500 = 32,000)
     num_envs: int = 64  # episodes per gradient step (B lines rolled out together)
     learning_rate: float = 1.0e-2  # Adam, at the first iteration (2e-2 diverged with 128-wide layers: docs/apg.md)
-    final_learning_rate: float = 1.0e-4  # cosine decay to it at the last iteration (= learning_rate: constant)
+    final_learning_rate: float = 1.0e-3  # cosine decay to it at the last iteration (= learning_rate: constant)
     objective: str = "log_cost"  # log_cost: mean log(R_max - R) over episodes (each episode's relative gain) | return: mean R
     grad_clip: float = 1.0  # global gradient-norm clip (0: none); a non-finite gradient is never applied
     bptt_window: Optional[int] = None  # steps per back-propagation window (truncated BPTT); None: the whole episode
     net_arch: List[int] = field(default_factory=lambda: [64, 64])  # hidden widths (ELU)
-    out_gain: float = 1.0  # actions clip(out_gain tanh(z), -1, 1); above 1 the actor reaches the torque bounds
+    out_gain: float = 1.5  # actions clip(out_gain tanh(z), -1, 1); above 1 the actor reaches the torque bounds
     out_scale: float = 0.0  # orthogonal gain of the output layer; 0: zero weights (the first policy is the feed-forward)
-    linear_path: bool = False  # add a linear feedback of the uncompressed scaled errors to the pre-tanh output (zero at start)
+    linear_path: bool = True  # add a linear feedback of the uncompressed scaled errors to the pre-tanh output (zero at start)
     obs_transform: ObsTransformOptions = field(
         default_factory=lambda: ObsTransformOptions(tension_error=1.0, velocity_error=1.0e-4))
     eval_every: int = 5  # iterations between evaluations on the selection episodes

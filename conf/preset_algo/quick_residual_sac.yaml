@@ -1,0 +1,4 @@
+# @package _global_
+# preset=quick for algo=residual_sac: the replay-buffer learners' budget (quick_sac.yaml).
+defaults:
+  - quick_sac
