@@ -114,17 +114,45 @@ def test_the_linear_path_starts_at_the_feed_forward_learns_and_exports(tmp_path)
     assert np.abs(actor(obs.numpy()) - want).max() > 1e-4
 
 
-def test_resume_continues_the_same_run(tmp_path):
-    whole = _trainer(tmp_path / "whole", iters=4)
+@pytest.mark.parametrize("polyak", [0.0, 0.5])
+def test_resume_continues_the_same_run(tmp_path, polyak):
+    whole = _trainer(tmp_path / "whole", iters=4, polyak=polyak)
     whole.train()
-    part = _trainer(tmp_path / "part", iters=4)
+    part = _trainer(tmp_path / "part", iters=4, polyak=polyak)
     assert part.train(until=2)["paused"] and not (tmp_path / "part" / "last_actor.npz").exists()
-    again = _trainer(tmp_path / "part", iters=4)
+    again = _trainer(tmp_path / "part", iters=4, polyak=polyak)
     assert again.resume() and again.it == 2
     again.train()
-    for a, b in zip(whole.actor.parameters(), again.actor.parameters(), strict=True):
+    for a, b in zip([*whole.actor.parameters(), *whole.deployed.parameters()],
+                    [*again.actor.parameters(), *again.deployed.parameters()], strict=True):
         assert torch.equal(a, b)
     assert [r["eval_mean_reward"] for r in whole.curve] == [r["eval_mean_reward"] for r in again.curve]
+
+
+def test_the_polyak_average_is_what_is_evaluated_and_saved(tmp_path):
+    """With polyak the deployed actor is the running average of the iterates: the first evaluation
+    is still the feed-forward, the average differs from the last iterate, and last_actor.npz is it."""
+    tr = _trainer(tmp_path, iters=3, polyak=0.5, final_learning_rate=1e-2)
+    start = [p.detach().clone() for p in tr.actor.parameters()]
+    iterates = []
+    orig = tr.opt.step
+
+    def step_and_record(*a, **k):
+        out = orig(*a, **k)
+        iterates.append([p.detach().clone() for p in tr.actor.parameters()])
+        return out
+
+    tr.opt.step = step_and_record
+    tr.train()
+    assert tr.curve[0]["eval_mean_reward"] == pytest.approx(tr.curve[0]["feedforward_eval_reward"], rel=1e-5)
+    want = start
+    for it in iterates:  # avg <- 0.5 avg + 0.5 iterate, after every update
+        want = [0.5 * w + 0.5 * p for w, p in zip(want, it, strict=True)]
+    for w, got in zip(want, tr.deployed.parameters(), strict=True):
+        torch.testing.assert_close(got.detach(), w)
+    assert not all(torch.equal(a, b) for a, b in zip(tr.actor.parameters(), tr.deployed.parameters(), strict=True))
+    saved = NumpyActor.load(tmp_path / "last_actor.npz")
+    np.testing.assert_allclose(saved.W[-1], tr.deployed.layers[-1].weight.detach().numpy().T, rtol=1e-6)
 
 
 def test_randomised_lines_step_each_line_with_its_own_coefficients():
@@ -173,6 +201,14 @@ def test_r2r_train_then_eval_an_apg_run(tmp_path):
     assert rep.returncode == 0, rep.stderr[-2000:]
     assert "apg" in (tmp_path / "rep" / "tables" / "table3_step.md").read_text()
     assert (tmp_path / "rep" / "figures" / "step_tension.png").is_file()  # the apg model's trajectories found
+    # the reward split of tools/reward_terms.py adds up to the reward each controller's episodes earned
+    terms = subprocess.run([sys.executable, str(ROOT / "tools" / "reward_terms.py"), str(run / "final_eval" / "step")],
+                           capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert terms.returncode == 0, terms.stderr[-2000:]
+    rows = {r.split()[0]: [float(x) for x in r.split()[1:]] for r in terms.stdout.splitlines()[2:]}
+    assert set(rows) == {"apg", "apg_last", "lqr"}
+    for total, recorded in (r[-2:] for r in rows.values()):
+        assert total == pytest.approx(recorded, rel=1e-5)
 
 
 def test_episodes_ended_at_a_hard_limit_leave_the_gradient_finite():
@@ -218,6 +254,25 @@ def test_a_bptt_window_cuts_the_gradient_of_earlier_actions():
         grads.append((float(ret.detach().sum()), tr.actor.layers[-1].weight.grad.clone()))
     assert grads[0][0] == pytest.approx(grads[1][0], rel=1e-6)
     assert not torch.allclose(grads[0][1], grads[1][1])
+
+
+def test_grad_decay_keeps_the_return_and_goes_from_the_exact_to_the_one_step_gradient():
+    """grad_decay scales only what flows back through the state: near 0 the gradient is the one-step
+    (window 1) gradient, in between it is neither, and the return is the same number throughout."""
+    spec = TaskSpec(max_steps=40)
+    runs = {"exact": {}, "tiny": {"grad_decay": 1e-9}, "half": {"grad_decay": 0.5}, "one_step": {"bptt_window": 1}}
+    out = {}
+    for name, kw in runs.items():
+        tr = _trainer(spec=spec, out_scale=0.05, **kw)
+        tr.line.set_reference(STEPPY)
+        ret = tr.rollout(tr.line, np.random.default_rng(2))
+        episode_objective(ret, spec, "return").backward()
+        out[name] = (float(ret.detach().sum()), torch.cat([p.grad.flatten() for p in tr.actor.parameters()]))
+    for name in runs:
+        assert out[name][0] == pytest.approx(out["exact"][0], rel=1e-6)
+    torch.testing.assert_close(out["tiny"][1], out["one_step"][1], rtol=1e-4, atol=1e-6)
+    for other in ("exact", "one_step"):
+        assert not torch.allclose(out["half"][1], out[other][1], rtol=1e-3)
 
 
 def test_the_gradient_instrument_prints_every_iteration():

@@ -82,6 +82,8 @@ CASES = [
     ("train algo=apg algo.objective=mean", "algo.objective=mean"),
     ("train algo=apg algo.num_envs=0", "algo.num_envs=0"),
     ("train algo=apg algo.bptt_window=0", "algo.bptt_window=0"),
+    ("train algo=apg algo.grad_decay=1.5", "algo.grad_decay=1.5"),
+    ("train algo=apg algo.polyak=1", "algo.polyak=1"),
     ("train algo=apg algo.learning_rate=-1", "algo.learning_rate=-1"),
     ("train algo=apg algo.grad_clip=nan", "algo.grad_clip"),
     ("train algo=apg algo.obs_transform.tension_error=0", "algo.obs_transform.tension_error=0"),

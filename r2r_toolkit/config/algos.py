@@ -230,6 +230,8 @@ class APGOptions:
     objective: str = "log_cost"  # log_cost: mean log(R_max - R) over episodes (each episode's relative gain) | return: mean R
     grad_clip: float = 1.0  # global gradient-norm clip (0: none); a non-finite gradient is never applied
     bptt_window: Optional[int] = None  # steps per back-propagation window (truncated BPTT); None: the whole episode
+    polyak: float = 0.0  # in [0, 1): the deployed actor is this Polyak average of the iterates (0: the iterate itself)
+    grad_decay: float = 1.0  # in (0, 1]: the state's gradient is multiplied by it at every step back (1: the exact gradient)
     net_arch: List[int] = field(default_factory=lambda: [64, 64])  # hidden widths (ELU)
     out_gain: float = 1.5  # actions clip(out_gain tanh(z), -1, 1); above 1 the actor reaches the torque bounds
     out_scale: float = 0.0  # orthogonal gain of the output layer; 0: zero weights (the first policy is the feed-forward)

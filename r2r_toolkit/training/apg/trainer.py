@@ -25,6 +25,7 @@ the same at every evaluation, with the tuned LQR and the feed-forward scored on 
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import sys
@@ -86,6 +87,14 @@ class APGSettings:
     bptt_window : int or None
         Back-propagate through windows of this many steps (the state is cut from the graph
         between them; every reward still counts); None: the whole episode.
+    polyak : float
+        In [0, 1): after every update the deployed actor becomes ``polyak * deployed + (1 - polyak)
+        * iterate``, weight by weight; it is the one evaluated, selected and saved (0: the
+        iterate itself). The rollouts that train are the iterate's.
+    grad_decay : float
+        In (0, 1]: the gradient reaching the line's state is multiplied by it at every step back
+        in time, so a reward k steps later reaches an action with weight ``grad_decay**k`` (a soft
+        horizon of about ``1 / (1 - grad_decay)`` steps; 1: the exact gradient).
     eval_every, selection_episodes, eval_seed : int
         Iterations between evaluations; fixed selection episodes; their stream's offset from ``seed``.
     baselines : bool
@@ -109,6 +118,8 @@ class APGSettings:
     velocity_error: Optional[float] = _OPTIONS.obs_transform.velocity_error
     keep: Optional[tuple[str, ...]] = None
     bptt_window: Optional[int] = _OPTIONS.bptt_window
+    grad_decay: float = _OPTIONS.grad_decay
+    polyak: float = _OPTIONS.polyak
     eval_every: int = _OPTIONS.eval_every
     selection_episodes: int = _OPTIONS.selection_episodes
     eval_seed: int = 100_000
@@ -136,6 +147,19 @@ def stacked_coefficients(lines: list[PlantParams], like: torch.Tensor) -> Coeffi
     per_element = [f.name for f in dataclasses.fields(Coefficients) if f.name not in ("T_in", "T_out")]
     return Coefficients(T_in=cs[0].T_in, T_out=cs[0].T_out,
                         **{k: torch.stack([getattr(c, k) for c in cs]) for k in per_element})
+
+
+class _ScaleGradient(torch.autograd.Function):
+    """The identity forward; the gradient times ``scale`` backward."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, scale: float) -> torch.Tensor:
+        ctx.scale = scale
+        return x.view_as(x)
+
+    @staticmethod
+    def backward(ctx, g: torch.Tensor):
+        return g * ctx.scale, None
 
 
 class APGTrainer:
@@ -168,6 +192,8 @@ class APGTrainer:
         self.actor = AnchoredActor(7 * n + 1, n, settings.net_arch, transform, settings.out_scale, gen,
                                    settings.out_gain, settings.linear_path)
         self.opt = torch.optim.Adam(self.actor.parameters(), lr=settings.learning_rate)
+        # the deployed actor: a Polyak average of the iterates (the iterate itself when polyak = 0)
+        self.deployed = copy.deepcopy(self.actor) if settings.polyak > 0 else self.actor
         self.line = TorchLineTask(plant, spec, curriculum.phases[0].reference, num_envs=settings.num_envs)
         self.design_c = self.line._c
         self.selection = TorchLineTask(plant, spec, curriculum.phases[-1].reference,
@@ -215,9 +241,10 @@ class APGTrainer:
         self.line._c = stacked_coefficients(lines, self.line.T)
 
     # ------------------------------------------------------------------ rollouts
-    def rollout(self, line: TorchLineTask, rng: np.random.Generator) -> torch.Tensor:
-        """Returns (B,) of one episode per line under the current actor (differentiable when
-        grad is enabled); rewards after a hard-limit termination are not counted."""
+    def rollout(self, line: TorchLineTask, rng: np.random.Generator, actor: Optional[AnchoredActor] = None) -> torch.Tensor:
+        """Returns (B,) of one episode per line under ``actor`` (default: the iterate; differentiable
+        when grad is enabled); rewards after a hard-limit termination are not counted."""
+        actor = self.actor if actor is None else actor
         for name in ("T", "v", "a_filt", "a_prev_raw"):  # a new graph per episode
             setattr(line, name, getattr(line, name).detach())
         obs = line.reset(rng)
@@ -229,15 +256,19 @@ class APGTrainer:
                 for name in ("T", "v", "a_filt", "a_prev_raw"):
                     setattr(line, name, getattr(line, name).detach())
                 obs = line.observation()
-            res = line.step(self.actor(obs))
+            res = line.step(actor(obs))
             ret = ret + torch.where(alive, res.reward, torch.zeros_like(res.reward))
             ended = alive & res.terminated
             alive = alive & ~res.terminated
+            decay = self.s.grad_decay < 1.0 and torch.is_grad_enabled()
+            if decay:  # the next steps see the state through a gradient-scaling identity
+                for name in ("T", "v", "a_filt", "a_prev_raw"):
+                    setattr(line, name, _ScaleGradient.apply(getattr(line, name), self.s.grad_decay))
             if bool(ended.any()):
                 self._park(line, ~alive)
                 obs = line.observation()
             else:
-                obs = res.obs
+                obs = line.observation() if decay else res.obs
         self.last_ended = int((~alive).sum())
         return ret
 
@@ -270,16 +301,25 @@ class APGTrainer:
         norm = torch.nn.utils.clip_grad_norm_(params, self.s.grad_clip if self.s.grad_clip > 0 else math.inf)
         if torch.isfinite(norm):
             self.opt.step()
+            self._average()
         else:  # a non-finite gradient is never applied (counted in the summary)
             self.skipped += 1
         self.it += 1
         return {"loss": float(loss.detach()), "train_mean_return": float(returns.detach().mean()), "grad_norm": float(norm),
                 "lr": lr, "ended_at_limit": self.last_ended}
 
-    def evaluate(self) -> tuple[float, float]:
-        """Mean and std of the return on the fixed selection episodes."""
+    def _average(self) -> None:
+        """Move the deployed actor toward the iterate (``polyak``)."""
+        if self.deployed is self.actor:
+            return
         with torch.no_grad():
-            ret = self.rollout(self.selection, self.selection_rng())
+            for avg, p in zip(self.deployed.parameters(), self.actor.parameters(), strict=True):
+                avg.mul_(self.s.polyak).add_(p, alpha=1.0 - self.s.polyak)
+
+    def evaluate(self) -> tuple[float, float]:
+        """Mean and std of the deployed actor's return on the fixed selection episodes."""
+        with torch.no_grad():
+            ret = self.rollout(self.selection, self.selection_rng(), self.deployed)
         return float(ret.mean()), float(ret.std())
 
     def selection_rng(self) -> np.random.Generator:
@@ -301,7 +341,7 @@ class APGTrainer:
             import io
 
             buf = io.BytesIO()
-            np.savez(buf, **self.actor.numpy_weights())
+            np.savez(buf, **self.deployed.numpy_weights())
             atomic_write_bytes(self.out / name, buf.getvalue())
 
     def _record(self, wall: float, rate: float, stats: dict) -> None:
@@ -323,7 +363,8 @@ class APGTrainer:
 
     def state(self) -> dict:
         """Everything needed to continue with identical numbers."""
-        return {"it": self.it, "actor": dict(self.actor.state_dict()), "opt": self.opt.state_dict(),
+        return {"it": self.it, "actor": dict(self.actor.state_dict()), "deployed": dict(self.deployed.state_dict()),
+                "opt": self.opt.state_dict(),
                 "env_rng": self.env_rng, "curve": self.curve, "best": self.best, "best_it": self.best_it,
                 "wall": self.wall_offset, "iterations": self.s.iterations, "phase": self.phase,
                 "skipped": self.skipped}
@@ -333,6 +374,8 @@ class APGTrainer:
             raise ValueError(f"checkpoint iterations={d['iterations']} != {self.s.iterations}")
         self.it, self.phase = int(d["it"]), int(d["phase"])
         self.actor.load_state_dict(d["actor"])
+        if self.deployed is not self.actor:
+            self.deployed.load_state_dict(d.get("deployed", d["actor"]))
         self.opt.load_state_dict(d["opt"])
         self.env_rng = d["env_rng"]
         self.curve, self.best, self.best_it = list(d["curve"]), float(d["best"]), int(d["best_it"])
