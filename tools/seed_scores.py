@@ -37,14 +37,14 @@ def main() -> None:
         for model in ("best", "last"):
             v = [d[c]["models"][model]["summary"][m]["mean"] for c, m in CELLS]
             run = f.parent.name if f.parent.parent == args.folder else f.parent.parent.name
-            print(f"{run:<14} {model:<5} {v[0]:>15.4g} {v[1]:>13.4g} {v[2]:>15.4g} {v[3]:>12.5g}")
+            print(f"{run:<14} {model:<5} {v[0]:>15.4g} {v[1]:>13.4g} {v[2]:>15.6g} {v[3]:>12.5g}")
             for n, bv in b.items():
                 w = wins.setdefault((model, n), [0, 0, 0])
                 w[0] += v[0] < bv[0] and v[1] < bv[1]
                 w[1] += v[2] > bv[2] and v[3] > bv[3]
                 w[2] += 1
     for n, bv in (base or {}).items():
-        print(f"{n:<14} {'':<5} {bv[0]:>15.4g} {bv[1]:>13.4g} {bv[2]:>15.4g} {bv[3]:>12.5g}")
+        print(f"{n:<14} {'':<5} {bv[0]:>15.4g} {bv[1]:>13.4g} {bv[2]:>15.6g} {bv[3]:>12.5g}")
     for (model, n), (mae, rew, tot) in sorted(wins.items()):
         print(f"{model} models below {n} in MAE on both cases: {mae} of {tot}; above it in reward on both: {rew} of {tot}")
 
