@@ -274,7 +274,7 @@ def test_short_training_fits_critic_and_improves_actor():
 @pytest.mark.parametrize("algo,learner", [("sac", "SB3SAC"), ("fast_sac", "FastSAC"), ("residual_sac", "FastSAC"),
                                           ("ppo", "RslRlPPO")])
 def test_resume_dispatches_on_the_saved_runs_learner(tmp_path, algo, learner):
-    """`r2r train resume=<dir>` composes the default (residual_sac) config; the saved run's learner decides."""
+    """`r2r train resume=<dir>` composes the default (apg) config; the saved run's learner decides."""
     from omegaconf import OmegaConf
     from r2r_cli.train_cmd import _learner
 
@@ -283,7 +283,7 @@ def test_resume_dispatches_on_the_saved_runs_learner(tmp_path, algo, learner):
     cfg = compose("train", [f"resume={tmp_path}"])
     from r2r_toolkit.training import learners
 
-    assert cfg.algo.label == "residual_sac" and _learner(cfg) is getattr(learners, learner)
+    assert cfg.algo.label == "apg" and _learner(cfg) is getattr(learners, learner)
     # a run saved before _target_ named the learner resumes by its algo.name
     (tmp_path / "config.yaml").write_text(OmegaConf.to_yaml({"algo": {"name": saved.algo.name}}))
     assert _learner(cfg) is getattr(learners, learner)
