@@ -7,11 +7,11 @@
 # case; the table is IQM and mean over the seeds with rliable's 95 % stratified-bootstrap intervals.
 #   R2R_RUNS=/data/r2r r2r reproduce residual_sac_fresh_seeds --jobs 2
 seeds: [87427, 218826, 258119, 464280, 527975, 563650, 606077, 653118, 869021, 885993]
-title: "residual_sac on 10 fresh seeds: the default `r2r train`, 100k steps per seed"
+title: "residual_sac on 10 fresh seeds: `r2r train algo=residual_sac` (the default learner then), 100k steps per seed"
 description: >
   Seeds 87427, 218826, 258119, 464280, 527975, 563650, 606077, 653118, 869021 and 885993, drawn at
-  random after development (tuning seeds: 7, 8, 10). Each seed is `r2r train seed=S` (the default
-  learner, residual_sac, 100k env steps, the three-phase curriculum, selection on 20 fixed episodes
+  random after development (tuning seeds: 7, 8, 10). Each seed is `r2r train algo=residual_sac seed=S` (the default
+  learner then, residual_sac, 100k env steps, the three-phase curriculum, selection on 20 fixed episodes
   of the final phase), scored at the end: its best model and its last, beside the baselines,
   10 episodes per case, the same seeded episodes for every controller. Rows `..., last model` are the
   last models. The baselines' columns are the same controllers on the same episodes (deterministic:
@@ -19,7 +19,7 @@ description: >
 runs:
   - name: "s{seed}"
     command: >-
-      OMP_NUM_THREADS=1 r2r train seed={seed} progress_bar=false
+      OMP_NUM_THREADS=1 r2r train algo=residual_sac seed={seed} progress_bar=false
       final_eval.baselines=[lqr,mpc,pi,feedforward]
       final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
     done: ["three_phase_s{seed}/final_scores.json"]

@@ -8,10 +8,10 @@
 # rliable's 95 % stratified-bootstrap intervals.
 #   R2R_RUNS=/data/r2r r2r reproduce residual_sac_line_dr --jobs 2
 seeds: [87427, 218826, 258119, 464280, 527975, 563650, 606077, 653118, 869021, 885993]
-title: "residual_sac on a randomised line, the same 10 fresh seeds: `r2r train curriculum=three_phase_line_dr`"
+title: "residual_sac on a randomised line, the same 10 fresh seeds: `r2r train algo=residual_sac curriculum=three_phase_line_dr`"
 description: >
   The seeds of residual_sac_fresh_seeds (drawn at random after development; tuning seeds 7, 8, 10),
-  each `r2r train seed=S curriculum=three_phase_line_dr` (residual_sac, 100k env steps; every training
+  each `r2r train algo=residual_sac seed=S curriculum=three_phase_line_dr` (residual_sac, 100k env steps; every training
   episode on a line whose E, f_b and J are drawn per roller from 0.65-1.35 of the design line's; the
   selection episodes on the design line), scored at the end: its best model and its last, beside the
   baselines, 10 episodes per case, the same seeded episodes for every controller. Rows `..., last model`
@@ -19,7 +19,7 @@ description: >
 runs:
   - name: "s{seed}"
     command: >-
-      OMP_NUM_THREADS=1 r2r train seed={seed} curriculum=three_phase_line_dr progress_bar=false
+      OMP_NUM_THREADS=1 r2r train algo=residual_sac seed={seed} curriculum=three_phase_line_dr progress_bar=false
       final_eval.baselines=[lqr,mpc,pi,feedforward]
       final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
     done: ["three_phase_line_dr_s{seed}/final_scores.json"]

@@ -11,7 +11,7 @@ seeds: [73936, 75573, 231165, 352502, 357975, 438473, 488275, 857182, 974996, 97
 title: "residual_sac with 3-step targets alone (algo.n_step=3): 10 fresh seeds, 100k steps per seed"
 description: >
   Seeds 73936, 75573, 231165, 352502, 357975, 438473, 488275, 857182, 974996 and 979943, drawn at random after development (tuning seeds: 7, 8). Each seed is
-  `r2r train seed=S algo.n_step=3` (residual_sac, 100k env steps, the three-phase curriculum,
+  `r2r train algo=residual_sac seed=S algo.n_step=3` (residual_sac, 100k env steps, the three-phase curriculum,
   selection on 20 fixed episodes of the final phase), scored at the end: its best model and its
   last, beside the baselines, 10 episodes per case, the same seeded episodes for every controller.
   Rows `..., last model` are the last models. The baselines' columns are the same controllers on the
@@ -19,7 +19,7 @@ description: >
 runs:
   - name: "s{seed}"
     command: >-
-      OMP_NUM_THREADS=1 r2r train seed={seed} algo.n_step=3 progress_bar=false
+      OMP_NUM_THREADS=1 r2r train algo=residual_sac seed={seed} algo.n_step=3 progress_bar=false
       final_eval.baselines=[lqr,mpc,pi,feedforward]
       final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
     done: ["three_phase_s{seed}/final_scores.json"]

@@ -12,7 +12,7 @@ seeds: [131771, 165554, 179114, 397323, 449365, 553224, 734205, 787743, 952917, 
 title: "residual_sac with 3-step targets, error-only inputs, entropy target -9: 10 fresh seeds, 100k steps per seed"
 description: >
   Seeds 131771, 165554, 179114, 397323, 449365, 553224, 734205, 787743, 952917 and 997675, drawn at random after development (tuning seeds: 7, 8). Each seed is
-  `r2r train seed=S algo.n_step=3 algo.obs_transform.keep=[tension_error,velocity_error,prev_action] algo.target_entropy=-9` (residual_sac, 100k env steps, the three-phase curriculum,
+  `r2r train algo=residual_sac seed=S algo.n_step=3 algo.obs_transform.keep=[tension_error,velocity_error,prev_action] algo.target_entropy=-9` (residual_sac, 100k env steps, the three-phase curriculum,
   selection on 20 fixed episodes of the final phase), scored at the end: its best model and its
   last, beside the baselines, 10 episodes per case, the same seeded episodes for every controller.
   Rows `..., last model` are the last models. The baselines' columns are the same controllers on the
@@ -20,7 +20,7 @@ description: >
 runs:
   - name: "s{seed}"
     command: >-
-      OMP_NUM_THREADS=1 r2r train seed={seed} algo.n_step=3 algo.obs_transform.keep=[tension_error,velocity_error,prev_action] algo.target_entropy=-9 progress_bar=false
+      OMP_NUM_THREADS=1 r2r train algo=residual_sac seed={seed} algo.n_step=3 algo.obs_transform.keep=[tension_error,velocity_error,prev_action] algo.target_entropy=-9 progress_bar=false
       final_eval.baselines=[lqr,mpc,pi,feedforward]
       final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
     done: ["three_phase_s{seed}/final_scores.json"]
