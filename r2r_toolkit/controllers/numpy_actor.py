@@ -10,6 +10,8 @@ from typing import Union
 
 import numpy as np
 
+from r2r_toolkit.controllers.obs_transform import ObservationTransform, anchor_numpy
+
 
 class NumpyActor:
     """The deterministic actor as a few numpy matrix products (no torch needed).
@@ -25,8 +27,6 @@ class NumpyActor:
         self.W = [np.asarray(weights[f"W{i}"], dtype=np.float32) for i in range(n)]
         self.b = [np.asarray(weights[f"b{i}"], dtype=np.float32) for i in range(n)]
         self.activation = str(weights["activation"])
-        from r2r_toolkit.controllers.obs_transform import ObservationTransform
-
         # a learner's fixed view of the observation (see r2r_toolkit.controllers.obs_transform)
         self.transform = ObservationTransform.from_arrays(weights)
         # an anchored actor (fast SAC ``anchor``): mean(s) - mean(anchor(s))
@@ -62,12 +62,8 @@ class NumpyActor:
             x = self.transform(x)
         m = self.mean(x)
         if self.anchor is not None:
-            from r2r_toolkit.controllers.obs_transform import anchor_numpy
-
             m = m - self.mean(anchor_numpy(x, self.anchor))
         if self.W_linear is not None:
-            from r2r_toolkit.controllers.obs_transform import anchor_numpy
-
             s = raw * self.transform.scale if self.transform is not None else raw
             m = m + ((s - anchor_numpy(s, self.anchor)) if self.anchor is not None else s) @ self.W_linear
         y = np.tanh(m)

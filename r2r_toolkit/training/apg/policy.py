@@ -77,21 +77,22 @@ class AnchoredActor(nn.Module):
             x = torch.nn.functional.elu(lin(x))
         return self.layers[-1](x)
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """Actions (B, N) in (-1, 1) for observations (B, obs_dim)."""
-        x = self.transform(obs)  # differentiable in torch
+    def _anchored(self, x: torch.Tensor) -> torch.Tensor:
+        """``x`` (B, obs_dim) put on its reference (:func:`reference_anchor`)."""
         y = x.clone()
         y[:, self._dst] = x[:, self._src]
         y[:, self._zero] = 0.0
-        out = self.mean(torch.cat((x, y)))
+        return y
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Actions (B, N) in (-1, 1) for observations (B, obs_dim)."""
+        x = self.transform(obs)  # differentiable in torch
+        out = self.mean(torch.cat((x, self._anchored(x))))
         B = x.shape[0]
         z = out[:B] - out[B:]
         if self.linear is not None:
             d = obs * self._scale.to(obs.dtype)  # the scaled errors, not compressed
-            d_anchor = d.clone()
-            d_anchor[:, self._dst] = d[:, self._src]
-            d_anchor[:, self._zero] = 0.0
-            z = z + self.linear(d - d_anchor)
+            z = z + self.linear(d - self._anchored(d))
         y = torch.tanh(z)
         return y if self.out_gain == 1.0 else (self.out_gain * y).clamp(-1.0, 1.0)
 

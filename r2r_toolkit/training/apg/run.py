@@ -20,6 +20,8 @@ def validate(cfg: Any) -> None:
 
     a = cfg.algo
     gc = a.grad_clip
+    # options added after the first runs: a saved config.yaml without them means their old behaviour
+    polyak, decay, linear = a.get("polyak", 0.0), a.get("grad_decay", 1.0), a.get("linear_path", False)
     checks = [
         ("algo.total_timesteps", a.total_timesteps, _int_at_least(a.total_timesteps, 1), "an integer >= 1"),
         ("algo.num_envs", a.num_envs, _int_at_least(a.num_envs, 1), "an integer >= 1"),
@@ -30,13 +32,11 @@ def validate(cfg: Any) -> None:
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(_int_at_least(h, 1) for h in a.net_arch),
          "one or more positive widths"),
         ("algo.out_scale", a.out_scale, a.out_scale == 0 or _positive(a.out_scale), "a number >= 0"),
-        ("algo.polyak", a.get("polyak", 0.0), _finite(a.get("polyak", 0.0)) and 0 <= float(a.get("polyak", 0.0)) < 1,
-         "a number in [0, 1) (0: the iterate itself)"),
-        ("algo.grad_decay", a.get("grad_decay", 1.0), _finite(a.get("grad_decay", 1.0)) and 0 < float(a.get("grad_decay", 1.0)) <= 1,
-         "a number in (0, 1] (1: the exact gradient)"),
+        ("algo.polyak", polyak, _finite(polyak) and 0 <= float(polyak) < 1, "a number in [0, 1) (0: the iterate itself)"),
+        ("algo.grad_decay", decay, _finite(decay) and 0 < float(decay) <= 1, "a number in (0, 1] (1: the exact gradient)"),
         ("algo.bptt_window", a.bptt_window, a.bptt_window is None or _int_at_least(a.bptt_window, 1),
          "null or an integer >= 1 [steps]"),
-        ("algo.linear_path", a.get("linear_path", False), isinstance(a.get("linear_path", False), bool), "true or false"),
+        ("algo.linear_path", linear, isinstance(linear, bool), "true or false"),
         ("algo.out_gain", a.out_gain, _positive(a.out_gain) and a.out_gain >= 1, "a number >= 1"),
         ("algo.eval_every", a.eval_every, _int_at_least(a.eval_every, 1), "an integer >= 1 [iterations]"),
         ("algo.selection_episodes", a.selection_episodes, _int_at_least(a.selection_episodes, 2), "an integer >= 2"),

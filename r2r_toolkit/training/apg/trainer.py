@@ -149,6 +149,16 @@ def stacked_coefficients(lines: list[PlantParams], like: torch.Tensor) -> Coeffi
                         **{k: torch.stack([getattr(c, k) for c in cs]) for k in per_element})
 
 
+#: the line's state tensors that carry an episode's graph from step to step
+_STATE = ("T", "v", "a_filt", "a_prev_raw")
+
+
+def _map_state(line: TorchLineTask, fn) -> None:
+    """Replace each state tensor of ``line`` by ``fn`` of it (a cut or a gradient scaling)."""
+    for name in _STATE:
+        setattr(line, name, fn(getattr(line, name)))
+
+
 class _ScaleGradient(torch.autograd.Function):
     """The identity forward; the gradient times ``scale`` backward."""
 
@@ -245,16 +255,14 @@ class APGTrainer:
         """Returns (B,) of one episode per line under ``actor`` (default: the iterate; differentiable
         when grad is enabled); rewards after a hard-limit termination are not counted."""
         actor = self.actor if actor is None else actor
-        for name in ("T", "v", "a_filt", "a_prev_raw"):  # a new graph per episode
-            setattr(line, name, getattr(line, name).detach())
+        _map_state(line, torch.Tensor.detach)  # a new graph per episode
         obs = line.reset(rng)
         ret = torch.zeros(line.num_envs, dtype=line.dtype)
         alive = torch.ones(line.num_envs, dtype=torch.bool)
         window = self.s.bptt_window
         for k in range(self.spec.max_steps):
             if window and k and k % window == 0 and torch.is_grad_enabled():  # truncated BPTT: cut the graph
-                for name in ("T", "v", "a_filt", "a_prev_raw"):
-                    setattr(line, name, getattr(line, name).detach())
+                _map_state(line, torch.Tensor.detach)
                 obs = line.observation()
             res = line.step(actor(obs))
             ret = ret + torch.where(alive, res.reward, torch.zeros_like(res.reward))
@@ -262,8 +270,7 @@ class APGTrainer:
             alive = alive & ~res.terminated
             decay = self.s.grad_decay < 1.0 and torch.is_grad_enabled()
             if decay:  # the next steps see the state through a gradient-scaling identity
-                for name in ("T", "v", "a_filt", "a_prev_raw"):
-                    setattr(line, name, _ScaleGradient.apply(getattr(line, name), self.s.grad_decay))
+                _map_state(line, lambda t: _ScaleGradient.apply(t, self.s.grad_decay))
             if bool(ended.any()):
                 self._park(line, ~alive)
                 obs = line.observation()
@@ -363,8 +370,8 @@ class APGTrainer:
 
     def state(self) -> dict:
         """Everything needed to continue with identical numbers."""
-        return {"it": self.it, "actor": dict(self.actor.state_dict()), "deployed": dict(self.deployed.state_dict()),
-                "opt": self.opt.state_dict(),
+        averaged = {} if self.deployed is self.actor else {"deployed": dict(self.deployed.state_dict())}
+        return {"it": self.it, "actor": dict(self.actor.state_dict()), **averaged, "opt": self.opt.state_dict(),
                 "env_rng": self.env_rng, "curve": self.curve, "best": self.best, "best_it": self.best_it,
                 "wall": self.wall_offset, "iterations": self.s.iterations, "phase": self.phase,
                 "skipped": self.skipped}
