@@ -114,6 +114,32 @@ def test_the_linear_path_starts_at_the_feed_forward_learns_and_exports(tmp_path)
     assert np.abs(actor(obs.numpy()) - want).max() > 1e-4
 
 
+def _gain_per_newton(tr) -> float:
+    """Largest gain of the linear path on a tension error, per newton, pre-tanh."""
+    W = tr.actor.linear.weight.detach().numpy()[:, 12:15]  # the tension-error block of 7N+1 (N = 3)
+    return float(np.abs(W * tr.actor._scale.numpy()[12:15]).max() / tr.spec.T_range)
+
+
+def test_linear_units_set_how_fast_the_gain_grows_and_export_exactly(tmp_path):
+    coarse = _trainer(tmp_path / "coarse", iters=4, linear_path=True, linear_tension_error=1.0)
+    coarse.train()
+    fine = _trainer(tmp_path / "fine", iters=4, linear_path=True, linear_tension_error=0.01)
+    fine.train()
+    assert _gain_per_newton(fine) > 10 * _gain_per_newton(coarse)
+    obs = fine.selection.reset(np.random.default_rng(1))
+    obs[:, 12:15] += torch.tensor([1e-3, -2e-3, 5e-4])  # tension errors of a few mN (scaled by T_range)
+    with torch.no_grad():
+        want = fine.actor(obs).numpy()
+    np.testing.assert_allclose(NumpyActor.load(tmp_path / "fine" / "last_actor.npz")(obs.numpy()), want, atol=1e-5)
+
+
+def test_linear_units_default_to_the_networks():
+    a = _trainer(iters=2, linear_path=True, linear_tension_error=None, linear_velocity_error=None, tension_error=0.5)
+    b = _trainer(iters=2, linear_path=True, linear_tension_error=0.5, linear_velocity_error=1e-4, tension_error=0.5)
+    a.train(), b.train()
+    assert torch.equal(a.actor.linear.weight, b.actor.linear.weight)
+
+
 @pytest.mark.parametrize("polyak", [0.0, 0.5])
 def test_resume_continues_the_same_run(tmp_path, polyak):
     whole = _trainer(tmp_path / "whole", iters=4, polyak=polyak)
@@ -282,3 +308,30 @@ def test_the_gradient_instrument_prints_every_iteration():
     rows = [line.split() for line in out.stdout.splitlines()[1:3]]
     assert [r[0] for r in rows] == ["0", "1"] and all(float(r[2]) > 0 for r in rows)
     assert "updates skipped (non-finite gradient): 0" in out.stdout
+
+
+def test_the_linear_gain_tool_recovers_a_known_linear_law():
+    """tools/linear_gain.py's Jacobian of an actor whose only path is a known linear law is that law."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    from linear_gain import actor_gain
+
+    spec, plant = TaskSpec(), PlantParams()
+    tr = _trainer(iters=1, linear_path=True, spec=spec)
+    rng = np.random.default_rng(0)
+    L = 0.01 * rng.standard_normal(tr.actor.linear.weight.shape)
+    with torch.no_grad():
+        tr.actor.linear.weight.copy_(torch.as_tensor(L, dtype=torch.float32))
+    actor = NumpyActor(tr.actor.numpy_weights())
+    K = actor_gain(actor, plant, spec, np.full(3, 30.0), 0.01)
+    # a = out_gain tanh(L s) ~ out_gain L s near 0: the expected gain on z from the feature scales
+    s = tr.actor._scale.numpy().astype(np.float64)
+    n = 3
+    dz = np.zeros((7 * n + 1, 3 * n))  # d(scaled obs - anchor) / dz
+    for i in range(n):
+        dz[i, i] = 1.0  # (T - T_nominal) / T_range, anchored: (T - T_ref) / T_range
+        dz[n + i, n + i] = 1.0
+        dz[4 * n + i, i] = -spec.error_gain
+        dz[5 * n + i, n + i] = -spec.error_gain
+        dz[6 * n + i, 2 * n + i] = 1.0
+    want = -tr.actor.out_gain * L @ (s[:, None] * dz)
+    np.testing.assert_allclose(K, want, rtol=2e-3, atol=1e-6)

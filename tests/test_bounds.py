@@ -226,3 +226,104 @@ def test_rise_bound_covers_every_run_up_by_default():
         assert not e["covers_episode"]
         assert full["metrics"]["rise_time"] <= e["rise_time"] + 1e-9, (run_up, horizon)
         assert full["metrics"]["rise_time"] <= e["rise_time_resimulated"] + 1e-9, (run_up, horizon)
+
+
+# ---------------------------------------------------------------- the reward bound and the reward-weighted LQR
+def _linear_law_episodes(K_law, task, n_episodes: int, seed: int) -> np.ndarray:
+    """Episode rewards of ``a = clip(-K z)`` on the nonlinear batched line at the nominal reference."""
+    from r2r_toolkit.task.line_task import LineTask
+
+    plant = PlantParams()
+    line = LineTask(plant, task, ReferenceSchedule(tension=30.0, v0=0.01), n_envs=n_episodes)
+    line.reset(np.random.default_rng(seed))
+    total = np.zeros(n_episodes)
+    for _ in range(task.max_steps):
+        k = np.minimum(line.k, task.max_steps - 1)
+        rows = np.arange(n_episodes)
+        z = np.concatenate([(line.T - line.T_ref[rows, k]) / task.T_range,
+                            (line.v - line.v_ref[rows, k]) / task.v_range, line.a_filt], axis=1)
+        total += line.step(np.clip(-z @ K_law.T, -1.0, 1.0)).reward
+    return total
+
+
+def test_reward_weights_are_the_envs_reward_to_second_order():
+    """One step of the nonlinear line from a small deviation: -reward + success equals the LQ stage cost."""
+    from r2r_toolkit.bounds.reward import reward_design
+    from r2r_toolkit.controllers.lqr import reward_weights
+    from r2r_toolkit.task.line_task import LineTask
+
+    plant, task = PlantParams(), dataclasses.replace(TaskSpec(), noise_std=0.0)
+    m = reward_design(plant, task, np.full(3, 30.0), 0.01)
+    Q, R, S = reward_weights(task, m.A, m.B, 3)
+    rng = np.random.default_rng(3)
+    line = LineTask(plant, task, ReferenceSchedule(tension=30.0, v0=0.01), n_envs=8)
+    line.reset(rng)
+    z = np.concatenate([rng.normal(0, 1e-4, (8, 3)), rng.normal(0, 1e-3, (8, 3)), rng.normal(0, 0.02, (8, 3))], 1)
+    a = rng.normal(0, 0.02, (8, 3))
+    line.T = line.T + z[:, :3] * task.T_range
+    line.v = line.v + z[:, 3:6] * task.v_range
+    line.a_filt = z[:, 6:].copy()
+    cost = max_success_per_step(task) - line.step(a).reward
+    lq = np.einsum("bi,ij,bj->b", z, Q, z) + 2 * np.einsum("bi,ij,bj->b", z, S, a) + np.einsum("bi,ij,bj->b", a, R, a)
+    assert cost == pytest.approx(lq, rel=1e-3)
+
+
+def max_success_per_step(task) -> float:
+    return task.reward.scale * task.reward.w_succ
+
+
+def test_reward_bound_is_above_every_linear_law_and_the_optimum_reaches_it():
+    from r2r_toolkit.bounds.reward import linear_law_reward, reward_bound, reward_design
+    from r2r_toolkit.controllers.lqr import design
+
+    plant, task = PlantParams(), dataclasses.replace(TaskSpec(), max_steps=200)
+    T = np.full(3, 30.0)
+    b = reward_bound(plant, task, T, 0.01)
+    opt = reward_design(plant, task, T, 0.01)
+    tuned = np.c_[design(plant, task, q_tension=1e4, q_velocity=1.0, r=0.1).K, np.zeros((3, 3))]
+    assert b["episode_reward"] >= b["stationary_law_reward"] > linear_law_reward(plant, task, tuned, T, 0.01)
+    rng = np.random.default_rng(0)
+    for _ in range(5):  # any other gain near the optimum does worse
+        K = opt.K * (1 + 0.2 * rng.standard_normal(opt.K.shape))
+        assert linear_law_reward(plant, task, K, T, 0.01) < b["episode_reward"]
+    # the expectation is what the nonlinear line gives: mean of 400 episodes within 4 standard errors
+    ep = _linear_law_episodes(opt.K, task, 400, seed=11)
+    se = ep.std(ddof=1) / np.sqrt(len(ep))
+    assert abs(ep.mean() - b["stationary_law_reward"]) < 4 * se
+    assert se < 1e-4  # the check resolves the 1e-4 differences it is used for
+
+
+def test_reward_weighted_lqr_beats_the_tuned_lqr_on_expected_reward_and_in_the_env():
+    from r2r_toolkit.controllers.lqr import LQRController
+
+    task = dataclasses.replace(TaskSpec(), max_steps=200)
+    plant, ref = PlantParams(), ReferenceSchedule(tension=30.0, v0=0.01)
+    from r2r_toolkit.envs.centralised import CentralisedR2REnv
+    from r2r_toolkit.evaluation.rollout import rollout
+
+    rewards = {}
+    for name, kw in (("tuned", dict(q_tension=1e4, q_velocity=1.0, r=0.1)), ("reward", dict(augment_ema=True, cost="reward"))):
+        env = CentralisedR2REnv(plant=plant, task=task, reference=ref)
+        tr = rollout(env, LQRController(plant, task, **kw), 16, 5)  # the same 16 noise draws for both
+        rewards[name] = np.nansum(tr.reward, axis=1)
+    assert np.mean(rewards["reward"]) > np.mean(rewards["tuned"])
+
+
+@pytest.mark.parametrize("kw, match", [({"cost": "loss"}, "controller.cost='loss'"),
+                                       ({"cost": "reward"}, "augment_ema=true"),
+                                       ({"cost": "reward", "augment_ema": True, "integral": True}, "integral=false")])
+def test_reward_cost_bad_input(kw, match):
+    from r2r_toolkit.controllers.lqr import LQRController
+
+    with pytest.raises(ValueError, match=match):
+        LQRController(PlantParams(), TaskSpec(), **kw)
+
+
+def test_nominal_bounds_carry_the_reward_bound():
+    task = dataclasses.replace(TaskSpec(), max_steps=100)
+    res = compute_bounds(PlantParams(), task, {"name": "nominal", "reference": ReferenceSchedule(tension=30.0, v0=0.01)})
+    rb = res["details"]["reward"]
+    assert 0 < rb["expected_cost"] and rb["episode_reward"] == pytest.approx(1.0 - rb["expected_cost"])
+    from r2r_toolkit.bounds.report import render_text
+
+    assert "episode_reward, expected, upper bound" in render_text(res)

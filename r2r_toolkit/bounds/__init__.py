@@ -13,11 +13,12 @@ from r2r_toolkit.bounds.compute import (
 )
 from r2r_toolkit.bounds.horizon import AffineHorizon
 from r2r_toolkit.bounds.noise import noise_floor, noise_gain
+from r2r_toolkit.bounds.reward import linear_law_reward, reward_bound
 from r2r_toolkit.bounds.rise import RiseSolution, StateBound, min_rise_time, min_time_to
 from r2r_toolkit.bounds.tracking import min_tracking_error
 
 __all__ = [
     "AffineHorizon", "BoundOptions", "RiseSolution", "StateBound", "compute_bounds",
-    "literal_feasibility", "load_bounds", "min_rise_time", "min_time_to", "min_tracking_error",
-    "noise_floor", "noise_gain", "save_bounds",
+    "linear_law_reward", "literal_feasibility", "load_bounds", "min_rise_time", "min_time_to", "min_tracking_error",
+    "noise_floor", "noise_gain", "reward_bound", "save_bounds",
 ]

@@ -12,6 +12,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from r2r_toolkit.bounds.noise import noise_floor
+from r2r_toolkit.bounds.reward import reward_bound
 from r2r_toolkit.bounds.rise import StateBound, min_rise_time, min_time_to
 from r2r_toolkit.bounds.tracking import min_tracking_error
 from r2r_toolkit.bounds.trajectory import horizon_about, measured, rollout
@@ -272,6 +273,10 @@ def compute_bounds(plant: PlantParams, task: TaskSpec, case: Any, options: Bound
         result["metrics"]["velocity_mae"] = nf["velocity_mae"]
         result["metrics"]["velocity_rmse"] = nf["velocity_rmse"]
         result["details"]["clairvoyant_noise_free"] = {"tension_mae": 0.0, "tension_rmse": 0.0}
+        lo, hi = task.reward.tension_bounds  # the reward is quadratic there (no hinge)
+        if task.reward.effort_signal == "smoothed" and np.all((T_sched[0] > lo) & (T_sched[0] < hi)):
+            # an upper bound, so in details (metrics holds lower bounds): the LQ optimum's expected reward
+            result["details"]["reward"] = reward_bound(plant, task, T_sched[0], float(v0[0]), K)
     if sec is not None:
         j = sec - 1
         k_s = _step_index(T_sched, j)

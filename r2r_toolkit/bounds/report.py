@@ -28,6 +28,10 @@ def bounds_table(result: Mapping) -> list[tuple[str, str, str]]:
                          f"at reference: {nf['at_reference'][m]:.4g}"))
         for m in ("velocity_mae", "velocity_rmse"):
             rows.append((f"{m} [m/s], causal, noise floor", _fmt(nf[m]), "-"))
+    if "reward" in d:
+        rb = d["reward"]
+        rows.append(("episode_reward, expected, upper bound (LQ optimum, linearised)", f"{rb['episode_reward']:.6f}",
+                     f"stationary reward-weighted LQR: {rb['stationary_law_reward']:.6f}"))
     for label, e in d.get("rise", {}).items():
         rows.append((f"rise_time 10-90 % [s], {label}", _fmt(e.get("rise_time")),
                      _fmt(e.get("rise_time_resimulated"))))

@@ -51,6 +51,16 @@ class SB3SACOptions(PaperSAC):
 
 
 @dataclass
+class LinearUnitsOptions:
+    """Units of the tension and velocity errors the apg actor's linear path multiplies; None: the
+    networks' units (``obs_transform``). Adam moves each weight by about its step size, so the unit
+    sets how fast that path's gain on the error can grow (docs/apg.md)."""
+
+    tension_error: Optional[float] = None  # N
+    velocity_error: Optional[float] = None  # m/s
+
+
+@dataclass
 class ObsTransformOptions:
     """The networks' view of the error features: ``symlog(error / unit)``; None: unchanged."""
 
@@ -236,6 +246,7 @@ class APGOptions:
     out_gain: float = 1.5  # actions clip(out_gain tanh(z), -1, 1); above 1 the actor reaches the torque bounds
     out_scale: float = 0.0  # orthogonal gain of the output layer; 0: zero weights (the first policy is the feed-forward)
     linear_path: bool = True  # add a linear feedback of the uncompressed scaled errors to the pre-tanh output (zero at start)
+    linear_units: LinearUnitsOptions = field(default_factory=LinearUnitsOptions)  # the linear path's error units
     obs_transform: ObsTransformOptions = field(
         default_factory=lambda: ObsTransformOptions(tension_error=1.0, velocity_error=1.0e-4))
     eval_every: int = 5  # iterations between evaluations on the selection episodes

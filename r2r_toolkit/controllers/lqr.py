@@ -47,6 +47,8 @@ class DesignModel:
         z+ = A z + B a with z = [x_scaled (2N), integrators (N if integral), a~_{t-1} (N if ema)].
     Q : (nz, nz), R : (N, N)
         Stage cost weights.
+    S : (nz, N) or None
+        Cross weight (stage cost z'Qz + 2 z'S a + a'Ra); zero for the diagonal weights.
     P : (nz, nz)
         Riccati solution (terminal cost of the MPC).
     K : (N, nz)
@@ -71,6 +73,7 @@ class DesignModel:
     E_inlet: np.ndarray
     T_op: np.ndarray
     v_op: np.ndarray
+    S: np.ndarray | None = None
 
 
 def _check_weight(name: str, value: float, positive: bool = False) -> float:
@@ -83,7 +86,8 @@ def _check_weight(name: str, value: float, positive: bool = False) -> float:
 def design(plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocity: float = 1.0,
            r: float = 1.0, augment_ema: bool = False, integral: bool = False, q_integral: float = 0.0,
            q_filter: float = 0.0, design_tension: float = 30.0, design_v0: float = 0.01,
-           T_op: np.ndarray | None = None, v_op: np.ndarray | None = None) -> DesignModel:
+           T_op: np.ndarray | None = None, v_op: np.ndarray | None = None, cost: str = "weights"
+           ) -> DesignModel:
     """Build the design model and solve the discrete algebraic Riccati equation.
 
     Parameters
@@ -102,12 +106,22 @@ def design(plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocit
         equilibrium of inlet speed ``design_v0``.
     T_op, v_op : array (N,), optional
         Linearisation point given per span [N] and per roller [m/s] (an equilibrium).
+    cost : {"weights", "reward"}
+        ``"weights"``: the diagonal Q and R above. ``"reward"``: the quadratic terms of the env's
+        reward (:func:`reward_weights`), which needs ``augment_ema=True`` and no integrators; the
+        weights are then unused. On the linearised line with its Gaussian torque noise and full state,
+        that design maximises the expected reward over every causal controller (certainty equivalence).
     """
     from scipy.linalg import solve_discrete_are
 
     q_tension, q_velocity = _check_weight("q_tension", q_tension), _check_weight("q_velocity", q_velocity)
     r = _check_weight("r", r, positive=True)
     q_integral, q_filter = _check_weight("q_integral", q_integral), _check_weight("q_filter", q_filter)
+    if cost not in COSTS:
+        raise ValueError(f"controller.cost={cost!r}: must be one of {', '.join(COSTS)}")
+    if cost == "reward" and (not augment_ema or integral):
+        raise ValueError(f"controller.cost=reward needs augment_ema=true and integral=false "
+                         f"(got augment_ema={augment_ema}, integral={integral})")
     n = plant.n_sections
     if T_op is None:
         T_op = np.full(n, float(design_tension))
@@ -138,11 +152,52 @@ def design(plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocit
         B = np.vstack([B * beta, beta * np.eye(n)])
         A = Aa
         q_diag.append(np.full(n, q_filter))
-    Q = np.diag(np.concatenate(q_diag))
-    R = r * np.eye(n)
-    P = solve_discrete_are(A, B, Q, R)
-    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
-    return DesignModel(A, B, Q, R, P, K, n, bool(integral), bool(augment_ema), B_torque, E_inlet, T_op, v_op)
+    if cost == "reward":
+        Q, R, S = reward_weights(spec, A, B, n)
+    else:
+        Q, R, S = np.diag(np.concatenate(q_diag)), r * np.eye(n), np.zeros((A.shape[0], n))
+    P = solve_discrete_are(A, B, Q, R, s=S)
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A + S.T)
+    return DesignModel(A, B, Q, R, P, K, n, bool(integral), bool(augment_ema), B_torque, E_inlet, T_op, v_op, S)
+
+
+COSTS = ("weights", "reward")
+
+
+def reward_weights(spec: TaskSpec, A: np.ndarray, B: np.ndarray, n: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The quadratic terms of Eq. 4 as LQ weights on the EMA-augmented design model.
+
+    The reward of step t is charged on the state it produces, x_{t+1} = F z_t + G a_t (+ noise),
+    and on the filter output a~_t = (1 - beta) a~_{t-1} + beta a_t (``effort_signal="smoothed"``)
+    or the raw action a_t (``"raw"``), so one stage costs ``z'Qz + 2 z'S a + a'Ra`` with
+
+    * tension and velocity: ``scale w_T T_range^2 / N`` and ``scale w_v v_range^2 / N`` on x_{t+1}
+      (the state is scaled by T_range and v_range, the reward takes means over the N spans);
+    * effort ``scale w_c |u_t|^2`` and smoothness ``scale w_s |u_t - u_{t-1}|^2``.
+
+    The success bonus and the hinge on the tension bounds are not quadratic; near an equilibrium
+    inside the bounds they are constant, so this is the reward's exact local LQ form. The raw-action
+    signal needs a_{t-1} in the state, which the design model holds only as a~_{t-1}; it is refused.
+
+    Returns
+    -------
+    Q : (nz, nz), R : (N, N), S : (nz, N)
+    """
+    w = spec.reward
+    if spec.reward.effort_signal != "smoothed":
+        raise ValueError(f"reward.effort_signal={w.effort_signal!r}: controller.cost=reward needs 'smoothed'")
+    nz = A.shape[0]
+    F, G = A[: 2 * n], B[: 2 * n]  # x_{t+1} = F z + G a (noise aside)
+    Wx = w.scale * np.diag(np.r_[np.full(n, w.w_T * spec.T_range**2 / n), np.full(n, w.w_v * spec.v_range**2 / n)])
+    H, Hu = A[nz - n:], B[nz - n:]  # a~_t = H z + Hu a
+    E = np.zeros((n, nz))
+    E[:, nz - n:] = np.eye(n)  # a~_{t-1} = E z
+    D, Du = H - E, Hu  # a~_t - a~_{t-1} = D z + Du a
+    Q = F.T @ Wx @ F + w.scale * (w.w_c * H.T @ H + w.w_s * D.T @ D)
+    R = G.T @ Wx @ G + w.scale * (w.w_c * Hu.T @ Hu + w.w_s * Du.T @ Du)
+    S = F.T @ Wx @ G + w.scale * (w.w_c * H.T @ Hu + w.w_s * D.T @ Du)
+    return Q, R, S
 
 
 DESIGN_POINTS = ("reference", "nominal")
@@ -166,7 +221,7 @@ class LQRController(Controller):
     ----------
     plant, spec
         As for every :class:`Controller`.
-    q_tension, q_velocity, r, augment_ema, integral, q_integral, q_filter
+    q_tension, q_velocity, r, augment_ema, integral, q_integral, q_filter, cost
         See :func:`design`.
     design_point : {"reference", "nominal"}
         Linearise at the reference in force (re-designed when it changes) or once at
@@ -182,7 +237,8 @@ class LQRController(Controller):
     def __init__(self, plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocity: float = 1.0,
                  r: float = 1.0, augment_ema: bool = False, integral: bool = False,
                  q_integral: float = 0.0, q_filter: float = 0.0, design_point: str = "reference",
-                 design_tension: float = 30.0, design_v0: float = 0.01, name: str | None = None) -> None:
+                 design_tension: float = 30.0, design_v0: float = 0.01, cost: str = "weights",
+                 name: str | None = None) -> None:
         super().__init__(plant, spec)
         if design_point not in DESIGN_POINTS:
             raise ValueError(f"controller.design_point={design_point!r}: must be one of {', '.join(DESIGN_POINTS)}")
@@ -192,7 +248,7 @@ class LQRController(Controller):
                 raise ValueError(f"controller.{key}={val}: must be a finite number > {lo:g}")
         self.design_point = design_point
         self._weights = dict(q_tension=q_tension, q_velocity=q_velocity, r=r, augment_ema=augment_ema,
-                             integral=integral, q_integral=q_integral, q_filter=q_filter)
+                             integral=integral, q_integral=q_integral, q_filter=q_filter, cost=cost)
         self.nominal_model = design(plant, spec, **self._weights, design_tension=design_tension,
                                     design_v0=design_v0)
         self.model = self.nominal_model

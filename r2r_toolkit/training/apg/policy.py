@@ -71,6 +71,18 @@ class AnchoredActor(nn.Module):
         self.anchor = (src, dst, zero)
         self._src, self._dst, self._zero = (torch.as_tensor(list(a), dtype=torch.long) for a in (src, dst, zero))
 
+    def set_linear_units(self, scale: np.ndarray) -> None:
+        """The linear path's feature multipliers (obs_dim,), in place of the networks' (its units).
+
+        The saved ``W_linear`` is expressed on the networks' multipliers (what the numpy actor
+        applies), so a feature must be zero in both or in neither."""
+        if self.linear is None:
+            raise ValueError("set_linear_units: the actor has no linear path")
+        scale = np.asarray(scale, dtype=np.float32)
+        if scale.shape != self.transform.scale.shape or np.any((scale == 0) != (self.transform.scale == 0)):
+            raise ValueError(f"linear units: shape {scale.shape} or zero pattern differs from the networks' view")
+        self._scale = torch.as_tensor(scale)
+
     def mean(self, x: torch.Tensor) -> torch.Tensor:
         """Pre-tanh output on transformed inputs (B, obs_dim)."""
         for lin in self.layers[:-1]:
@@ -104,7 +116,10 @@ class AnchoredActor(nn.Module):
             out[f"b{i}"] = lin.bias.detach().cpu().numpy().astype(np.float32)
         out.update(self.transform.arrays())
         if self.linear is not None:
-            out["W_linear"] = self.linear.weight.detach().cpu().numpy().T.astype(np.float32)
+            net = np.asarray(self.transform.scale, dtype=np.float64)
+            ratio = np.divide(self._scale.cpu().numpy().astype(np.float64), net, out=np.zeros_like(net), where=net != 0)
+            # on the networks' multipliers, which the numpy actor applies: W (s_lin x) = (W diag(s_lin / s_net)) (s_net x)
+            out["W_linear"] = (self.linear.weight.detach().cpu().numpy().astype(np.float64) * ratio).T.astype(np.float32)
         out["out_gain"] = np.asarray(self.out_gain, dtype=np.float64)
         out["anchor_src"], out["anchor_dst"], out["anchor_zero"] = (np.asarray(a, dtype=np.int64) for a in self.anchor)
         return out

@@ -22,6 +22,7 @@ def validate(cfg: Any) -> None:
     gc = a.grad_clip
     # options added after the first runs: a saved config.yaml without them means their old behaviour
     polyak, decay, linear = a.get("polyak", 0.0), a.get("grad_decay", 1.0), a.get("linear_path", False)
+    units = a.get("linear_units") or {}
     checks = [
         ("algo.total_timesteps", a.total_timesteps, _int_at_least(a.total_timesteps, 1), "an integer >= 1"),
         ("algo.num_envs", a.num_envs, _int_at_least(a.num_envs, 1), "an integer >= 1"),
@@ -46,6 +47,9 @@ def validate(cfg: Any) -> None:
     for key in ("tension_error", "velocity_error"):
         v = (a.obs_transform or {}).get(key)
         checks.append((f"algo.obs_transform.{key}", v, v is None or _positive(v), "null or a positive number [its unit]"))
+        u = units.get(key)
+        checks.append((f"algo.linear_units.{key}", u, u is None or _positive(u),
+                       "null (the networks' unit) or a positive number [its unit]"))
     for name, value, ok, allowed in checks:
         if not ok:
             raise ConfigError(f"{name}={value}: must be {allowed}")
@@ -68,6 +72,10 @@ def iterations(algo: Any, max_steps: int) -> int:
     return max(1, math.ceil(int(algo.total_timesteps) / (int(algo.num_envs) * int(max_steps))))
 
 
+def _unit(v: Any) -> Optional[float]:
+    return None if v is None else float(v)
+
+
 def settings_from_cfg(cfg: Any):
     """The run's :class:`~r2r_toolkit.training.apg.trainer.APGSettings`."""
     from r2r_toolkit.config.build import task_from_cfg
@@ -81,6 +89,8 @@ def settings_from_cfg(cfg: Any):
         objective=str(a.objective), grad_clip=float(a.grad_clip), net_arch=tuple(int(h) for h in a.net_arch),
         out_scale=float(a.out_scale), out_gain=float(a.out_gain),
         linear_path=bool(a.get("linear_path", False)),  # runs before the option: none
+        linear_tension_error=_unit((a.get("linear_units") or {}).get("tension_error")),
+        linear_velocity_error=_unit((a.get("linear_units") or {}).get("velocity_error")),
         tension_error=None if ot.get("tension_error") is None else float(ot["tension_error"]),
         velocity_error=None if ot.get("velocity_error") is None else float(ot["velocity_error"]),
         keep=None if ot.get("keep") is None else tuple(str(k) for k in ot["keep"]),

@@ -80,6 +80,11 @@ class APGSettings:
         The actor's output layer initialisation and action gain (:class:`AnchoredActor`).
     linear_path : bool
         The actor's linear feedback path (:class:`AnchoredActor`).
+    linear_tension_error, linear_velocity_error : float or None
+        Units [N], [m/s] of the errors the linear path multiplies; None: the networks' units.
+        Adam moves a weight by about its step size per update whatever the gradient's scale, so
+        in 100 updates of 1e-2 to 1e-3 no weight moves by more than about 0.5: the unit is what
+        lets the path's gain per newton grow to the reward-optimal one (docs/apg.md).
     tension_error, velocity_error : float or None
         Units of the networks' symlog error features [N], [m/s].
     keep : tuple of str or None
@@ -114,6 +119,8 @@ class APGSettings:
     out_scale: float = _OPTIONS.out_scale
     out_gain: float = _OPTIONS.out_gain
     linear_path: bool = _OPTIONS.linear_path
+    linear_tension_error: Optional[float] = _OPTIONS.linear_units.tension_error
+    linear_velocity_error: Optional[float] = _OPTIONS.linear_units.velocity_error
     tension_error: Optional[float] = _OPTIONS.obs_transform.tension_error
     velocity_error: Optional[float] = _OPTIONS.obs_transform.velocity_error
     keep: Optional[tuple[str, ...]] = None
@@ -201,6 +208,12 @@ class APGTrainer:
                                                  keep=settings.keep)
         self.actor = AnchoredActor(7 * n + 1, n, settings.net_arch, transform, settings.out_scale, gen,
                                    settings.out_gain, settings.linear_path)
+        if settings.linear_path:
+            s = settings  # the linear path's units: its own, or the networks'
+            lin = ObservationTransform.for_task(
+                spec, n, s.tension_error if s.linear_tension_error is None else s.linear_tension_error,
+                s.velocity_error if s.linear_velocity_error is None else s.linear_velocity_error, keep=s.keep)
+            self.actor.set_linear_units(lin.scale)
         self.opt = torch.optim.Adam(self.actor.parameters(), lr=settings.learning_rate)
         # the deployed actor: a Polyak average of the iterates (the iterate itself when polyak = 0)
         self.deployed = copy.deepcopy(self.actor) if settings.polyak > 0 else self.actor
