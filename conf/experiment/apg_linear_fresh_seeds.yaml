@@ -4,7 +4,8 @@
 # on 20 fixed episodes of the final phase) on fresh seeds, drawn at random once development was done
 # (python3 -c "import secrets; print(sorted(secrets.randbelow(10**6) for _ in range(10)))" on
 # 2026-12-17 at 20:55 UTC; the tuning seeds were 7 and 8; none of apg_fresh_seeds.yaml's is reused).
-# Each seed is one `r2r train seed=S`, its best and last models
+# Each seed is one `r2r train seed=S` (the linear path on the networks' units, as it then was:
+# algo.linear_units.tension_error=null), its best and last models
 # scored at the end beside LQR, MPC, PI and the feed-forward in the same evaluations (the same seeded
 # episodes), on both test cases and on every mismatch and disturbance case; the table is IQM and mean
 # over the seeds with rliable's 95 % stratified-bootstrap intervals.
@@ -23,7 +24,7 @@ description: >
 runs:
   - name: "s{seed}"
     command: >-
-      OMP_NUM_THREADS=1 r2r train seed={seed} progress_bar=false
+      OMP_NUM_THREADS=1 r2r train seed={seed} progress_bar=false algo.linear_units.tension_error=null
       final_eval.baselines=[lqr,mpc,pi,feedforward]
       final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
     done: ["final_scores.json"]

@@ -246,7 +246,8 @@ class APGOptions:
     out_gain: float = 1.5  # actions clip(out_gain tanh(z), -1, 1); above 1 the actor reaches the torque bounds
     out_scale: float = 0.0  # orthogonal gain of the output layer; 0: zero weights (the first policy is the feed-forward)
     linear_path: bool = True  # add a linear feedback of the uncompressed scaled errors to the pre-tanh output (zero at start)
-    linear_units: LinearUnitsOptions = field(default_factory=LinearUnitsOptions)  # the linear path's error units
+    linear_units: LinearUnitsOptions = field(  # the linear path's error units (velocity: the networks')
+        default_factory=lambda: LinearUnitsOptions(tension_error=0.02))
     obs_transform: ObsTransformOptions = field(
         default_factory=lambda: ObsTransformOptions(tension_error=1.0, velocity_error=1.0e-4))
     eval_every: int = 5  # iterations between evaluations on the selection episodes
