@@ -140,6 +140,32 @@ def test_linear_units_default_to_the_networks():
     assert torch.equal(a.actor.linear.weight, b.actor.linear.weight)
 
 
+@pytest.mark.parametrize("select_on", ["objective", "return"])
+def test_the_best_model_is_the_best_selection_score(tmp_path, select_on):
+    """The best model is the evaluation of highest score: the mean return (``return``) or the negated
+    log-cost of the same episodes (``objective``), which is not the mean return."""
+    tr = _trainer(tmp_path, iters=6, select_on=select_on)
+    summary = tr.train()
+    scores = [r["selection_score"] for r in tr.curve]
+    means = [r["eval_mean_reward"] for r in tr.curve]
+    i = int(np.argmax(scores))
+    assert tr.best == scores[i] and summary["best_eval_mean_reward"] == means[i]
+    assert summary["best_timesteps"] == tr.curve[i]["timesteps"] and summary["select_on"] == select_on
+    if select_on == "return":
+        assert scores == means
+    else:
+        tr.evaluate()  # the last model again: its score is the negated log-cost of its returns
+        want = -float(episode_objective(tr._last_selection_returns, tr.spec, "log_cost"))
+        assert scores[-1] == pytest.approx(want, rel=1e-6) and scores != means
+    best = NumpyActor.load(tmp_path / "best_actor.npz")
+    again = _trainer(iters=6, select_on=select_on)
+    for _ in range(tr.best_it):
+        again.iteration()
+    obs = tr.selection.reset(np.random.default_rng(1))
+    with torch.no_grad():
+        np.testing.assert_allclose(best(obs.numpy()), again.actor(obs).numpy(), atol=1e-5)
+
+
 @pytest.mark.parametrize("polyak", [0.0, 0.5])
 def test_resume_continues_the_same_run(tmp_path, polyak):
     whole = _trainer(tmp_path / "whole", iters=4, polyak=polyak)
@@ -299,6 +325,35 @@ def test_grad_decay_keeps_the_return_and_goes_from_the_exact_to_the_one_step_gra
     torch.testing.assert_close(out["tiny"][1], out["one_step"][1], rtol=1e-4, atol=1e-6)
     for other in ("exact", "one_step"):
         assert not torch.allclose(out["half"][1], out[other][1], rtol=1e-3)
+
+
+def test_state_grad_clip_is_exact_below_its_norm_and_cuts_each_episode_alone():
+    """A clip no gradient reaches leaves the exact gradient; a tight one changes it and is counted;
+    the return is the same number throughout; and the clip acts on each episode alone."""
+    spec = TaskSpec(max_steps=40)
+
+    def grad(kw, rows=None):
+        tr = _trainer(spec=spec, out_scale=0.05, **kw)
+        tr.line.set_reference(STEPPY)
+        ret = tr.rollout(tr.line, np.random.default_rng(2))
+        (ret if rows is None else ret[rows]).sum().backward()
+        return float(ret.detach().sum()), torch.cat([p.grad.flatten() for p in tr.actor.parameters()]), tr
+
+    r0, g0, _ = grad({})
+    r1, g1, tr1 = grad({"state_grad_clip": 1e30})
+    assert r1 == pytest.approx(r0, rel=1e-6) and tr1.state_grad_stats["clipped"] == 0
+    torch.testing.assert_close(g1, g0)
+    big = tr1.state_grad_stats["max_norm"]
+    r2, g2, tr2 = grad({"state_grad_clip": 1e-3 * big})
+    assert r2 == pytest.approx(r0, rel=1e-6) and tr2.state_grad_stats["clipped"] > 0
+    assert not torch.allclose(g2, g0, rtol=1e-3)
+    # per episode: with the clip, the batch's gradient is the sum of each episode's own clipped gradient
+    # (a clip of the batch's norm would not split so); some are clipped, not all
+    c = 0.05 * big
+    per_row = sum(grad({"state_grad_clip": c}, rows=[i])[1] for i in range(tr1.s.num_envs))
+    _, whole, tw = grad({"state_grad_clip": c})
+    torch.testing.assert_close(whole, per_row, rtol=1e-4, atol=1e-5 * float(whole.abs().max()))  # float32 sums
+    assert 0 < tw.state_grad_stats["clipped"] < tw.state_grad_stats["rows"]
 
 
 def test_the_gradient_instrument_prints_every_iteration():

@@ -85,6 +85,8 @@ CASES = [
     ("train algo=apg algo.grad_decay=1.5", "algo.grad_decay=1.5"),
     ("train algo=apg algo.polyak=1", "algo.polyak=1"),
     ("train algo=apg algo.linear_path=maybe", "algo.linear_path"),
+    ("train algo=apg algo.select_on=best", "algo.select_on=best"),
+    ("train algo=apg algo.state_grad_clip=0", "algo.state_grad_clip=0"),
     ("train algo=apg algo.linear_units.tension_error=-0.01", "algo.linear_units.tension_error=-0.01"),
     ("train algo=apg algo.learning_rate=-1", "algo.learning_rate=-1"),
     ("train algo=apg algo.grad_clip=nan", "algo.grad_clip"),

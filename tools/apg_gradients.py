@@ -4,7 +4,9 @@
 
 The instrument behind docs/apg.md, "Line randomisation: the gradient explodes": where the
 back-propagated gradient grows without bound, its norm shows it iteration by iteration, while the
-batch's return (printed beside it) says whether the policy itself diverged. Writes nothing.
+batch's return (printed beside it) says whether the policy itself diverged. With
+``algo.state_grad_clip`` it also prints the largest per-episode state gradient met and the share of
+(episode, step) pairs clipped (``algo.state_grad_clip=1e30`` measures without clipping). Writes nothing.
 """
 
 from __future__ import annotations
@@ -28,11 +30,15 @@ def main() -> None:
     validate(cfg)
     tr = trainer_from_cfg(cfg, None)
     tr.verbose = 0
-    print("iteration  train mean return  gradient norm  episodes ended at a limit")
+    clip = tr.s.state_grad_clip is not None
+    head = "  largest state gradient  clipped" if clip else ""
+    print(f"iteration  train mean return  gradient norm  episodes ended at a limit{head}")
     for i in range(a.iterations):
         s = tr.iteration()
         g = s["grad_norm"]
-        print(f"{i:>9}  {s['train_mean_return']:>17.2f}  {g if math.isfinite(g) else float('inf'):>13.4g}  {s['ended_at_limit']:>5}")
+        extra = f"  {s['state_grad_max_norm']:>22.4g}  {s['state_grad_clipped_fraction']:>7.2%}" if clip else ""
+        print(f"{i:>9}  {s['train_mean_return']:>17.2f}  {g if math.isfinite(g) else float('inf'):>13.4g}  "
+              f"{s['ended_at_limit']:>25}{extra}")
     print(f"updates skipped (non-finite gradient): {tr.skipped}")
 
 

@@ -23,7 +23,7 @@ runs:
   - name: "s{seed}"
     command: >-
       OMP_NUM_THREADS=1 r2r train algo=apg seed={seed} progress_bar=false
-      algo.linear_path=false algo.out_gain=1.0 algo.final_learning_rate=0.0001
+      algo.linear_path=false algo.out_gain=1.0 algo.final_learning_rate=0.0001 algo.select_on=return
       final_eval.baselines=[lqr,mpc,pi,feedforward]
       final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
     done: ["final_scores.json"]

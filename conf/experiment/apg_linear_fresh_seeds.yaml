@@ -24,7 +24,7 @@ description: >
 runs:
   - name: "s{seed}"
     command: >-
-      OMP_NUM_THREADS=1 r2r train seed={seed} progress_bar=false algo.linear_units.tension_error=null
+      OMP_NUM_THREADS=1 r2r train seed={seed} progress_bar=false algo.linear_units.tension_error=null algo.select_on=return
       final_eval.baselines=[lqr,mpc,pi,feedforward]
       final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
     done: ["final_scores.json"]

@@ -5,7 +5,8 @@
 # final phase) on fresh seeds, drawn at random once development was done
 # (python3 -c "import secrets; print(sorted(secrets.randbelow(10**6) for _ in range(10)))" on
 # 2026-12-18 at 00:02 UTC; the tuning seeds were 7 and 8; none of the earlier studies' seeds).
-# Each seed is one `r2r train seed=S`, its best and last models scored at the end beside LQR, the
+# Each seed is one `r2r train seed=S` (selection on the mean return, as it then was:
+# algo.select_on=return), its best and last models scored at the end beside LQR, the
 # reward-weighted LQR (lqr_reward), MPC, PI and the feed-forward in the same evaluations (the same
 # seeded episodes), on both test cases and on every mismatch and disturbance case; the table is IQM
 # and mean over the seeds with rliable's 95 % stratified-bootstrap intervals.
@@ -25,7 +26,7 @@ description: >
 runs:
   - name: "s{seed}"
     command: >-
-      OMP_NUM_THREADS=1 r2r train seed={seed} progress_bar=false
+      OMP_NUM_THREADS=1 r2r train seed={seed} progress_bar=false algo.select_on=return
       final_eval.baselines=[lqr,lqr_reward,mpc,pi,feedforward]
       final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
     done: ["final_scores.json"]

@@ -242,6 +242,7 @@ class APGOptions:
     bptt_window: Optional[int] = None  # steps per back-propagation window (truncated BPTT); None: the whole episode
     polyak: float = 0.0  # in [0, 1): the deployed actor is this Polyak average of the iterates (0: the iterate itself)
     grad_decay: float = 1.0  # in (0, 1]: the state's gradient is multiplied by it at every step back (1: the exact gradient)
+    state_grad_clip: Optional[float] = None  # > 0: each episode's state gradient clipped to this norm at every step back; None: never
     net_arch: List[int] = field(default_factory=lambda: [64, 64])  # hidden widths (ELU)
     out_gain: float = 1.5  # actions clip(out_gain tanh(z), -1, 1); above 1 the actor reaches the torque bounds
     out_scale: float = 0.0  # orthogonal gain of the output layer; 0: zero weights (the first policy is the feed-forward)
@@ -251,5 +252,6 @@ class APGOptions:
     obs_transform: ObsTransformOptions = field(
         default_factory=lambda: ObsTransformOptions(tension_error=1.0, velocity_error=1.0e-4))
     eval_every: int = 5  # iterations between evaluations on the selection episodes
+    select_on: str = "objective"  # best model: max of the negated training objective (objective) or of the mean return (return)
     selection_episodes: int = 20  # fixed selection episodes (seed + eval.seed; the final phase's references)
     checkpoint_every: int = 10  # iterations between checkpoints (the last is always written)

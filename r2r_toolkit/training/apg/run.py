@@ -15,7 +15,7 @@ from r2r_toolkit.training.learners import Learner
 def validate(cfg: Any) -> None:
     """Check an ``algo=apg`` train config; raise a one-line ``ConfigError`` naming the field."""
     from r2r_toolkit.config import ConfigError
-    from r2r_toolkit.training.apg.trainer import OBJECTIVES
+    from r2r_toolkit.training.apg.trainer import OBJECTIVES, SELECT_ON
     from r2r_toolkit.training.curriculum import CurriculumError, curriculum_from_cfg
 
     a = cfg.algo
@@ -23,12 +23,15 @@ def validate(cfg: Any) -> None:
     # options added after the first runs: a saved config.yaml without them means their old behaviour
     polyak, decay, linear = a.get("polyak", 0.0), a.get("grad_decay", 1.0), a.get("linear_path", False)
     units = a.get("linear_units") or {}
+    sgc = a.get("state_grad_clip")
+    select_on = a.get("select_on", "return")
     checks = [
         ("algo.total_timesteps", a.total_timesteps, _int_at_least(a.total_timesteps, 1), "an integer >= 1"),
         ("algo.num_envs", a.num_envs, _int_at_least(a.num_envs, 1), "an integer >= 1"),
         ("algo.learning_rate", a.learning_rate, _positive(a.learning_rate), "a positive number"),
         ("algo.final_learning_rate", a.final_learning_rate, _positive(a.final_learning_rate), "a positive number"),
         ("algo.objective", a.objective, a.objective in OBJECTIVES, " or ".join(OBJECTIVES)),
+        ("algo.select_on", select_on, select_on in SELECT_ON, " or ".join(SELECT_ON)),
         ("algo.grad_clip", gc, _finite(gc) and float(gc) >= 0, "a number >= 0 (0: no clip)"),
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(_int_at_least(h, 1) for h in a.net_arch),
          "one or more positive widths"),
@@ -38,6 +41,7 @@ def validate(cfg: Any) -> None:
         ("algo.bptt_window", a.bptt_window, a.bptt_window is None or _int_at_least(a.bptt_window, 1),
          "null or an integer >= 1 [steps]"),
         ("algo.linear_path", linear, isinstance(linear, bool), "true or false"),
+        ("algo.state_grad_clip", sgc, sgc is None or _positive(sgc), "null (never) or a positive number"),
         ("algo.out_gain", a.out_gain, _positive(a.out_gain) and a.out_gain >= 1, "a number >= 1"),
         ("algo.eval_every", a.eval_every, _int_at_least(a.eval_every, 1), "an integer >= 1 [iterations]"),
         ("algo.selection_episodes", a.selection_episodes, _int_at_least(a.selection_episodes, 2), "an integer >= 2"),
@@ -96,7 +100,9 @@ def settings_from_cfg(cfg: Any):
         keep=None if ot.get("keep") is None else tuple(str(k) for k in ot["keep"]),
         bptt_window=None if a.bptt_window is None else int(a.bptt_window),
         grad_decay=float(a.get("grad_decay", 1.0)),
+        state_grad_clip=_unit(a.get("state_grad_clip")),
         polyak=float(a.get("polyak", 0.0)),
+        select_on=str(a.get("select_on", "return")),  # runs saved before the option selected on the return
         eval_every=int(a.eval_every), selection_episodes=int(a.selection_episodes),
         eval_seed=int(cfg.eval.seed), baselines=bool(cfg.eval.get("baselines", True)),
         checkpoint_every=int(a.checkpoint_every), keep_checkpoints=int(cfg.checkpoint.get("keep", 2)))

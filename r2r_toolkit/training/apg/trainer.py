@@ -55,6 +55,7 @@ from r2r_toolkit.training.checkpoint import (
 from r2r_toolkit.training.curriculum import Curriculum
 
 OBJECTIVES = ("log_cost", "return")
+SELECT_ON = ("objective", "return")
 _OPTIONS = APGOptions()  # the defaults, stated once (r2r_toolkit/config/algos.py)
 
 
@@ -100,6 +101,16 @@ class APGSettings:
         In (0, 1]: the gradient reaching the line's state is multiplied by it at every step back
         in time, so a reward k steps later reaches an action with weight ``grad_decay**k`` (a soft
         horizon of about ``1 / (1 - grad_decay)`` steps; 1: the exact gradient).
+    state_grad_clip : float or None
+        At every step back in time, each episode's gradient with respect to its line's state
+        (tensions per T_range, velocities per v_range, filter states as they are) is clipped to this
+        norm; None: never. Where a line's closed loop is stable the gradient stays below it and
+        is exact; where it grows through time (an unstable or chattering loop on a randomised
+        line) it is cut in that episode alone.
+    select_on : str
+        What the best model maximises on the selection episodes: ``objective`` (the negated training
+        objective, for ``log_cost`` each episode by its relative shortfall) or ``return`` (their
+        mean return, dominated by the episodes with a reference step).
     eval_every, selection_episodes, eval_seed : int
         Iterations between evaluations; fixed selection episodes; their stream's offset from ``seed``.
     baselines : bool
@@ -126,7 +137,9 @@ class APGSettings:
     keep: Optional[tuple[str, ...]] = None
     bptt_window: Optional[int] = _OPTIONS.bptt_window
     grad_decay: float = _OPTIONS.grad_decay
+    state_grad_clip: Optional[float] = _OPTIONS.state_grad_clip
     polyak: float = _OPTIONS.polyak
+    select_on: str = _OPTIONS.select_on
     eval_every: int = _OPTIONS.eval_every
     selection_episodes: int = _OPTIONS.selection_episodes
     eval_seed: int = 100_000
@@ -179,6 +192,36 @@ class _ScaleGradient(torch.autograd.Function):
         return g * ctx.scale, None
 
 
+class _ClipStateGradient(torch.autograd.Function):
+    """The identity forward on the line's state tensors; backward, each episode's (row's) gradient
+    with respect to its state, the tensors scaled by ``ranges`` (so the norm is dimensionless), is
+    clipped to norm ``max_norm``. ``stats`` counts the rows seen and clipped and keeps the largest norm."""
+
+    @staticmethod
+    def forward(ctx, max_norm: float, ranges: tuple, stats: dict, *state: torch.Tensor):
+        ctx.max_norm, ctx.ranges, ctx.stats = max_norm, ranges, stats
+        return tuple(t.view_as(t) for t in state)
+
+    @staticmethod
+    def backward(ctx, *grads: torch.Tensor):
+        sq = None
+        for g, r in zip(grads, ctx.ranges, strict=True):
+            if g is None:
+                continue
+            part = ((g * r) ** 2).reshape(g.shape[0], -1).sum(-1)
+            sq = part if sq is None else sq + part
+        if sq is None:
+            return (None, None, None, *grads)
+        norm = sq.sqrt()
+        factor = (ctx.max_norm / norm.clamp_min(1e-30)).clamp(max=1.0)
+        st = ctx.stats
+        st["rows"] = st.get("rows", 0) + int(norm.numel())
+        st["clipped"] = st.get("clipped", 0) + int((factor < 1.0).sum())
+        st["max_norm"] = max(st.get("max_norm", 0.0), float(norm.max()))
+        out = tuple(None if g is None else g * factor.reshape(-1, *([1] * (g.dim() - 1))).to(g.dtype) for g in grads)
+        return (None, None, None, *out)
+
+
 class APGTrainer:
     """One APG run: the actor, its optimiser, the training and selection lines, the artefacts.
 
@@ -222,9 +265,14 @@ class APGTrainer:
         self.selection = TorchLineTask(plant, spec, curriculum.phases[-1].reference,
                                        num_envs=settings.selection_episodes)
         self.env_rng = np.random.default_rng(int(settings.seed))
+        # state_grad_clip: the state tensors' scales (_STATE order) and what the clip did
+        self._state_ranges = (spec.T_range, spec.v_range, 1.0, 1.0)
+        self.state_grad_stats: dict = {}
+        self.state_grad_rows = self.state_grad_clipped = 0  # over the run (this process)
         self.it, self.phase = 0, 0
         self.curve: list[dict] = []
-        self.best, self.best_it = -math.inf, 0
+        self.best, self.best_it = -math.inf, 0  # best selection score (select_on) and its iteration
+        self.best_reward = -math.inf  # the best model's mean selection return
         self.wall_offset = 0.0
         self.skipped = 0  # updates left out for a non-finite gradient
         self.last_ended = 0  # episodes of the last rollout that ended at a hard limit
@@ -284,6 +332,13 @@ class APGTrainer:
             decay = self.s.grad_decay < 1.0 and torch.is_grad_enabled()
             if decay:  # the next steps see the state through a gradient-scaling identity
                 _map_state(line, lambda t: _ScaleGradient.apply(t, self.s.grad_decay))
+            clip = self.s.state_grad_clip is not None and torch.is_grad_enabled()
+            if clip:  # each episode's gradient through its state, clipped at every step back
+                clipped = _ClipStateGradient.apply(self.s.state_grad_clip, self._state_ranges, self.state_grad_stats,
+                                                   *(getattr(line, name) for name in _STATE))
+                for name, t in zip(_STATE, clipped, strict=True):
+                    setattr(line, name, t)
+                decay = True  # the observation is rebuilt from the mapped state
             if bool(ended.any()):
                 self._park(line, ~alive)
                 obs = line.observation()
@@ -313,6 +368,7 @@ class APGTrainer:
         lr = self.learning_rate(self.it)
         for g in self.opt.param_groups:
             g["lr"] = lr
+        self.state_grad_stats = {}
         returns = self.rollout(self.line, self.env_rng)
         loss = episode_objective(returns, self.spec, self.s.objective)
         self.opt.zero_grad(set_to_none=True)
@@ -325,8 +381,12 @@ class APGTrainer:
         else:  # a non-finite gradient is never applied (counted in the summary)
             self.skipped += 1
         self.it += 1
+        st = self.state_grad_stats
+        self.state_grad_rows += st.get("rows", 0)
+        self.state_grad_clipped += st.get("clipped", 0)
         return {"loss": float(loss.detach()), "train_mean_return": float(returns.detach().mean()), "grad_norm": float(norm),
-                "lr": lr, "ended_at_limit": self.last_ended}
+                "lr": lr, "ended_at_limit": self.last_ended, "state_grad_max_norm": st.get("max_norm"),
+                "state_grad_clipped_fraction": st["clipped"] / st["rows"] if st.get("rows") else None}
 
     def _average(self) -> None:
         """Move the deployed actor toward the iterate (``polyak``)."""
@@ -340,7 +400,16 @@ class APGTrainer:
         """Mean and std of the deployed actor's return on the fixed selection episodes."""
         with torch.no_grad():
             ret = self.rollout(self.selection, self.selection_rng(), self.deployed)
+        self._last_selection_returns = ret
         return float(ret.mean()), float(ret.std())
+
+    def selection_score(self, returns: torch.Tensor) -> float:
+        """What the best model maximises over the selection episodes' returns (``select_on``): the
+        mean return, or the negated training objective (for ``log_cost``, each episode by its own
+        relative shortfall, so the episodes without a step count as much as those with one)."""
+        if self.s.select_on == "return":
+            return float(returns.mean())
+        return -float(episode_objective(returns, self.spec, self.s.objective))
 
     def selection_rng(self) -> np.random.Generator:
         """The selection episodes' generator: the same at every evaluation (``seed + eval_seed``)."""
@@ -371,8 +440,10 @@ class APGTrainer:
                "wall_time_s": wall, "steps_per_s": rate, "lqr_eval_reward": base.get("lqr"),
                "feedforward_eval_reward": base.get("feedforward")}
         self.curve.append(row)
-        if mean > self.best:
-            self.best, self.best_it = mean, self.it
+        score = self.selection_score(self._last_selection_returns)
+        row["selection_score"] = score  # kept in the checkpoint's curve (curve.csv has the shared columns)
+        if score > self.best:
+            self.best, self.best_it, self.best_reward = score, self.it, mean
             self.save_actor("best_actor.npz")
         if self.out is not None:
             write_curve(self.out / "curve.csv", self.curve)
@@ -386,6 +457,7 @@ class APGTrainer:
         averaged = {} if self.deployed is self.actor else {"deployed": dict(self.deployed.state_dict())}
         return {"it": self.it, "actor": dict(self.actor.state_dict()), **averaged, "opt": self.opt.state_dict(),
                 "env_rng": self.env_rng, "curve": self.curve, "best": self.best, "best_it": self.best_it,
+                "best_reward": self.best_reward,
                 "wall": self.wall_offset, "iterations": self.s.iterations, "phase": self.phase,
                 "skipped": self.skipped}
 
@@ -399,6 +471,7 @@ class APGTrainer:
         self.opt.load_state_dict(d["opt"])
         self.env_rng = d["env_rng"]
         self.curve, self.best, self.best_it = list(d["curve"]), float(d["best"]), int(d["best_it"])
+        self.best_reward = float(d.get("best_reward", d["best"]))  # before select_on: the score was the return
         self.wall_offset = float(d["wall"])
         self.skipped = int(d.get("skipped", 0))
 
@@ -458,8 +531,11 @@ class APGTrainer:
         last = self.curve[-1]["eval_mean_reward"] if self.curve else None
         summary = {"seed": s.seed, "curriculum": self.curriculum.name, "timesteps": self.timesteps,
                    "iterations": self.it, "best_timesteps": self.best_it * self.steps_per_iteration,
-                   "best_eval_mean_reward": self.best, "last_eval_mean_reward": last,
-                   "wall_time_s": self.wall_offset, "skipped_updates": self.skipped, "columns": list(CURVE_COLUMNS)}
+                   "best_eval_mean_reward": self.best_reward, "last_eval_mean_reward": last,
+                   "select_on": self.s.select_on, "best_selection_score": self.best,
+                   "wall_time_s": self.wall_offset, "skipped_updates": self.skipped,
+                   "state_grad_clipped_fraction": (self.state_grad_clipped / self.state_grad_rows
+                                                   if self.state_grad_rows else None), "columns": list(CURVE_COLUMNS)}
         if self.out is not None:
             atomic_write_json(self.out / "summary.json", summary)
         return summary
