@@ -273,6 +273,7 @@ class APGTrainer:
         self.curve: list[dict] = []
         self.best, self.best_it = -math.inf, 0  # best selection score (select_on) and its iteration
         self.best_reward = -math.inf  # the best model's mean selection return
+        self._last_selection_returns: Optional[torch.Tensor] = None  # of the last evaluate(), (selection_episodes,)
         self.wall_offset = 0.0
         self.skipped = 0  # updates left out for a non-finite gradient
         self.last_ended = 0  # episodes of the last rollout that ended at a hard limit
@@ -329,21 +330,23 @@ class APGTrainer:
             ret = ret + torch.where(alive, res.reward, torch.zeros_like(res.reward))
             ended = alive & res.terminated
             alive = alive & ~res.terminated
-            decay = self.s.grad_decay < 1.0 and torch.is_grad_enabled()
-            if decay:  # the next steps see the state through a gradient-scaling identity
+            # the next steps see the state through gradient-shaping identities; the observation is
+            # then rebuilt from the mapped state, so the graph runs through them
+            remapped = False
+            if self.s.grad_decay < 1.0 and torch.is_grad_enabled():  # the gradient scaled at every step back
                 _map_state(line, lambda t: _ScaleGradient.apply(t, self.s.grad_decay))
-            clip = self.s.state_grad_clip is not None and torch.is_grad_enabled()
-            if clip:  # each episode's gradient through its state, clipped at every step back
+                remapped = True
+            if self.s.state_grad_clip is not None and torch.is_grad_enabled():  # each episode's, clipped
                 clipped = _ClipStateGradient.apply(self.s.state_grad_clip, self._state_ranges, self.state_grad_stats,
                                                    *(getattr(line, name) for name in _STATE))
                 for name, t in zip(_STATE, clipped, strict=True):
                     setattr(line, name, t)
-                decay = True  # the observation is rebuilt from the mapped state
+                remapped = True
             if bool(ended.any()):
                 self._park(line, ~alive)
                 obs = line.observation()
             else:
-                obs = line.observation() if decay else res.obs
+                obs = line.observation() if remapped else res.obs
         self.last_ended = int((~alive).sum())
         return ret
 
