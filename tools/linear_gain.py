@@ -63,10 +63,11 @@ def main(argv=None) -> None:
     T_ref = np.full(n, args.tension)
     actor = NumpyActor.load(args.run / f"{args.model}_actor.npz")
     tuned = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "controller" / "lqr.yaml")
+    opt = reward_design(plant, spec, T_ref, args.v0)
     lqr = design(plant, spec, q_tension=tuned.q_tension, q_velocity=tuned.q_velocity, r=tuned.r,
-                 T_op=T_ref, v_op=reward_design(plant, spec, T_ref, args.v0).v_op)
+                 T_op=T_ref, v_op=opt.v_op)
     laws = {f"{args.model} model": actor_gain(actor, plant, spec, T_ref, args.v0),
-            "lqr_reward": reward_design(plant, spec, T_ref, args.v0).K,
+            "lqr_reward": opt.K,
             "lqr (tuned; no filter state)": np.c_[lqr.K, np.zeros((n, n))]}
     np.set_printoptions(precision=4, suppress=True, linewidth=160)
     cols = ", ".join([f"T{i + 1}" for i in range(n)] + [f"v{i + 1}" for i in range(n)] + [f"a~{i + 1}" for i in range(n)])

@@ -24,10 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from r2r_toolkit.controllers.lqr import DesignModel, design, reward_weights
+from r2r_toolkit.controllers.lqr import DesignModel, design, reward_state_weight, reward_weights
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.plant.steady_state import steady_state_velocity
 from r2r_toolkit.task import TaskSpec
+from r2r_toolkit.task.reward import max_return
 
 
 def reward_design(plant: PlantParams, task: TaskSpec, T_ref, v0: float) -> DesignModel:
@@ -46,16 +47,9 @@ def _noise_input(m: DesignModel, task: TaskSpec) -> np.ndarray:
 
 def _state_weight(m: DesignModel, task: TaskSpec) -> np.ndarray:
     """W_x on the full design state: the reward's tension and velocity weights, zero on a~."""
-    n, w = m.n, task.reward
     W = np.zeros_like(m.A)
-    W[:n, :n] = np.eye(n) * w.scale * w.w_T * task.T_range**2 / n
-    W[n:2 * n, n:2 * n] = np.eye(n) * w.scale * w.w_v * task.v_range**2 / n
+    W[:2 * m.n, :2 * m.n] = reward_state_weight(task, m.n)
     return W
-
-
-def max_success(task: TaskSpec) -> float:
-    """The success bonus of an episode in which every step succeeds."""
-    return float(task.max_steps * task.reward.scale * max(task.reward.w_succ, 0.0))
 
 
 def reward_bound(plant: PlantParams, task: TaskSpec, T_ref, v0: float, n_steps: int | None = None) -> dict:
@@ -90,9 +84,9 @@ def reward_bound(plant: PlantParams, task: TaskSpec, T_ref, v0: float, n_steps: 
         H = S + A.T @ P @ B
         P = Q + A.T @ P @ A - H @ np.linalg.solve(R + B.T @ P @ B, H.T)
         P = 0.5 * (P + P.T)
-    bonus = max_success(task) * (K / task.max_steps)
+    bonus = max_return(task) * (K / task.max_steps)
     return {"episode_reward": bonus - cost, "expected_cost": cost,
-            "stationary_law_reward": linear_law_reward(plant, task, m.K, T_ref, v0, K),
+            "stationary_law_reward": bonus - _law_cost(m, task, m.K, K),
             "n_steps": K, "noise_std": task.noise_std}
 
 
@@ -110,6 +104,11 @@ def linear_law_reward(plant: PlantParams, task: TaskSpec, K_law: np.ndarray, T_r
     if K_law.shape != m.K.shape:
         raise ValueError(f"K_law shape {K_law.shape}: expected {m.K.shape}")
     steps = int(task.max_steps if n_steps is None else n_steps)
+    return max_return(task) * (steps / task.max_steps) - _law_cost(m, task, K_law, steps)
+
+
+def _law_cost(m: DesignModel, task: TaskSpec, K_law: np.ndarray, steps: int) -> float:
+    """Expected quadratic cost of ``a = -K_law z`` over ``steps`` steps from the equilibrium."""
     D, Wx = _noise_input(m, task), _state_weight(m, task)
     Q, R, S = reward_weights(task, m.A, m.B, m.n)
     Acl = m.A - m.B @ K_law
@@ -119,4 +118,4 @@ def linear_law_reward(plant: PlantParams, task: TaskSpec, K_law: np.ndarray, T_r
     for _ in range(steps):
         cost += float(np.trace(stage @ X)) + task.noise_std**2 * float(np.trace(D.T @ Wx @ D))
         X = Acl @ X @ Acl.T + noise
-    return max_success(task) * (steps / task.max_steps) - cost
+    return cost

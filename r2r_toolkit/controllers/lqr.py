@@ -164,6 +164,13 @@ def design(plant: PlantParams, spec: TaskSpec, q_tension: float = 1.0, q_velocit
 COSTS = ("weights", "reward")
 
 
+def reward_state_weight(spec: TaskSpec, n: int) -> np.ndarray:
+    """W_x (2N, 2N): the reward's weight on the scaled tension and velocity deviations of a step's
+    resulting state (``scale w_T T_range^2 / N`` and ``scale w_v v_range^2 / N``: means over N spans)."""
+    w = spec.reward
+    return w.scale * np.diag(np.r_[np.full(n, w.w_T * spec.T_range**2 / n), np.full(n, w.w_v * spec.v_range**2 / n)])
+
+
 def reward_weights(spec: TaskSpec, A: np.ndarray, B: np.ndarray, n: int
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The quadratic terms of Eq. 4 as LQ weights on the EMA-augmented design model.
@@ -189,7 +196,7 @@ def reward_weights(spec: TaskSpec, A: np.ndarray, B: np.ndarray, n: int
         raise ValueError(f"reward.effort_signal={w.effort_signal!r}: controller.cost=reward needs 'smoothed'")
     nz = A.shape[0]
     F, G = A[: 2 * n], B[: 2 * n]  # x_{t+1} = F z + G a (noise aside)
-    Wx = w.scale * np.diag(np.r_[np.full(n, w.w_T * spec.T_range**2 / n), np.full(n, w.w_v * spec.v_range**2 / n)])
+    Wx = reward_state_weight(spec, n)
     H, Hu = A[nz - n:], B[nz - n:]  # a~_t = H z + Hu a
     E = np.zeros((n, nz))
     E[:, nz - n:] = np.eye(n)  # a~_{t-1} = E z

@@ -45,6 +45,12 @@ def line_reward(spec: RewardSpec, t: RewardTerms) -> np.ndarray:
     return spec.scale * r
 
 
+def max_return(spec) -> float:
+    """The largest return an episode of ``spec`` (a TaskSpec) can have: a success at every step, no penalty."""
+    r = spec.reward
+    return float(spec.max_steps * r.scale * max(r.w_succ, 0.0))
+
+
 REWARD_TERM_NAMES = ("tension", "velocity", "effort", "smoothness", "violation", "success")
 
 

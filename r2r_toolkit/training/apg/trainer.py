@@ -43,6 +43,7 @@ from r2r_toolkit.envs.torch_line import TorchLineTask
 from r2r_toolkit.plant import PlantParams
 from r2r_toolkit.plant.dynamics import Coefficients, coefficients
 from r2r_toolkit.task import TaskSpec
+from r2r_toolkit.task.reward import max_return
 from r2r_toolkit.training.apg.policy import AnchoredActor
 from r2r_toolkit.training.callbacks import CURVE_COLUMNS, write_curve
 from r2r_toolkit.training.checkpoint import (
@@ -146,12 +147,6 @@ class APGSettings:
     baselines: bool = True
     checkpoint_every: int = _OPTIONS.checkpoint_every
     keep_checkpoints: int = 2
-
-
-def max_return(spec: TaskSpec) -> float:
-    """The largest return an episode can have: a success at every step, no penalty."""
-    r = spec.reward
-    return float(spec.max_steps * r.scale * max(r.w_succ, 0.0))
 
 
 def episode_objective(returns: torch.Tensor, spec: TaskSpec, objective: str) -> torch.Tensor:
