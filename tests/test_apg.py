@@ -166,19 +166,24 @@ def test_the_best_model_is_the_best_selection_score(tmp_path, select_on):
         np.testing.assert_allclose(best(obs.numpy()), again.actor(obs).numpy(), atol=1e-5)
 
 
-@pytest.mark.parametrize("polyak", [0.0, 0.5])
-def test_resume_continues_the_same_run(tmp_path, polyak):
-    whole = _trainer(tmp_path / "whole", iters=4, polyak=polyak)
-    whole.train()
-    part = _trainer(tmp_path / "part", iters=4, polyak=polyak)
+@pytest.mark.parametrize("kw", [{}, {"polyak": 0.5}, {"backtracking": 3, "learning_rate": 0.1}],
+                         ids=["plain", "polyak", "backtracking"])
+def test_resume_continues_the_same_run(tmp_path, kw):
+    whole = _trainer(tmp_path / "whole", iters=4, **kw)
+    done = whole.train()
+    part = _trainer(tmp_path / "part", iters=4, **kw)
     assert part.train(until=2)["paused"] and not (tmp_path / "part" / "last_actor.npz").exists()
-    again = _trainer(tmp_path / "part", iters=4, polyak=polyak)
+    again = _trainer(tmp_path / "part", iters=4, **kw)
     assert again.resume() and again.it == 2
-    again.train()
+    resumed = again.train()
     for a, b in zip([*whole.actor.parameters(), *whole.deployed.parameters()],
                     [*again.actor.parameters(), *again.deployed.parameters()], strict=True):
         assert torch.equal(a, b)
     assert [r["eval_mean_reward"] for r in whole.curve] == [r["eval_mean_reward"] for r in again.curve]
+    for key in ("undone_updates", "mean_step_fraction"):
+        assert resumed[key] == done[key]
+    if kw.get("backtracking"):
+        assert done["mean_step_fraction"] < 1.0  # the test's step size makes it backtrack
 
 
 def test_the_polyak_average_is_what_is_evaluated_and_saved(tmp_path):
@@ -356,6 +361,61 @@ def test_state_grad_clip_is_exact_below_its_norm_and_cuts_each_episode_alone():
     assert 0 < tw.state_grad_stats["clipped"] < tw.state_grad_stats["rows"]
 
 
+def _objective_on(tr, state) -> float:
+    """The objective of ``tr``'s actor on the episodes drawn from generator state ``state``."""
+    rng = np.random.default_rng()
+    rng.bit_generator.state = state
+    with torch.no_grad():
+        return float(episode_objective(tr.rollout(tr.line, rng), tr.spec, tr.s.objective))
+
+
+def test_backtracking_never_keeps_a_step_that_worsens_its_own_episodes():
+    """With a step size far too large, Adam's full step worsens the iteration's own episodes; with
+    backtracking the step kept is the first halving that does not, and a step no allowed halving
+    mends is undone (the weights as they were) and counted."""
+    spec = TaskSpec(max_steps=40)
+
+    def one_iteration(lr, **kw):
+        tr = _trainer(spec=spec, out_scale=0.05, learning_rate=lr, final_learning_rate=lr, **kw)
+        tr._set_phase()
+        state = dict(tr.env_rng.bit_generator.state)
+        before = _objective_on(tr, state)
+        w0 = [p.detach().clone() for p in tr.actor.parameters()]
+        stats = tr.iteration()
+        same = all(torch.equal(p, q) for p, q in zip(tr.actor.parameters(), w0, strict=True))
+        return tr, stats, before, _objective_on(tr, state), same
+
+    _, plain, before, after, _ = one_iteration(0.1)
+    assert plain["step_fraction"] is None and after > before  # the full step makes them worse
+    tr, back, before_b, after_b, same = one_iteration(0.1, backtracking=8)
+    assert before_b == before and after_b < before_b and not same
+    assert back["step_fraction"] in [0.5 ** j for j in range(1, 9)] and tr.undone == 0
+    tr, undone, _, after_u, same = one_iteration(1.0, backtracking=1)
+    assert undone["step_fraction"] == 0.0 and tr.undone == 1 and same and after_u == before
+
+
+def test_the_absolute_tension_term_shapes_the_training_return_only():
+    """tension_abs_weight subtracts scale w_T k mean_i max(|e_i| - d, 0) a step from the training
+    rollouts' return: linear in k, nothing when every error is inside the deadband, and never in
+    the rollouts that score (selection)."""
+    spec = TaskSpec(max_steps=40)
+
+    def returns(training, **kw):
+        tr = _trainer(spec=spec, out_scale=0.05, **kw)
+        tr.line.set_reference(STEPPY)
+        with torch.no_grad():
+            return tr.rollout(tr.line, np.random.default_rng(2), training=training).double()
+
+    plain = returns(False)
+    torch.testing.assert_close(returns(True), plain)  # k = 0: the reward alone
+    one = plain - returns(True, tension_abs_weight=1.0, tension_abs_deadband=0.0)
+    two = plain - returns(True, tension_abs_weight=2.0, tension_abs_deadband=0.0)
+    assert bool((one > 0).all())
+    torch.testing.assert_close(two, 2 * one, rtol=1e-4, atol=1e-6)
+    torch.testing.assert_close(returns(True, tension_abs_weight=2.0, tension_abs_deadband=1e6), plain)
+    torch.testing.assert_close(returns(False, tension_abs_weight=2.0, tension_abs_deadband=0.0), plain)
+
+
 def test_the_gradient_instrument_prints_every_iteration():
     out = subprocess.run([sys.executable, str(ROOT / "tools" / "apg_gradients.py"), "--iterations", "2", "seed=1",
                           "algo.num_envs=2"], capture_output=True, text=True, timeout=300, cwd=ROOT)
@@ -363,6 +423,21 @@ def test_the_gradient_instrument_prints_every_iteration():
     rows = [line.split() for line in out.stdout.splitlines()[1:3]]
     assert [r[0] for r in rows] == ["0", "1"] and all(float(r[2]) > 0 for r in rows)
     assert "updates skipped (non-finite gradient): 0" in out.stdout
+
+
+def test_the_adjoint_instrument_replays_the_iteration_it_stopped_at():
+    """tools/apg_adjoint.py stops at the first iteration over its threshold, replays its episodes and
+    prints one row per episode: a positive adjoint, and the LQR's and lqr_reward's closed loops on
+    the design line stable (spectral radius below 1)."""
+    out = subprocess.run([sys.executable, str(ROOT / "tools" / "apg_adjoint.py"), "--iterations", "1",
+                          "--threshold", "0", "--top", "1", "seed=1", "algo.num_envs=3"],
+                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    lines = out.stdout.splitlines()
+    rows = [line.split() for line in lines[lines.index(next(x for x in lines if x.startswith("episode"))) + 1:]]
+    assert sorted(int(r[0]) for r in rows) == [0, 1, 2]
+    for r in rows:
+        assert float(r[1]) > 0 and r[6:8] == ["design", "line"] and 0 < float(r[8]) < 1 and 0 < float(r[9]) < 1
 
 
 def test_the_linear_gain_tool_recovers_a_known_linear_law():
@@ -390,3 +465,30 @@ def test_the_linear_gain_tool_recovers_a_known_linear_law():
         dz[6 * n + i, 2 * n + i] = 1.0
     want = -tr.actor.out_gain * L @ (s[:, None] * dz)
     np.testing.assert_allclose(K, want, rtol=2e-3, atol=1e-6)
+
+
+def test_the_mismatch_table_counts_the_cases_against_the_lqr(tmp_path):
+    """tools/mismatch_scores.py: section 2 and line MAE at or below the LQR counted per run, the
+    line MAE's excess named with its percentage, a run without final scores refused."""
+    def summary(s2, line, reward=1.0):
+        return {"tension_mae_s2": {"mean": s2}, "step_mae": {"mean": s2}, "tension_mae": {"mean": line},
+                "episode_reward": {"mean": reward}}
+
+    lqr = summary(1.0, 1.0)
+    cases = {"nominal": (1.0, 0.5), "step": (1.0, 0.9), "mismatch_a": (0.9, 0.99), "mismatch_b": (0.95, 1.002),
+             "load_disturbance": (1.1, 0.9)}
+    fs = {c: {"models": {"last": {"summary": summary(*v)}, "best": {"summary": summary(*v)}},
+              "baselines": {"lqr": lqr}} for c, v in cases.items()}
+    run = tmp_path / "s1"
+    run.mkdir()
+    (run / "final_scores.json").write_text(json.dumps(fs))
+    out = subprocess.run([sys.executable, str(ROOT / "tools" / "mismatch_scores.py"), str(run)],
+                         capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    row = next(line for line in out.stdout.splitlines() if line.startswith("| s1 "))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[3] == "2/3" and cells[4] == "2/3" and cells[5] == "b +0.20 %"
+    (tmp_path / "empty").mkdir()
+    bad = subprocess.run([sys.executable, str(ROOT / "tools" / "mismatch_scores.py"), str(tmp_path / "empty")],
+                         capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert bad.returncode != 0 and "no final scores" in bad.stderr

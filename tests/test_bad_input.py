@@ -87,6 +87,9 @@ CASES = [
     ("train algo=apg algo.linear_path=maybe", "algo.linear_path"),
     ("train algo=apg algo.select_on=best", "algo.select_on=best"),
     ("train algo=apg algo.state_grad_clip=0", "algo.state_grad_clip=0"),
+    ("train algo=apg algo.backtracking=-1", "algo.backtracking=-1"),
+    ("train algo=apg algo.tension_abs_weight=-1", "algo.tension_abs_weight=-1"),
+    ("train algo=apg algo.tension_abs_deadband=nan", "algo.tension_abs_deadband=nan"),
     ("train algo=apg algo.linear_units.tension_error=-0.01", "algo.linear_units.tension_error=-0.01"),
     ("train algo=apg algo.learning_rate=-1", "algo.learning_rate=-1"),
     ("train algo=apg algo.grad_clip=nan", "algo.grad_clip"),
@@ -153,6 +156,7 @@ CASES = [
     ("bound bound.adjacent_limits=[0]", "bound.adjacent_limits"),
     ("bound bound.iterations=0", "bound.iterations"),
     ("bound bound.nope=1", "bound.nope"),
+    ("bound case=mismatch_ea_high", "case.line.scale"),
     ("bound case=nominal case.reference.v0=nan", "case.reference.v0"),
     # plant
     ("plant tension=-5", "tension"),

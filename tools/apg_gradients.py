@@ -6,7 +6,8 @@ The instrument behind docs/apg.md, "Line randomisation: the gradient explodes": 
 back-propagated gradient grows without bound, its norm shows it iteration by iteration, while the
 batch's return (printed beside it) says whether the policy itself diverged. With
 ``algo.state_grad_clip`` it also prints the largest per-episode state gradient met and the share of
-(episode, step) pairs clipped (``algo.state_grad_clip=1e30`` measures without clipping). Writes nothing.
+(episode, step) pairs clipped (``algo.state_grad_clip=1e30`` measures without clipping), and with ``algo.backtracking`` the share
+of each Adam step that was kept (0: undone). Writes nothing.
 """
 
 from __future__ import annotations
@@ -31,15 +32,21 @@ def main() -> None:
     tr = trainer_from_cfg(cfg, None)
     tr.verbose = 0
     clip = tr.s.state_grad_clip is not None
-    head = "  largest state gradient  clipped" if clip else ""
+    back = tr.s.backtracking > 0
+    head = ("  largest state gradient  clipped" if clip else "") + ("  step kept" if back else "")
     print(f"iteration  train mean return  gradient norm  episodes ended at a limit{head}")
     for i in range(a.iterations):
         s = tr.iteration()
         g = s["grad_norm"]
         extra = f"  {s['state_grad_max_norm']:>22.4g}  {s['state_grad_clipped_fraction']:>7.2%}" if clip else ""
+        if back:
+            kept = s["step_fraction"]
+            extra += f"  {kept:>9.4g}" if kept is not None else "  (skipped)"
         print(f"{i:>9}  {s['train_mean_return']:>17.2f}  {g if math.isfinite(g) else float('inf'):>13.4g}  "
               f"{s['ended_at_limit']:>25}{extra}")
     print(f"updates skipped (non-finite gradient): {tr.skipped}")
+    if back:
+        print(f"steps undone by backtracking: {tr.undone}")
 
 
 if __name__ == "__main__":

@@ -108,6 +108,18 @@ class APGSettings:
         norm; None: never. Where a line's closed loop is stable the gradient stays below it and
         is exact; where it grows through time (an unstable or chattering loop on a randomised
         line) it is cut in that episode alone.
+    backtracking : int
+        0: every step is Adam's. Above 0: after Adam's step the iteration's own episodes (the same
+        lines, references and noise) are rolled out again without gradient; while their objective is
+        worse than before the step, the step is halved, at most this many times, and a step still
+        worse after them is undone. A line whose closed loop the step makes unstable is caught
+        before the next gradient has to pass through it (docs/apg.md, "Line randomisation").
+    tension_abs_weight, tension_abs_deadband : float
+        k [N] and d [N]: the training rollouts (not the selection's) add
+        ``-scale w_T k mean_i max(|T_i - T_ref,i| - d, 0)`` to every step's reward, a penalty on the
+        absolute tension error that the reward (squared errors) weighs little against a large one
+        elsewhere on the line; errors below d (the regulation at a constant reference) add nothing.
+        0: the reward alone. The curve, the selection and every score stay the reward's.
     select_on : str
         What the best model maximises on the selection episodes: ``objective`` (the negated training
         objective, for ``log_cost`` each episode by its relative shortfall) or ``return`` (their
@@ -139,6 +151,9 @@ class APGSettings:
     bptt_window: Optional[int] = _OPTIONS.bptt_window
     grad_decay: float = _OPTIONS.grad_decay
     state_grad_clip: Optional[float] = _OPTIONS.state_grad_clip
+    backtracking: int = _OPTIONS.backtracking
+    tension_abs_weight: float = _OPTIONS.tension_abs_weight
+    tension_abs_deadband: float = _OPTIONS.tension_abs_deadband
     polyak: float = _OPTIONS.polyak
     select_on: str = _OPTIONS.select_on
     eval_every: int = _OPTIONS.eval_every
@@ -271,6 +286,8 @@ class APGTrainer:
         self._last_selection_returns: Optional[torch.Tensor] = None  # of the last evaluate(), (selection_episodes,)
         self.wall_offset = 0.0
         self.skipped = 0  # updates left out for a non-finite gradient
+        self.undone = 0  # steps undone by backtracking (still worse after every halving)
+        self.step_fractions: list[float] = []  # backtracking: the share of Adam's step kept, per update
         self.last_ended = 0  # episodes of the last rollout that ended at a hard limit
         self._baselines: Optional[dict] = None
         self._line_phase: Optional[int] = None  # the phase whose reference the training line holds
@@ -308,10 +325,14 @@ class APGTrainer:
         self.line._c = stacked_coefficients(lines, self.line.T)
 
     # ------------------------------------------------------------------ rollouts
-    def rollout(self, line: TorchLineTask, rng: np.random.Generator, actor: Optional[AnchoredActor] = None) -> torch.Tensor:
+    def rollout(self, line: TorchLineTask, rng: np.random.Generator, actor: Optional[AnchoredActor] = None,
+                training: bool = False) -> torch.Tensor:
         """Returns (B,) of one episode per line under ``actor`` (default: the iterate; differentiable
-        when grad is enabled); rewards after a hard-limit termination are not counted."""
+        when grad is enabled); rewards after a hard-limit termination are not counted. ``training``:
+        each step's reward carries the ``tension_abs_weight`` term."""
         actor = self.actor if actor is None else actor
+        abs_w = self.s.tension_abs_weight if training else 0.0
+        r_spec = self.spec.reward
         _map_state(line, torch.Tensor.detach)  # a new graph per episode
         obs = line.reset(rng)
         ret = torch.zeros(line.num_envs, dtype=line.dtype)
@@ -322,7 +343,12 @@ class APGTrainer:
                 _map_state(line, torch.Tensor.detach)
                 obs = line.observation()
             res = line.step(actor(obs))
-            ret = ret + torch.where(alive, res.reward, torch.zeros_like(res.reward))
+            reward = res.reward
+            if abs_w > 0:  # sqrt(e^2): the error's magnitude, its gradient zero inside the deadband
+                err = (res.terms.sq_tension_error + 1e-12).sqrt()
+                excess = (err - self.s.tension_abs_deadband).clamp_min(0.0).mean(-1)
+                reward = reward - r_spec.scale * r_spec.w_T * abs_w * excess
+            ret = ret + torch.where(alive, reward, torch.zeros_like(reward))
             ended = alive & res.terminated
             alive = alive & ~res.terminated
             # the next steps see the state through gradient-shaping identities; the observation is
@@ -367,14 +393,21 @@ class APGTrainer:
         for g in self.opt.param_groups:
             g["lr"] = lr
         self.state_grad_stats = {}
-        returns = self.rollout(self.line, self.env_rng)
+        episodes = copy.deepcopy(self.env_rng.bit_generator.state) if self.s.backtracking else None
+        returns = self.rollout(self.line, self.env_rng, training=True)
         loss = episode_objective(returns, self.spec, self.s.objective)
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         params = list(self.actor.parameters())
         norm = torch.nn.utils.clip_grad_norm_(params, self.s.grad_clip if self.s.grad_clip > 0 else math.inf)
+        fraction = None
         if torch.isfinite(norm):
+            before = [p.detach().clone() for p in params] if episodes is not None else None
             self.opt.step()
+            if before is not None:
+                ended = self.last_ended
+                fraction = self._backtrack(before, float(loss.detach()), episodes)
+                self.last_ended = ended
             self._average()
         else:  # a non-finite gradient is never applied (counted in the summary)
             self.skipped += 1
@@ -384,7 +417,35 @@ class APGTrainer:
         self.state_grad_clipped += st.get("clipped", 0)
         return {"loss": float(loss.detach()), "train_mean_return": float(returns.detach().mean()), "grad_norm": float(norm),
                 "lr": lr, "ended_at_limit": self.last_ended, "state_grad_max_norm": st.get("max_norm"),
-                "state_grad_clipped_fraction": st["clipped"] / st["rows"] if st.get("rows") else None}
+                "state_grad_clipped_fraction": st["clipped"] / st["rows"] if st.get("rows") else None,
+                "step_fraction": fraction}
+
+    def _backtrack(self, before: list[torch.Tensor], loss: float, episodes: dict) -> float:
+        """Halve the step just taken (from ``before``) until the objective on the same episodes
+        (``episodes``: the generator state they were drawn from) is at most ``loss``; undo it when
+        ``backtracking`` halvings do not get there. Returns the share of the step kept."""
+        params = list(self.actor.parameters())
+        step = [p.detach() - b for p, b in zip(params, before, strict=True)]
+        fraction = 1.0
+        for j in range(self.s.backtracking + 1):
+            if j:
+                fraction *= 0.5
+                with torch.no_grad():
+                    for p, b, d in zip(params, before, step, strict=True):
+                        p.copy_(b + fraction * d)
+            rng = np.random.default_rng()
+            rng.bit_generator.state = episodes
+            with torch.no_grad():
+                ret = self.rollout(self.line, rng, training=True)
+            if float(episode_objective(ret, self.spec, self.s.objective)) <= loss:
+                self.step_fractions.append(fraction)
+                return fraction
+        with torch.no_grad():
+            for p, b in zip(params, before, strict=True):
+                p.copy_(b)
+        self.undone += 1
+        self.step_fractions.append(0.0)
+        return 0.0
 
     def _average(self) -> None:
         """Move the deployed actor toward the iterate (``polyak``)."""
@@ -457,7 +518,7 @@ class APGTrainer:
                 "env_rng": self.env_rng, "curve": self.curve, "best": self.best, "best_it": self.best_it,
                 "best_reward": self.best_reward,
                 "wall": self.wall_offset, "iterations": self.s.iterations, "phase": self.phase,
-                "skipped": self.skipped}
+                "skipped": self.skipped, "undone": self.undone, "step_fractions": list(self.step_fractions)}
 
     def load_state(self, d: dict) -> None:
         if int(d["iterations"]) != self.s.iterations:
@@ -472,6 +533,8 @@ class APGTrainer:
         self.best_reward = float(d.get("best_reward", d["best"]))  # before select_on: the score was the return
         self.wall_offset = float(d["wall"])
         self.skipped = int(d.get("skipped", 0))
+        self.undone = int(d.get("undone", 0))
+        self.step_fractions = [float(x) for x in d.get("step_fractions", [])]
 
     def save_checkpoint(self) -> Path:
         """Write ``checkpoints/it_<i>/state.npz``, then ``latest.json``; keep the newest ``keep_checkpoints``."""
@@ -532,6 +595,9 @@ class APGTrainer:
                    "best_eval_mean_reward": self.best_reward, "last_eval_mean_reward": last,
                    "select_on": self.s.select_on, "best_selection_score": self.best,
                    "wall_time_s": self.wall_offset, "skipped_updates": self.skipped,
+                   "undone_updates": self.undone if self.s.backtracking else None,
+                   "mean_step_fraction": (float(np.mean(self.step_fractions))
+                                          if self.s.backtracking and self.step_fractions else None),
                    "state_grad_clipped_fraction": (self.state_grad_clipped / self.state_grad_rows
                                                    if self.state_grad_rows else None), "columns": list(CURVE_COLUMNS)}
         if self.out is not None:
