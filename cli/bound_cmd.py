@@ -59,11 +59,6 @@ def run_bound(cfg) -> dict:
     if task.action_mode != "residual":
         raise ConfigError(f"task.action_mode={task.action_mode}: bounds need the residual reading "
                           "(the literal one is checked inside every bound)")
-    scale = (to_plain(cfg.case.get("line")) or {}).get("scale")
-    if scale:  # the bounds simulate the plant they are given, with its own feed-forward
-        raise ConfigError(f"case.line.scale={scale}: case {cfg.case.name} simulates a line other than the design "
-                          "line, and the bounds are computed for matched cases only; for that line's own limits "
-                          "give its parameters as the plant (plant.<field>=...) with a case on the design line")
     opts = options_from_cfg(cfg)
     result = compute_bounds(plant, task, cfg.case, opts)
     result["plant"] = str(cfg.plant.name)

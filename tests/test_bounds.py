@@ -173,6 +173,15 @@ def test_cli_bad_input_exits_2(tmp_path, args):
     assert r.stderr.strip().count("\n") == 0 and r.stderr.startswith("error:")
 
 
+def test_a_mismatch_case_is_refused_by_the_library_not_bounded_on_the_design_line():
+    """compute_bounds itself refuses a case whose simulated line differs from the design line."""
+    from r2r_toolkit.errors import ConfigError
+
+    case = {"name": "stiffer", "reference": ReferenceSchedule(tension=30.0, v0=0.01), "line": {"scale": {"E": 1.3}}}
+    with pytest.raises(ConfigError, match=r"case\.line\.scale"):
+        compute_bounds(PlantParams(), SHORT, case)
+
+
 def _short_step_horizon(H=None):
     from r2r_toolkit.bounds.trajectory import horizon_about, rollout
 

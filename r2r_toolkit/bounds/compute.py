@@ -63,6 +63,13 @@ def _case_parts(case: Any) -> tuple[str, ReferenceSchedule, int | None, dict, bo
     ref = ref if isinstance(ref, ReferenceSchedule) else reference_from_dict(ref)
     if not isinstance(ref, ReferenceSchedule):
         raise ValueError("case.reference: a bound needs a fixed schedule, not a distribution")
+    scale = (c.get("line") or {}).get("scale")
+    if scale:  # the bounds simulate the plant they are given, with its own feed-forward
+        from r2r_toolkit.errors import ConfigError
+
+        raise ConfigError(f"case.line.scale={scale}: case {c.get('name', 'case')} simulates a line other than the "
+                          "design line, and the bounds are computed for matched cases only; for that line's own "
+                          "limits give its parameters as the plant (plant.<field>=...) with a case on the design line")
     sec = c.get("stepped_section")
     return str(c.get("name", "case")), ref, (None if sec is None else int(sec)), dict(c.get("metrics") or {}), \
         bool(c.get("noise", True))
