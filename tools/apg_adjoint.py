@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import copy
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -31,20 +30,14 @@ def main() -> None:
     p.add_argument("overrides", nargs="*", help="r2r train overrides (algo=apg is implied)")
     a = p.parse_args()
     import torch
-    from omegaconf import OmegaConf
+    from apg_gradients import quiet_trainer  # this folder's tools
+    from linear_gain import tuned_lqr_gain
 
     from r2r_toolkit.bounds.reward import reward_design
-    from r2r_toolkit.config import compose
-    from r2r_toolkit.controllers.lqr import design
     from r2r_toolkit.task.mismatch import simulated_line
-    from r2r_toolkit.training.apg.run import trainer_from_cfg, validate
     from r2r_toolkit.training.apg.trainer import _map_state
 
-    torch.set_num_threads(1)
-    cfg = compose("train", ["algo=apg", *a.overrides])
-    validate(cfg)
-    tr = trainer_from_cfg(cfg, None)
-    tr.verbose = 0
+    tr = quiet_trainer(a.overrides)
     found = None
     for i in range(a.iterations):
         before = (copy.deepcopy(tr.actor.state_dict()), copy.deepcopy(tr.env_rng.bit_generator.state), tr.it)
@@ -60,12 +53,9 @@ def main() -> None:
     tr.actor.load_state_dict(found[0])
     tr.env_rng.bit_generator.state = found[1]
     tr.it = found[2]
-    tr._line_phase = None
     tr._set_phase()
-    rand = tr.curriculum.line
-    scales = [rand.sample(tr.env_rng, tr.n) for _ in range(tr.s.num_envs)] if rand is not None else None
-    tr.env_rng.bit_generator.state = found[1]
     tr._draw_lines()
+    scales = tr.line_scales
     line, actor, n, spec = tr.line, tr.actor, tr.n, tr.spec
     _map_state(line, torch.Tensor.detach)
     obs = line.reset(tr.env_rng)
@@ -95,7 +85,6 @@ def main() -> None:
     at_clip = (torch.stack(actions).abs() >= 0.999).double().mean(dim=(0, 2)).numpy()  # share of (step, roller)
     spread = (line.T_ref.amax(1) - line.T_ref.amin(1)).amax(-1).numpy()
     T_ref = np.full(n, 30.0)
-    tuned = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "controller" / "lqr.yaml")
     order = np.argsort(-G.max(0))
 
     def radius(p, K) -> float:
@@ -103,9 +92,7 @@ def main() -> None:
         return float(max(abs(np.linalg.eigvals(m.A - m.B @ K))))
 
     opt = reward_design(tr.plant, spec, T_ref, 0.01)
-    lqr = design(tr.plant, spec, q_tension=tuned.q_tension, q_velocity=tuned.q_velocity, r=tuned.r,
-                 T_op=T_ref, v_op=opt.v_op)
-    K_lqr = np.c_[lqr.K, np.zeros((n, n))]
+    K_lqr = tuned_lqr_gain(tr.plant, spec, T_ref, opt.v_op)
     print(f"\nadjoint norms of the {B} episodes of that iteration, largest first (K = {spec.max_steps} steps):")
     print("episode  largest adjoint  at step  growth per step  actions at the clip  reference change [N]"
           "  line factors  rho(lqr)  rho(lqr_reward)")

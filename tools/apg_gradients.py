@@ -16,21 +16,27 @@ import argparse
 import math
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--iterations", type=int, default=12, help="iterations to step (default 12)")
-    p.add_argument("overrides", nargs="*", help="r2r train overrides (algo=apg is implied)")
-    a = p.parse_args()
+def quiet_trainer(overrides: list[str]):
+    """The ``r2r train algo=apg <overrides>`` trainer, one torch thread, writing and printing nothing."""
     import torch
 
     from r2r_toolkit.config import compose
     from r2r_toolkit.training.apg.run import trainer_from_cfg, validate
 
     torch.set_num_threads(1)
-    cfg = compose("train", ["algo=apg", *a.overrides])
+    cfg = compose("train", ["algo=apg", *overrides])
     validate(cfg)
     tr = trainer_from_cfg(cfg, None)
     tr.verbose = 0
+    return tr
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--iterations", type=int, default=12, help="iterations to step (default 12)")
+    p.add_argument("overrides", nargs="*", help="r2r train overrides (algo=apg is implied)")
+    a = p.parse_args()
+    tr = quiet_trainer(a.overrides)
     clip = tr.s.state_grad_clip is not None
     back = tr.s.backtracking > 0
     head = ("  largest state gradient  clipped" if clip else "") + ("  step kept" if back else "")

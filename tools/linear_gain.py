@@ -43,6 +43,19 @@ def actor_gain(actor, plant, spec, T_ref: np.ndarray, v0: float) -> np.ndarray:
     return K
 
 
+def tuned_lqr_gain(plant, spec, T_ref: np.ndarray, v_op: np.ndarray) -> np.ndarray:
+    """The tuned ``controller=lqr``'s gain (N, 3N) on the design state at ``T_ref`` [N], ``v_op`` [m/s],
+    zero on the filter state it does not model."""
+    from omegaconf import OmegaConf
+
+    from r2r_toolkit.controllers.lqr import design
+
+    tuned = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "controller" / "lqr.yaml")
+    lqr = design(plant, spec, q_tension=tuned.q_tension, q_velocity=tuned.q_velocity, r=tuned.r,
+                 T_op=T_ref, v_op=v_op)
+    return np.c_[lqr.K, np.zeros((plant.n_sections, plant.n_sections))]
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("run", type=Path)
@@ -54,7 +67,6 @@ def main(argv=None) -> None:
 
     from r2r_toolkit.bounds.reward import linear_law_reward, reward_bound, reward_design
     from r2r_toolkit.config.build import plant_from_cfg, task_from_cfg
-    from r2r_toolkit.controllers.lqr import design
     from r2r_toolkit.controllers.numpy_actor import NumpyActor
 
     cfg = OmegaConf.load(args.run / "config.yaml")
@@ -62,13 +74,10 @@ def main(argv=None) -> None:
     n = plant.n_sections
     T_ref = np.full(n, args.tension)
     actor = NumpyActor.load(args.run / f"{args.model}_actor.npz")
-    tuned = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "controller" / "lqr.yaml")
     opt = reward_design(plant, spec, T_ref, args.v0)
-    lqr = design(plant, spec, q_tension=tuned.q_tension, q_velocity=tuned.q_velocity, r=tuned.r,
-                 T_op=T_ref, v_op=opt.v_op)
     laws = {f"{args.model} model": actor_gain(actor, plant, spec, T_ref, args.v0),
             "lqr_reward": opt.K,
-            "lqr (tuned; no filter state)": np.c_[lqr.K, np.zeros((n, n))]}
+            "lqr (tuned; no filter state)": tuned_lqr_gain(plant, spec, T_ref, opt.v_op)}
     np.set_printoptions(precision=4, suppress=True, linewidth=160)
     cols = ", ".join([f"T{i + 1}" for i in range(n)] + [f"v{i + 1}" for i in range(n)] + [f"a~{i + 1}" for i in range(n)])
     print(f"gain K (a = -K z), columns {cols}; z scaled by T_range = {spec.T_range:g} N, v_range = {spec.v_range:g} m/s")

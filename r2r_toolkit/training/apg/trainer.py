@@ -286,11 +286,11 @@ class APGTrainer:
         self._last_selection_returns: Optional[torch.Tensor] = None  # of the last evaluate(), (selection_episodes,)
         self.wall_offset = 0.0
         self.skipped = 0  # updates left out for a non-finite gradient
-        self.undone = 0  # steps undone by backtracking (still worse after every halving)
-        self.step_fractions: list[float] = []  # backtracking: the share of Adam's step kept, per update
+        self.step_fractions: list[float] = []  # backtracking: the share of Adam's step kept, per update (0: undone)
         self.last_ended = 0  # episodes of the last rollout that ended at a hard limit
         self._baselines: Optional[dict] = None
         self._line_phase: Optional[int] = None  # the phase whose reference the training line holds
+        self.line_scales: Optional[list[dict]] = None  # the training episodes' line factors (None: the design line)
 
     # ------------------------------------------------------------------ schedule
     @property
@@ -317,12 +317,12 @@ class APGTrainer:
         """Each training episode's simulated line (the design line unless the curriculum randomises it)."""
         rand = self.curriculum.line
         if rand is None:
-            self.line._c = self.design_c
+            self.line._c, self.line_scales = self.design_c, None
             return
         from r2r_toolkit.task.mismatch import simulated_line
 
-        lines = [simulated_line(self.plant, rand.sample(self.env_rng, self.n)) for _ in range(self.s.num_envs)]
-        self.line._c = stacked_coefficients(lines, self.line.T)
+        self.line_scales = [rand.sample(self.env_rng, self.n) for _ in range(self.s.num_envs)]
+        self.line._c = stacked_coefficients([simulated_line(self.plant, sc) for sc in self.line_scales], self.line.T)
 
     # ------------------------------------------------------------------ rollouts
     def rollout(self, line: TorchLineTask, rng: np.random.Generator, actor: Optional[AnchoredActor] = None,
@@ -443,9 +443,13 @@ class APGTrainer:
         with torch.no_grad():
             for p, b in zip(params, before, strict=True):
                 p.copy_(b)
-        self.undone += 1
         self.step_fractions.append(0.0)
         return 0.0
+
+    @property
+    def undone(self) -> int:
+        """Steps undone by backtracking (still worse after every halving)."""
+        return sum(f == 0.0 for f in self.step_fractions)
 
     def _average(self) -> None:
         """Move the deployed actor toward the iterate (``polyak``)."""
@@ -518,7 +522,7 @@ class APGTrainer:
                 "env_rng": self.env_rng, "curve": self.curve, "best": self.best, "best_it": self.best_it,
                 "best_reward": self.best_reward,
                 "wall": self.wall_offset, "iterations": self.s.iterations, "phase": self.phase,
-                "skipped": self.skipped, "undone": self.undone, "step_fractions": list(self.step_fractions)}
+                "skipped": self.skipped, "step_fractions": list(self.step_fractions)}
 
     def load_state(self, d: dict) -> None:
         if int(d["iterations"]) != self.s.iterations:
@@ -533,7 +537,6 @@ class APGTrainer:
         self.best_reward = float(d.get("best_reward", d["best"]))  # before select_on: the score was the return
         self.wall_offset = float(d["wall"])
         self.skipped = int(d.get("skipped", 0))
-        self.undone = int(d.get("undone", 0))
         self.step_fractions = [float(x) for x in d.get("step_fractions", [])]
 
     def save_checkpoint(self) -> Path:
