@@ -7,7 +7,8 @@ import os
 
 from r2r_toolkit.config import ConfigError, plant_from_cfg, task_from_cfg, to_plain
 
-OPTION_KEYS = ("rise_horizon", "max_run_up", "adjacent_limits", "iterations", "torque_margin", "tracking")
+OPTION_KEYS = ("rise_horizon", "max_run_up", "adjacent_limits", "iterations", "torque_margin", "tracking",
+               "front_step_mae")
 
 
 def options_from_cfg(cfg):
@@ -44,6 +45,13 @@ def options_from_cfg(cfg):
 
             raise ConfigError(f"bound.adjacent_limits={shown(lims)}: each limit at most once")
         d["adjacent_limits"] = tuple(None if x is None else float(x) for x in lims)
+    caps = d.get("front_step_mae")
+    if caps is not None:
+        if isinstance(caps, (str, int, float)) or not all(
+                not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x) and x > 0 for x in caps):
+            raise ConfigError(f"bound.front_step_mae={caps!r}: must be a list of caps > 0 N on the stepped "
+                              "section's MAE (empty: no front)")
+        d["front_step_mae"] = tuple(float(x) for x in caps)
     return BoundOptions(**d)
 
 

@@ -13,6 +13,7 @@ bound:
   iterations: 3            # successive linearisations at most
   torque_margin: 0.2       # extra rise variant with the residual limit widened by 20 %; 0 = skip
   tracking: true           # MAE/RMSE bounds of a step case
+  front_step_mae: []       # N; caps on the stepped section's MAE: the least line MAE at each (docs/bounds.md)
 
 hydra:
   run:

@@ -157,6 +157,9 @@ CASES = [
     ("bound bound.iterations=0", "bound.iterations"),
     ("bound bound.nope=1", "bound.nope"),
     ("bound case=mismatch_ea_high", "case.line.scale"),
+    ("bound bound.front_step_mae=[0]", "bound.front_step_mae"),
+    ("bound bound.front_step_mae=1.5", "bound.front_step_mae"),
+    ("bound case=nominal bound.front_step_mae=[1.5]", "bound.front_step_mae"),
     ("bound case=nominal case.reference.v0=nan", "case.reference.v0"),
     # plant
     ("plant tension=-5", "tension"),

@@ -182,6 +182,39 @@ def test_a_mismatch_case_is_refused_by_the_library_not_bounded_on_the_design_lin
         compute_bounds(PlantParams(), SHORT, case)
 
 
+def test_tracking_front_is_a_bound_at_a_controllers_own_step_error():
+    """The least line MAE at a cap on the stepped section's MAE: never above a controller that meets
+    the cap, equal to the unconstrained bound when the cap is loose, higher where the cap binds, and
+    none below the section's own bound."""
+    from r2r_toolkit.bounds.report import render_text
+    from r2r_toolkit.controllers.lqr import LQRController
+
+    task = dataclasses.replace(SHORT, noise_std=0.0)
+    lqr = _measure(LQRController, task, STEP, 2)
+    case = {"name": "short_step", "reference": STEP, "stepped_section": 2, "noise": False}
+
+    def bounds(*caps):
+        opts = BoundOptions(rise_horizon=70, max_run_up=25, adjacent_limits=(None,), iterations=2,
+                            torque_margin=0.0, front_step_mae=caps)
+        return compute_bounds(PlantParams(), task, case, opts)
+
+    res = bounds(100.0, lqr["step_mae"])
+    loose, at_lqr = res["details"]["tracking_front"]
+    line, step = res["metrics"]["tension_mae"], res["metrics"]["step_mae"]
+    assert loose["tension_mae"] == pytest.approx(line, rel=1e-6)
+    assert line * (1 - 1e-6) <= at_lqr["tension_mae"] <= lqr["tension_mae"] + 1e-9  # the LQR meets its own cap
+    assert loose["step_mae_resimulated"] > step * 1.05  # the line's optimum gives up some of the stepped section
+    mid = 0.5 * (step + loose["step_mae_resimulated"])
+    binding, impossible = bounds(mid, 0.5 * step)["details"]["tracking_front"]
+    assert binding["tension_mae"] > line * (1 + 1e-4)
+    for e in (loose, at_lqr, binding):
+        assert e["step_mae_resimulated"] <= e["step_mae_cap"] * 1.01
+        assert np.mean(e["section_mae_resimulated"]) == pytest.approx(e["tension_mae_resimulated"])
+        assert e["tension_mae_resimulated"] == pytest.approx(e["tension_mae"], rel=1e-2)
+    assert impossible["tension_mae"] is None and impossible["section_mae_resimulated"] is None
+    assert "stepped section's MAE <= " in render_text(res)
+
+
 def _short_step_horizon(H=None):
     from r2r_toolkit.bounds.trajectory import horizon_about, rollout
 

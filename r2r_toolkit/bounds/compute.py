@@ -44,6 +44,10 @@ class BoundOptions:
         fraction (to cover process noise adding torque); 0 skips it.
     tracking : bool
         Compute the MAE/RMSE bounds of a step case.
+    front_step_mae : tuple of float
+        Caps [N] on the stepped section's MAE. For each, the least line MAE (every section) of a
+        causal controller whose stepped section's MAE stays within the cap: a point of the front
+        between the two metrics (``details.tracking_front``). Empty (default): none.
     """
 
     rise_horizon: int | None = None
@@ -52,6 +56,7 @@ class BoundOptions:
     iterations: int = 3
     torque_margin: float = 0.2
     tracking: bool = True
+    front_step_mae: tuple = ()
 
 
 def _case_parts(case: Any) -> tuple[str, ReferenceSchedule, int | None, dict, bool]:
@@ -216,6 +221,31 @@ def _tracking_bounds(plant, task, ref, j, k_s, windows, opts) -> dict:
     return out
 
 
+def _tracking_front(plant, task, ref, j, k_s, caps) -> list[dict]:
+    """The least line MAE at each cap on the stepped section's MAE (causal, noise-free)."""
+    n, K = plant.n_sections, task.max_steps
+    T_sched, _ = ref.build(n, K, plant.dt)
+    outputs, H = list(range(n)), K - k_s
+    front = []
+    for cap in caps:
+        def solve(hz, cap=cap):  # the metric averages every step of the episode, so the cap is on K steps
+            return min_tracking_error(hz, outputs, T_sched[k_s:], "l1", caps=[(j, cap * K)])
+
+        entry: dict = {"step_mae_cap": float(cap)}
+        try:
+            val, _, ro, _ = _successive(plant, task, ref, k_s, k_s, H, solve, 3)
+        except RuntimeError:  # below the stepped section's own bound: no controller meets the cap
+            entry.update(tension_mae=None, tension_mae_resimulated=None, step_mae_resimulated=None,
+                         section_mae_resimulated=None)
+        else:
+            e = np.abs(ro.T[1:K + 1] - ro.T_ref[:K])
+            entry.update(tension_mae=val / (K * n), tension_mae_resimulated=float(e.mean()),
+                         step_mae_resimulated=float(e[:, j].mean()),
+                         section_mae_resimulated=[float(x) for x in e.mean(0)])
+        front.append(entry)
+    return front
+
+
 def literal_feasibility(plant: PlantParams, task: TaskSpec, ref: ReferenceSchedule) -> dict:
     """Can torque = u_scale a~ (|a~| <= 1, no feed-forward) hold the case's references?
 
@@ -284,6 +314,11 @@ def compute_bounds(plant: PlantParams, task: TaskSpec, case: Any, options: Bound
         if task.reward.effort_signal == "smoothed" and np.all((T_sched[0] > lo) & (T_sched[0] < hi)):
             # an upper bound, so in details (metrics holds lower bounds): the LQ optimum's expected reward
             result["details"]["reward"] = reward_bound(plant, task, T_sched[0], float(v0[0]), K)
+    if opts.front_step_mae and sec is None:
+        from r2r_toolkit.errors import ConfigError
+
+        raise ConfigError(f"bound.front_step_mae={list(opts.front_step_mae)}: case {name} has no stepped section "
+                          "(case.stepped_section); the front is taken on a step case")
     if sec is not None:
         j = sec - 1
         k_s = _step_index(T_sched, j)
@@ -301,6 +336,8 @@ def compute_bounds(plant: PlantParams, task: TaskSpec, case: Any, options: Bound
             result["details"]["tracking"] = tr
             for key in ("step_mae", "step_rmse", "tension_mae", "tension_rmse"):
                 result["metrics"][key] = tr["causal"][key]
+        if opts.front_step_mae:
+            result["details"]["tracking_front"] = _tracking_front(plant, task, ref, j, k_s, opts.front_step_mae)
     return result
 
 

@@ -44,6 +44,12 @@ def bounds_table(result: Mapping) -> list[tuple[str, str, str]]:
         for m in ("step_mae", "step_rmse", "tension_mae", "tension_rmse"):
             if m in e:
                 rows.append((f"{m} [N], {label}", _fmt(e[m]), _fmt(e[m + "_resimulated"])))
+    for e in d.get("tracking_front", []):
+        sections = e["section_mae_resimulated"]
+        note = "-" if sections is None else (
+            f"{_fmt(e['tension_mae_resimulated'])} (sections {' / '.join(f'{x:.4g}' for x in sections)})")
+        rows.append((f"tension_mae [N], causal, stepped section's MAE <= {e['step_mae_cap']:g} N",
+                     _fmt(e["tension_mae"]), note))
     return rows
 
 

@@ -11,7 +11,8 @@ from r2r_toolkit.bounds.rise import StateBound
 
 
 def min_tracking_error(hz: AffineHorizon, outputs: Sequence[int], ref: np.ndarray, norm: str,
-                       bounds: Sequence[StateBound] = ()) -> tuple[float, np.ndarray]:
+                       bounds: Sequence[StateBound] = (), caps: Sequence[tuple[int, float]] = ()
+                       ) -> tuple[float, np.ndarray]:
     """Minimise the summed absolute (``norm="l1"``) or squared (``"l2"``) error of ``outputs``.
 
     Parameters
@@ -22,6 +23,10 @@ def min_tracking_error(hz: AffineHorizon, outputs: Sequence[int], ref: np.ndarra
         References of the outputs after each step.
     bounds : sequence of StateBound
         Extra state bounds.
+    caps : sequence of (int, float)
+        ``(k, c)``: output ``outputs[k]``'s summed |e| over the horizon is at most ``c`` [N steps].
+        With them the problem is a point of the front between the outputs (e.g. the least line
+        error at a given error of the stepped section).
 
     Returns
     -------
@@ -39,6 +44,8 @@ def min_tracking_error(hz: AffineHorizon, outputs: Sequence[int], ref: np.ndarra
         S = hz.state_selector(b.index)
         cons += [S @ z >= b.lo, S @ z <= b.hi]
     errs = [hz.state_selector(i) @ z - ref[:, j] for j, i in enumerate(outputs)]
+    for k, c in caps:
+        cons.append(cp.sum(cp.abs(errs[k])) <= c)
     e = cp.hstack(errs)
     obj = cp.sum(cp.abs(e)) if norm == "l1" else cp.sum_squares(e)
     prob = cp.Problem(cp.Minimize(obj), cons)
