@@ -416,6 +416,29 @@ def test_the_absolute_tension_term_shapes_the_training_return_only():
     torch.testing.assert_close(returns(False, tension_abs_weight=2.0, tension_abs_deadband=0.0), plain)
 
 
+def test_the_absolute_term_weighs_the_stepped_sections_by_the_step_weight():
+    """tension_abs_step_weight multiplies the absolute term of the sections whose reference steps in
+    the episode: episodes without a step keep their return, stepped ones lose more, and the added
+    penalty is linear in the weight."""
+    spec = TaskSpec(max_steps=40)
+
+    def returns(**kw):
+        tr = _trainer(spec=spec, out_scale=0.05, tension_abs_weight=1.0, tension_abs_deadband=0.0, **kw)
+        tr.line.set_reference(STEPPY)
+        with torch.no_grad():
+            ret = tr.rollout(tr.line, np.random.default_rng(2), training=True).double()
+        stepped = ((tr.line.T_ref.amax(1) - tr.line.T_ref.amin(1)) > 1e-9).any(-1)
+        return ret, stepped
+
+    one, stepped = returns()
+    three, same = returns(tension_abs_step_weight=3.0)
+    five, _ = returns(tension_abs_step_weight=5.0)
+    assert bool(torch.equal(stepped, same)) and 0 < int(stepped.sum()) < len(stepped)
+    torch.testing.assert_close(three[~stepped], one[~stepped])
+    assert bool((three[stepped] < one[stepped]).all())
+    torch.testing.assert_close(one - five, 2 * (one - three), rtol=1e-4, atol=1e-6)
+
+
 def test_the_gradient_instrument_prints_every_iteration():
     out = subprocess.run([sys.executable, str(ROOT / "tools" / "apg_gradients.py"), "--iterations", "2", "seed=1",
                           "algo.num_envs=2"], capture_output=True, text=True, timeout=300, cwd=ROOT)

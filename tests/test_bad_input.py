@@ -90,6 +90,7 @@ CASES = [
     ("train algo=apg algo.backtracking=-1", "algo.backtracking=-1"),
     ("train algo=apg algo.tension_abs_weight=-1", "algo.tension_abs_weight=-1"),
     ("train algo=apg algo.tension_abs_deadband=nan", "algo.tension_abs_deadband=nan"),
+    ("train algo=apg algo.tension_abs_step_weight=0", "algo.tension_abs_step_weight=0"),
     ("train algo=apg algo.linear_units.tension_error=-0.01", "algo.linear_units.tension_error=-0.01"),
     ("train algo=apg algo.learning_rate=-1", "algo.learning_rate=-1"),
     ("train algo=apg algo.grad_clip=nan", "algo.grad_clip"),

@@ -369,3 +369,71 @@ def test_nominal_bounds_carry_the_reward_bound():
     from r2r_toolkit.bounds.report import render_text
 
     assert "episode_reward, expected, upper bound" in render_text(res)
+
+
+def test_the_plan_tracker_reaches_the_front_noise_free():
+    """tools/plan_track.py: noise-free on the design line, the tracked plan is the front's optimum at
+    its cap (below the LQR's line MAE at the LQR's own stepped-section MAE), made once for all episodes."""
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    from plan_track import LQR_WEIGHTS, PlanTracker, section_errors
+
+    from r2r_toolkit.config import compose, plant_from_cfg, task_from_cfg
+    from r2r_toolkit.controllers.lqr import LQRController
+
+    cfg = compose("eval", ["case=step", "task.max_steps=120", "case.reference.steps.1.time=0.2", "case.noise=false",
+                           "case.n_episodes=2"])
+    plant, task = plant_from_cfg(cfg.plant), dataclasses.replace(task_from_cfg(cfg.task), noise_std=0.0)
+    lqr = section_errors(cfg, {"lqr": LQRController(plant, task, **LQR_WEIGHTS)})["lqr"]
+    cap = float(lqr[1])
+    tracker = PlanTracker(plant, task, 0.01, cap)
+    errs = section_errors(cfg, {"plan": tracker, "open": PlanTracker(plant, task, 0.01, cap, feedback=False)})
+    assert tracker.plans_made == 1
+    np.testing.assert_allclose(errs["plan"], errs["open"], rtol=1e-6, atol=1e-9)  # on the plan, no feedback acts
+    assert errs["plan"][1] <= cap * 1.01
+    assert errs["plan"].mean() < lqr.mean() * (1 - 1e-3)
+    case = {"name": "short_step", "reference": STEP, "stepped_section": 2, "noise": False}
+    opts = BoundOptions(rise_horizon=70, max_run_up=25, adjacent_limits=(None,), iterations=2, torque_margin=0.0,
+                        tracking=False, front_step_mae=(cap,))
+    front = compute_bounds(PlantParams(), task, case, opts)["details"]["tracking_front"][0]
+    assert errs["plan"].mean() == pytest.approx(front["tension_mae_resimulated"], rel=2e-3)
+
+
+def test_the_absolute_error_mpc_beats_the_lqr_on_the_line_mae_and_not_the_bound():
+    """tools/abs_mpc.py, noise-free on a short step: its line MAE is below the tuned LQR's (it
+    minimises that metric's own cost) and not below the causal bound; its stepped sections weigh
+    step_weight only after their reference has changed."""
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    from abs_mpc import LQR_WEIGHTS, AbsErrorMPC
+    from plan_track import section_errors
+
+    from r2r_toolkit.config import compose, plant_from_cfg, task_from_cfg
+    from r2r_toolkit.controllers.lqr import LQRController
+
+    cfg = compose("eval", ["case=step", "task.max_steps=120", "case.reference.steps.1.time=0.2", "case.noise=false",
+                           "case.n_episodes=1"])
+    plant, task = plant_from_cfg(cfg.plant), task_from_cfg(cfg.task)
+    mpc = AbsErrorMPC(plant, task, step_weight=1.0, horizon=30, **LQR_WEIGHTS)
+    errs = section_errors(cfg, {"lqr": LQRController(plant, task, **LQR_WEIGHTS), "mpc": mpc})
+    case = {"name": "short_step", "reference": STEP, "stepped_section": 2, "noise": False}
+    opts = BoundOptions(rise_horizon=70, max_run_up=25, adjacent_limits=(None,), iterations=2, torque_margin=0.0)
+    bound = compute_bounds(PlantParams(), dataclasses.replace(task, noise_std=0.0), case, opts)["metrics"]["tension_mae"]
+    assert bound * (1 - 1e-3) <= errs["mpc"].mean() < errs["lqr"].mean() * (1 - 1e-3)
+    assert mpc.stats()["fallbacks"] == 0
+
+    tilted = AbsErrorMPC(plant, task, step_weight=1.5, horizon=5, **LQR_WEIGHTS)
+    from r2r_toolkit.evaluation.harness import case_env
+
+    env, _, _ = case_env(cfg)
+    obs, _ = env.reset(seed=0)
+    tilted.reset()
+    weights = []
+    for _ in range(25):
+        a = tilted.act(obs)
+        weights.append(tilted.problem_for(tilted.model).section_w.value.copy())
+        obs, *_ = env.step(a)
+    np.testing.assert_array_equal(weights[0], [1.0, 1.0, 1.0])
+    np.testing.assert_array_equal(weights[-1], [1.0, 1.5, 1.0])  # the step at 0.2 s: section 2

@@ -26,6 +26,7 @@ def validate(cfg: Any) -> None:
     sgc = a.get("state_grad_clip")
     backtracking = a.get("backtracking", 0)
     abs_w, abs_db = a.get("tension_abs_weight", 0.0), a.get("tension_abs_deadband", 0.1)
+    abs_sw = a.get("tension_abs_step_weight", 1.0)
     select_on = a.get("select_on", "return")
     checks = [
         ("algo.total_timesteps", a.total_timesteps, _int_at_least(a.total_timesteps, 1), "an integer >= 1"),
@@ -47,6 +48,7 @@ def validate(cfg: Any) -> None:
         ("algo.backtracking", backtracking, _int_at_least(backtracking, 0), "an integer >= 0 (0: off) [halvings]"),
         ("algo.tension_abs_weight", abs_w, _finite(abs_w) and float(abs_w) >= 0, "a number >= 0 [N] (0: the reward alone)"),
         ("algo.tension_abs_deadband", abs_db, _finite(abs_db) and float(abs_db) >= 0, "a number >= 0 [N]"),
+        ("algo.tension_abs_step_weight", abs_sw, _positive(abs_sw), "a positive number (1: every section alike)"),
         ("algo.out_gain", a.out_gain, _positive(a.out_gain) and a.out_gain >= 1, "a number >= 1"),
         ("algo.eval_every", a.eval_every, _int_at_least(a.eval_every, 1), "an integer >= 1 [iterations]"),
         ("algo.selection_episodes", a.selection_episodes, _int_at_least(a.selection_episodes, 2), "an integer >= 2"),
@@ -109,6 +111,7 @@ def settings_from_cfg(cfg: Any):
         backtracking=int(a.get("backtracking", 0)),
         tension_abs_weight=float(a.get("tension_abs_weight", 0.0)),
         tension_abs_deadband=float(a.get("tension_abs_deadband", 0.1)),
+        tension_abs_step_weight=float(a.get("tension_abs_step_weight", 1.0)),
         polyak=float(a.get("polyak", 0.0)),
         select_on=str(a.get("select_on", "return")),  # runs saved before the option selected on the return
         eval_every=int(a.eval_every), selection_episodes=int(a.selection_episodes),

@@ -120,6 +120,9 @@ class APGSettings:
         absolute tension error that the reward (squared errors) weighs little against a large one
         elsewhere on the line; errors below d (the regulation at a constant reference) add nothing.
         0: the reward alone. The curve, the selection and every score stay the reward's.
+    tension_abs_step_weight : float
+        In that term, the sections whose tension reference changes during the episode count this
+        many times (1: every section alike; the mean stays over the N sections).
     select_on : str
         What the best model maximises on the selection episodes: ``objective`` (the negated training
         objective, for ``log_cost`` each episode by its relative shortfall) or ``return`` (their
@@ -154,6 +157,7 @@ class APGSettings:
     backtracking: int = _OPTIONS.backtracking
     tension_abs_weight: float = _OPTIONS.tension_abs_weight
     tension_abs_deadband: float = _OPTIONS.tension_abs_deadband
+    tension_abs_step_weight: float = _OPTIONS.tension_abs_step_weight
     polyak: float = _OPTIONS.polyak
     select_on: str = _OPTIONS.select_on
     eval_every: int = _OPTIONS.eval_every
@@ -335,6 +339,10 @@ class APGTrainer:
         r_spec = self.spec.reward
         _map_state(line, torch.Tensor.detach)  # a new graph per episode
         obs = line.reset(rng)
+        section_w = None
+        if abs_w > 0 and self.s.tension_abs_step_weight != 1.0:  # (B, N): the stepped sections weigh more
+            stepped = (line.T_ref.amax(1) - line.T_ref.amin(1)) > 1e-9
+            section_w = torch.where(stepped, self.s.tension_abs_step_weight, 1.0).to(line.dtype)
         ret = torch.zeros(line.num_envs, dtype=line.dtype)
         alive = torch.ones(line.num_envs, dtype=torch.bool)
         window = self.s.bptt_window
@@ -346,7 +354,8 @@ class APGTrainer:
             reward = res.reward
             if abs_w > 0:  # sqrt(e^2): the error's magnitude, its gradient zero inside the deadband
                 err = (res.terms.sq_tension_error + 1e-12).sqrt()
-                excess = (err - self.s.tension_abs_deadband).clamp_min(0.0).mean(-1)
+                excess = (err - self.s.tension_abs_deadband).clamp_min(0.0)
+                excess = (excess if section_w is None else excess * section_w).mean(-1)
                 reward = reward - r_spec.scale * r_spec.w_T * abs_w * excess
             ret = ret + torch.where(alive, reward, torch.zeros_like(reward))
             ended = alive & res.terminated

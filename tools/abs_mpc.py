@@ -1,0 +1,150 @@
+"""An MPC whose stage cost is the line MAE's own (absolute tension errors), scored beside the tuned LQR.
+
+    python tools/abs_mpc.py [--horizon 50] [--weight 10] [--step-weight 1.05] [--quadratic 0]
+                           [--cases step,mismatch_ea_high,...] [eval overrides ...]
+
+Every step it solves, on the linearisation at the reference in force (the tuned LQR's model, EMA
+filter included), the linear program-like problem
+
+    min  w sum_k sum_i s_i |T_i,k - T_ref,i| + q |Q_T^1/2 z_T,k|^2 + |Q_v^1/2 z_v,k|^2 + |R^1/2 a_k|^2
+         + |P^1/2 z_H|^2,    |a_k| <= 1,
+
+over ``--horizon`` steps, and applies the first action. s_i is ``--step-weight`` for the sections
+whose tension reference has changed since the episode began and 1 for the others; ``--quadratic``
+is q, the share of the tuned LQR's quadratic tension cost that stays in the stage cost (0: none).
+The velocity, action and terminal terms are the tuned LQR's (conf/controller/lqr.yaml). The tool
+prints, per case, every section's MAE, the line MAE and the mean episode reward of both
+controllers on the case's own episodes, and the MPC's median solve time. It is a probe of what a causal controller with the
+metric's own cost reaches (docs/apg.md, "The line MAE on the step cases"), not a controller of
+``conf/controller``: it solves with cvxpy and Clarabel, a few ms a step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from r2r_toolkit.controllers.mpc_cvxpy import CvxpyMPCController, _sqrt_psd
+
+#: the tuned LQR's weights (conf/controller/lqr.yaml)
+LQR_WEIGHTS = dict(q_tension=1e4, q_velocity=1.0, r=0.1)
+
+
+class _AbsProblem:
+    """The MPC problem of one design model, DPP in z0 and the section weights."""
+
+    def __init__(self, m, H: int, n: int, T_range: float, weight: float, quadratic: float) -> None:
+        import cvxpy as cp
+
+        nz = m.A.shape[0]
+        self.z0 = cp.Parameter(nz, name="z0")
+        self.section_w = cp.Parameter(n, nonneg=True, name="section_w")
+        self.Z, self.U = cp.Variable((nz, H + 1)), cp.Variable((n, H))
+        Z, U = self.Z, self.U
+        err = cp.abs(T_range * Z[:n, 1:])  # (n, H) [N]
+        cost = weight * cp.sum(self.section_w @ err)
+        if quadratic > 0:
+            cost += quadratic * cp.sum_squares(_sqrt_psd(m.Q[:n, :n]) @ Z[:n, 1:H])
+        cost += cp.sum_squares(_sqrt_psd(m.Q[n:2 * n, n:2 * n]) @ Z[n:2 * n, 1:H])
+        cost += cp.sum_squares(_sqrt_psd(m.R) @ U) + cp.sum_squares(_sqrt_psd(m.P) @ Z[:, H])
+        cons = [Z[:, 0] == self.z0, Z[:, 1:] == m.A @ Z[:, :H] + m.B @ U, U <= 1.0, U >= -1.0]
+        self.problem = cp.Problem(cp.Minimize(cost), cons)
+        if not self.problem.is_dpp():
+            raise RuntimeError("the absolute-error MPC problem is not DPP")
+
+
+class AbsErrorMPC(CvxpyMPCController):
+    """Receding-horizon control on the absolute tension errors (module docstring).
+
+    Parameters
+    ----------
+    plant, spec
+        The design line and the task.
+    weight : float
+        w: the cost of 1 N of tension error for one step [1/N].
+    step_weight : float
+        s_i of a section whose reference has changed since the episode began.
+    quadratic : float
+        q: the share of the design model's quadratic tension cost kept.
+    **kwargs
+        As :class:`~r2r_toolkit.controllers.mpc.MPCBase` (``horizon``, the LQR weights).
+    """
+
+    name = "mpc_abs"
+
+    def __init__(self, plant, spec, weight: float = 10.0, step_weight: float = 1.0, quadratic: float = 0.0,
+                 **kwargs) -> None:
+        self.weight, self.step_weight, self.quadratic = float(weight), float(step_weight), float(quadratic)
+        super().__init__(plant, spec, polish=False, tension_bounds=None, augment_ema=True, **kwargs)
+
+    def build_solver(self, m) -> _AbsProblem:
+        return _AbsProblem(m, self.horizon, self.n, self.spec.T_range, self.weight, self.quadratic)
+
+    def reset(self) -> None:
+        super().reset()
+        self.first_ref: np.ndarray | None = None
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        import cvxpy as cp
+
+        d = self.decode(obs)
+        if self.first_ref is None:
+            self.first_ref = d.T_ref.copy()
+        m = self.model_for(d)
+        p = self.problem_for(m)
+        z = self.state(obs, d)
+        p.z0.value = z
+        p.section_w.value = np.where(np.abs(d.T_ref - self.first_ref) > 1e-9, self.step_weight, 1.0)
+        t0 = time.perf_counter()
+        try:
+            p.problem.solve(solver=cp.CLARABEL, warm_start=True)
+            ok = p.problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and p.U.value is not None
+        except Exception:  # a solver failure falls back to the LQR, never ends the rollout
+            ok = False
+        self.solve_times.append(time.perf_counter() - t0)
+        if not ok:
+            self.fallbacks += 1
+            return np.clip(-m.K @ z, -1.0, 1.0)
+        return np.clip(np.asarray(p.U.value[:, 0]).reshape(self.n), -1.0, 1.0)
+
+
+def main(argv: list[str] | None = None) -> None:
+    import sys
+
+    sys.path.insert(0, __file__.rsplit("/", 1)[0])
+    from plan_track import scores
+
+    from r2r_toolkit.config import compose, plant_from_cfg, task_from_cfg
+    from r2r_toolkit.controllers.lqr import LQRController
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--horizon", type=int, default=50, help="prediction horizon [steps] (default 50)")
+    p.add_argument("--weight", type=float, default=10.0, help="w, per N of tension error a step (default 10)")
+    p.add_argument("--step-weight", type=float, default=1.05, help="s of the stepped sections (default 1.05)")
+    p.add_argument("--quadratic", type=float, default=0.0, help="q, share of the quadratic tension cost (default 0)")
+    p.add_argument("--cases", default="step", help="comma-separated conf/case names (default step)")
+    p.add_argument("overrides", nargs="*", help="r2r eval overrides applied to every case")
+    a = p.parse_args(argv)
+    print(f"mpc_abs: horizon {a.horizon}, w {a.weight:g}, step weight {a.step_weight:g}, quadratic {a.quadratic:g}")
+    for i, case in enumerate(a.cases.split(",")):
+        cfg = compose("eval", [f"case={case}", *a.overrides])
+        plant, task = plant_from_cfg(cfg.plant), task_from_cfg(cfg.task)
+        n = plant.n_sections
+        if i == 0:
+            print("| case | controller | " + " | ".join(f"section {j + 1} MAE (N)" for j in range(n))
+                  + " | line MAE (N) | episode reward |")
+            print("|---|---|" + "---|" * (n + 2))
+        mpc = AbsErrorMPC(plant, task, a.weight, a.step_weight, a.quadratic, horizon=a.horizon, **LQR_WEIGHTS)
+        res = scores(cfg, {"lqr": LQRController(plant, task, **LQR_WEIGHTS), "mpc_abs": mpc})
+        for name, (e, reward) in res.items():
+            print(f"| {case} | {name} | " + " | ".join(f"{x:.4f}" for x in e) + f" | {e.mean():.5f} | {reward:.5g} |",
+                  flush=True)
+        st = mpc.stats()
+        print(f"(mpc_abs on {case}: median solve {1e3 * st['solve_time_median_s']:.1f} ms, "
+              f"{st['fallbacks']} fallbacks to the LQR)", flush=True)
+
+
+if __name__ == "__main__":
+    main()
