@@ -377,15 +377,14 @@ def test_the_plan_tracker_reaches_the_front_noise_free():
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-    from plan_track import LQR_WEIGHTS, PlanTracker, section_errors
+    from plan_track import PlanTracker, section_errors, tuned_lqr
 
     from r2r_toolkit.config import compose, plant_from_cfg, task_from_cfg
-    from r2r_toolkit.controllers.lqr import LQRController
 
     cfg = compose("eval", ["case=step", "task.max_steps=120", "case.reference.steps.1.time=0.2", "case.noise=false",
                            "case.n_episodes=2"])
     plant, task = plant_from_cfg(cfg.plant), dataclasses.replace(task_from_cfg(cfg.task), noise_std=0.0)
-    lqr = section_errors(cfg, {"lqr": LQRController(plant, task, **LQR_WEIGHTS)})["lqr"]
+    lqr = section_errors(cfg, {"lqr": tuned_lqr(cfg, plant, task)})["lqr"]
     cap = float(lqr[1])
     tracker = PlanTracker(plant, task, 0.01, cap)
     errs = section_errors(cfg, {"plan": tracker, "open": PlanTracker(plant, task, 0.01, cap, feedback=False)})
@@ -407,24 +406,23 @@ def test_the_absolute_error_mpc_beats_the_lqr_on_the_line_mae_and_not_the_bound(
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-    from abs_mpc import LQR_WEIGHTS, AbsErrorMPC
-    from plan_track import section_errors
+    from abs_mpc import AbsErrorMPC
+    from plan_track import section_errors, tuned_lqr, tuned_lqr_weights
 
     from r2r_toolkit.config import compose, plant_from_cfg, task_from_cfg
-    from r2r_toolkit.controllers.lqr import LQRController
 
     cfg = compose("eval", ["case=step", "task.max_steps=120", "case.reference.steps.1.time=0.2", "case.noise=false",
                            "case.n_episodes=1"])
     plant, task = plant_from_cfg(cfg.plant), task_from_cfg(cfg.task)
-    mpc = AbsErrorMPC(plant, task, step_weight=1.0, horizon=30, **LQR_WEIGHTS)
-    errs = section_errors(cfg, {"lqr": LQRController(plant, task, **LQR_WEIGHTS), "mpc": mpc})
+    mpc = AbsErrorMPC(plant, task, step_weight=1.0, horizon=30, **tuned_lqr_weights())
+    errs = section_errors(cfg, {"lqr": tuned_lqr(cfg, plant, task), "mpc": mpc})
     case = {"name": "short_step", "reference": STEP, "stepped_section": 2, "noise": False}
     opts = BoundOptions(rise_horizon=70, max_run_up=25, adjacent_limits=(None,), iterations=2, torque_margin=0.0)
     bound = compute_bounds(PlantParams(), dataclasses.replace(task, noise_std=0.0), case, opts)["metrics"]["tension_mae"]
     assert bound * (1 - 1e-3) <= errs["mpc"].mean() < errs["lqr"].mean() * (1 - 1e-3)
     assert mpc.stats()["fallbacks"] == 0
 
-    tilted = AbsErrorMPC(plant, task, step_weight=1.5, horizon=5, **LQR_WEIGHTS)
+    tilted = AbsErrorMPC(plant, task, step_weight=1.5, horizon=5, **tuned_lqr_weights())
     from r2r_toolkit.evaluation.harness import case_env
 
     env, _, _ = case_env(cfg)

@@ -28,9 +28,6 @@ import numpy as np
 
 from r2r_toolkit.controllers.mpc_cvxpy import CvxpyMPCController, _sqrt_psd
 
-#: the tuned LQR's weights (conf/controller/lqr.yaml)
-LQR_WEIGHTS = dict(q_tension=1e4, q_velocity=1.0, r=0.1)
-
 
 class _AbsProblem:
     """The MPC problem of one design model, DPP in z0 and the section weights."""
@@ -114,10 +111,9 @@ def main(argv: list[str] | None = None) -> None:
     import sys
 
     sys.path.insert(0, __file__.rsplit("/", 1)[0])
-    from plan_track import scores
+    from plan_track import scores, tuned_lqr, tuned_lqr_weights
 
     from r2r_toolkit.config import compose, plant_from_cfg, task_from_cfg
-    from r2r_toolkit.controllers.lqr import LQRController
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--horizon", type=int, default=50, help="prediction horizon [steps] (default 50)")
@@ -136,8 +132,9 @@ def main(argv: list[str] | None = None) -> None:
             print("| case | controller | " + " | ".join(f"section {j + 1} MAE (N)" for j in range(n))
                   + " | line MAE (N) | episode reward |")
             print("|---|---|" + "---|" * (n + 2))
-        mpc = AbsErrorMPC(plant, task, a.weight, a.step_weight, a.quadratic, horizon=a.horizon, **LQR_WEIGHTS)
-        res = scores(cfg, {"lqr": LQRController(plant, task, **LQR_WEIGHTS), "mpc_abs": mpc})
+        mpc = AbsErrorMPC(plant, task, a.weight, a.step_weight, a.quadratic, horizon=a.horizon,
+                          **tuned_lqr_weights())
+        res = scores(cfg, {"lqr": tuned_lqr(cfg, plant, task), "mpc_abs": mpc})
         for name, (e, reward) in res.items():
             print(f"| {case} | {name} | " + " | ".join(f"{x:.4f}" for x in e) + f" | {e.mean():.5f} | {reward:.5g} |",
                   flush=True)

@@ -46,11 +46,10 @@ def actor_gain(actor, plant, spec, T_ref: np.ndarray, v0: float) -> np.ndarray:
 def tuned_lqr_gain(plant, spec, T_ref: np.ndarray, v_op: np.ndarray) -> np.ndarray:
     """The tuned ``controller=lqr``'s gain (N, 3N) on the design state at ``T_ref`` [N], ``v_op`` [m/s],
     zero on the filter state it does not model."""
-    from omegaconf import OmegaConf
-
+    from r2r_toolkit.controllers.factory import controller_yaml
     from r2r_toolkit.controllers.lqr import design
 
-    tuned = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "controller" / "lqr.yaml")
+    tuned = controller_yaml("lqr")
     lqr = design(plant, spec, q_tension=tuned.q_tension, q_velocity=tuned.q_velocity, r=tuned.r,
                  T_op=T_ref, v_op=v_op)
     return np.c_[lqr.K, np.zeros((plant.n_sections, plant.n_sections))]

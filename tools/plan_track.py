@@ -21,8 +21,13 @@ import numpy as np
 
 from r2r_toolkit.controllers.lqr import LQRController
 
-#: the tuned LQR's weights (conf/controller/lqr.yaml)
-LQR_WEIGHTS = dict(q_tension=1e4, q_velocity=1.0, r=0.1)
+
+def tuned_lqr_weights() -> dict:
+    """The weights of ``controller=lqr`` (conf/controller/lqr.yaml, as the factory loads it)."""
+    from r2r_toolkit.controllers.factory import controller_yaml
+
+    node = controller_yaml("lqr")
+    return {k: float(node[k]) for k in ("q_tension", "q_velocity", "r")}
 
 
 class PlanTracker(LQRController):
@@ -43,7 +48,7 @@ class PlanTracker(LQRController):
     name = "plan_track"
 
     def __init__(self, plant, spec, v0: float, step_mae_cap: float, feedback: bool = True, **weights) -> None:
-        super().__init__(plant, spec, **(weights or LQR_WEIGHTS))
+        super().__init__(plant, spec, **(weights or tuned_lqr_weights()))
         self.v0, self.cap, self.feedback = float(v0), float(step_mae_cap), feedback
         self._plans: dict = {}
         self.plans_made = 0
@@ -53,8 +58,7 @@ class PlanTracker(LQRController):
         self.k, self.prev_ref, self.plan = 0, None, None
 
     def _plan(self, before: np.ndarray, after: np.ndarray, k_step: int):
-        from r2r_toolkit.bounds.compute import _step_index, _successive
-        from r2r_toolkit.bounds.tracking import min_tracking_error
+        from r2r_toolkit.bounds import front_plan
         from r2r_toolkit.task import ReferenceSchedule, ReferenceStep
 
         changed = np.flatnonzero(np.abs(after - before) > 1e-9)
@@ -62,16 +66,10 @@ class PlanTracker(LQRController):
         if len(changed) != 1:  # only a one-section step is planned
             return None
         if key not in self._plans:
-            j, n, K = int(changed[0]), self.n, self.spec.max_steps
+            j = int(changed[0])
             ref = ReferenceSchedule(tension=tuple(float(x) for x in before), v0=self.v0,
                                     steps=(ReferenceStep(k_step * self.plant.dt, float(after[j]), j + 1),))
-            T_sched, _ = ref.build(n, K, self.plant.dt)
-            k_s = _step_index(T_sched, j)
-
-            def solve(hz):
-                return min_tracking_error(hz, list(range(n)), T_sched[k_s:], "l1", caps=[(j, self.cap * K)])
-
-            _, actions, ro, _ = _successive(self.plant, self.spec, ref, k_s, k_s, K - k_s, solve, 3)
+            _, k_s, actions, ro = front_plan(self.plant, self.spec, ref, j, self.cap)
             self._plans[key] = (k_s, actions, ro)
             self.plans_made += 1
         return self._plans[key]
@@ -94,21 +92,31 @@ class PlanTracker(LQRController):
 
 def scores(cfg, controllers: dict) -> dict[str, tuple[np.ndarray, float]]:
     """Every controller's MAE per section [N] and mean episode reward on ``cfg.case``'s episodes (the
-    same seeds for all)."""
+    same seeds for all), by the evaluation harness's own metrics."""
     from r2r_toolkit.evaluation.harness import case_env
+    from r2r_toolkit.evaluation.metrics import episode_metrics, summarise
     from r2r_toolkit.evaluation.rollout import rollout
 
-    env, _, _ = case_env(cfg)
+    env, plant, _ = case_env(cfg)
     out = {}
     for name, ctrl in controllers.items():
         tr = rollout(env, ctrl, int(cfg.case.n_episodes), int(cfg.case.seed))
-        out[name] = (np.abs(tr.T[:, 1:] - tr.T_ref).mean(axis=(0, 1)), float(np.nansum(tr.reward, axis=1).mean()))
+        m = summarise([episode_metrics(tr, e) for e in range(tr.n_episodes)])
+        sections = np.array([m[f"tension_mae_s{i + 1}"]["mean"] for i in range(plant.n_sections)])
+        out[name] = (sections, m["episode_reward"]["mean"])
     return out
 
 
 def section_errors(cfg, controllers: dict) -> dict[str, np.ndarray]:
     """Every controller's MAE per section [N] on ``cfg.case``'s episodes (the same seeds for all)."""
     return {name: e for name, (e, _) in scores(cfg, controllers).items()}
+
+
+def tuned_lqr(cfg, plant, task):
+    """``controller=lqr`` as the harness builds it."""
+    from r2r_toolkit.controllers.factory import build_controller, load_controller_node
+
+    return build_controller(load_controller_node(cfg, "lqr"), plant, task, "lqr")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -127,8 +135,7 @@ def main(argv: list[str] | None = None) -> None:
         task = dataclasses.replace(task, noise_std=0.0)
     v0 = float(cfg.case.reference.v0)
     tracker = PlanTracker(plant, task, v0, a.cap)
-    errs = section_errors(cfg, {"lqr": LQRController(plant, task, **LQR_WEIGHTS),
-                                f"plan_track (cap {a.cap:g} N)": tracker})
+    errs = section_errors(cfg, {"lqr": tuned_lqr(cfg, plant, task), f"plan_track (cap {a.cap:g} N)": tracker})
     sec = cfg.case.get("stepped_section")
     n = plant.n_sections
     print(f"case {cfg.case.name}, noise {'on' if cfg.case.noise else 'off'}, {cfg.case.n_episodes} episodes")

@@ -7,6 +7,7 @@ See docs/bounds.md for what each bound means and what is (and is not) a true low
 from r2r_toolkit.bounds.compute import (
     BoundOptions,
     compute_bounds,
+    front_plan,
     literal_feasibility,
     load_bounds,
     save_bounds,
@@ -18,7 +19,7 @@ from r2r_toolkit.bounds.rise import RiseSolution, StateBound, min_rise_time, min
 from r2r_toolkit.bounds.tracking import min_tracking_error
 
 __all__ = [
-    "AffineHorizon", "BoundOptions", "RiseSolution", "StateBound", "compute_bounds",
+    "AffineHorizon", "BoundOptions", "RiseSolution", "StateBound", "compute_bounds", "front_plan",
     "linear_law_reward", "literal_feasibility", "load_bounds", "min_rise_time", "min_time_to", "min_tracking_error",
     "noise_floor", "noise_gain", "reward_bound", "save_bounds",
 ]

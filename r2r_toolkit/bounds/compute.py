@@ -221,19 +221,43 @@ def _tracking_bounds(plant, task, ref, j, k_s, windows, opts) -> dict:
     return out
 
 
-def _tracking_front(plant, task, ref, j, k_s, caps) -> list[dict]:
-    """The least line MAE at each cap on the stepped section's MAE (causal, noise-free)."""
+def front_plan(plant: PlantParams, task: TaskSpec, ref: ReferenceSchedule, j: int, cap: float,
+               iterations: int = 3) -> tuple[float, int, np.ndarray, Any]:
+    """The causal plan of least line MAE whose section ``j``'s MAE stays within ``cap`` [N].
+
+    Actions are 0 before the first change of section ``j``'s reference (step ``k_s``) and free
+    after it; solved by successive linearisation (at most ``iterations``), noise-free.
+
+    Returns
+    -------
+    value, k_s, actions, rollout
+        The LP's summed |e| over every section and step [N steps], the step instant, the optimal
+        normalised actions (K - k_s, N) from it on, and their re-simulated rollout.
+
+    Raises
+    ------
+    RuntimeError
+        No input meets the cap (it is below the section's own bound).
+    """
     n, K = plant.n_sections, task.max_steps
     T_sched, _ = ref.build(n, K, plant.dt)
-    outputs, H = list(range(n)), K - k_s
+    k_s = _step_index(T_sched, j)
+
+    def solve(hz):  # the metric averages every step of the episode, so the cap is on K steps
+        return min_tracking_error(hz, list(range(n)), T_sched[k_s:], "l1", caps=[(j, cap * K)])
+
+    value, actions, ro, _ = _successive(plant, task, ref, k_s, k_s, K - k_s, solve, iterations)
+    return value, k_s, actions, ro
+
+
+def _tracking_front(plant, task, ref, j, caps, iterations) -> list[dict]:
+    """The least line MAE at each cap on the stepped section's MAE (causal, noise-free)."""
+    n, K = plant.n_sections, task.max_steps
     front = []
     for cap in caps:
-        def solve(hz, cap=cap):  # the metric averages every step of the episode, so the cap is on K steps
-            return min_tracking_error(hz, outputs, T_sched[k_s:], "l1", caps=[(j, cap * K)])
-
         entry: dict = {"step_mae_cap": float(cap)}
         try:
-            val, _, ro, _ = _successive(plant, task, ref, k_s, k_s, H, solve, 3)
+            val, _, _, ro = front_plan(plant, task, ref, j, cap, iterations)
         except RuntimeError:  # below the stepped section's own bound: no controller meets the cap
             entry.update(tension_mae=None, tension_mae_resimulated=None, step_mae_resimulated=None,
                          section_mae_resimulated=None)
@@ -337,7 +361,8 @@ def compute_bounds(plant: PlantParams, task: TaskSpec, case: Any, options: Bound
             for key in ("step_mae", "step_rmse", "tension_mae", "tension_rmse"):
                 result["metrics"][key] = tr["causal"][key]
         if opts.front_step_mae:
-            result["details"]["tracking_front"] = _tracking_front(plant, task, ref, j, k_s, opts.front_step_mae)
+            result["details"]["tracking_front"] = _tracking_front(plant, task, ref, j, opts.front_step_mae,
+                                                                  opts.iterations)
     return result
 
 
