@@ -114,6 +114,26 @@ def test_the_linear_path_starts_at_the_feed_forward_learns_and_exports(tmp_path)
     assert np.abs(actor(obs.numpy()) - want).max() > 1e-4
 
 
+def test_a_run_starts_from_a_saved_actor_and_trains_on_from_it(tmp_path):
+    trained = _trainer(tmp_path / "first", iters=4, linear_path=True, final_learning_rate=1e-2)
+    trained.train()
+    path = tmp_path / "first" / "last_actor.npz"
+    start = _trainer(tmp_path / "second", iters=2, linear_path=True, init_actor=str(path))
+    fresh = _trainer(iters=2, linear_path=True)
+    obs = start.selection.reset(np.random.default_rng(2))
+    obs[:, :3] += torch.tensor([0.05, -0.05, 0.02])
+    with torch.no_grad():
+        want = trained.actor(obs)
+        np.testing.assert_allclose(start.actor(obs).numpy(), want.numpy(), atol=1e-6)  # the saved policy, exactly
+        assert float((fresh.actor(obs) - want).abs().max()) > 1e-3  # not the feed-forward a fresh run starts at
+    start.train()
+    assert start.curve[0]["eval_mean_reward"] == pytest.approx(trained.curve[-1]["eval_mean_reward"], rel=1e-6)
+    with pytest.raises(ValueError, match="layer 0 is"):
+        _trainer(iters=2, linear_path=True, net_arch=(16, 16), init_actor=str(path))
+    with pytest.raises(ValueError, match="linear path"):
+        _trainer(iters=2, linear_path=False, init_actor=str(path))
+
+
 def _gain_per_newton(tr) -> float:
     """Largest gain of the linear path on a tension error, per newton, pre-tanh."""
     W = tr.actor.linear.weight.detach().numpy()[:, 12:15]  # the tension-error block of 7N+1 (N = 3)

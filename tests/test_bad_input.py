@@ -10,6 +10,7 @@ import io
 import json
 import zipfile
 
+import numpy as np
 import pytest
 from cli_runner import run_cli as run_cli_full
 
@@ -45,6 +46,9 @@ def files(tmp_path_factory):
     (corrupt / "checkpoints" / "latest.json").write_text('{"timesteps": 1, "path": "step_1"}')
     (corrupt / "checkpoints" / "step_1" / "state.npz").write_bytes(b"PK\x03\x04 not really")
     (d / "noconfig").mkdir()
+    np.savez(d / "narrow_actor.npz", n_layers=np.asarray(2), activation=np.asarray("ELU"),
+             W0=np.zeros((22, 8), np.float32), b0=np.zeros(8, np.float32), W1=np.zeros((8, 3), np.float32),
+             b1=np.zeros(3, np.float32))
     for name, content in (("nomean", '{"lqr": {"tension_mae": {"std": 0.1}}}'), ("notjson", "not json{"),
                           ("notdict", "[1, 2]"), ("strmean", '{"lqr": {"tension_mae": {"mean": "x", "std": 1}}}')):
         (d / name).mkdir()
@@ -91,6 +95,9 @@ CASES = [
     ("train algo=apg algo.tension_abs_weight=-1", "algo.tension_abs_weight=-1"),
     ("train algo=apg algo.tension_abs_deadband=nan", "algo.tension_abs_deadband=nan"),
     ("train algo=apg algo.tension_abs_step_weight=0", "algo.tension_abs_step_weight=0"),
+    ("train algo=apg algo.init_actor=/nonexistent/actor.npz", "algo.init_actor=/nonexistent/actor.npz"),
+    ("train algo=apg algo.init_actor={d}/narrow_actor.npz", "algo.init_actor="),
+    ("train algo=apg algo.init_actor={d}/random.zip", "algo.init_actor="),
     ("train algo=apg algo.linear_units.tension_error=-0.01", "algo.linear_units.tension_error=-0.01"),
     ("train algo=apg algo.learning_rate=-1", "algo.learning_rate=-1"),
     ("train algo=apg algo.grad_clip=nan", "algo.grad_clip"),

@@ -1,17 +1,21 @@
 """An MPC whose stage cost is the line MAE's own (absolute tension errors), scored beside the tuned LQR.
 
-    python tools/abs_mpc.py [--horizon 50] [--weight 10] [--step-weight 1.05] [--quadratic 0]
+    python tools/abs_mpc.py [--horizon 50] [--weight 10] [--step-weight 1.05] [--quadratic 0] [--deadband 0]
                            [--cases step,mismatch_ea_high,...] [eval overrides ...]
 
 Every step it solves, on the linearisation at the reference in force (the tuned LQR's model, EMA
 filter included), the linear program-like problem
 
-    min  w sum_k sum_i s_i |T_i,k - T_ref,i| + q |Q_T^1/2 z_T,k|^2 + |Q_v^1/2 z_v,k|^2 + |R^1/2 a_k|^2
+    min  w sum_k sum_i s_i max(|T_i,k - T_ref,i| - d, 0) + q |Q_T^1/2 z_T,k|^2 + |Q_v^1/2 z_v,k|^2 + |R^1/2 a_k|^2
          + |P^1/2 z_H|^2,    |a_k| <= 1,
 
 over ``--horizon`` steps, and applies the first action. s_i is ``--step-weight`` for the sections
 whose tension reference has changed since the episode began and 1 for the others; ``--quadratic``
-is q, the share of the tuned LQR's quadratic tension cost that stays in the stage cost (0: none).
+is q, the share of the tuned LQR's quadratic tension cost that stays in the stage cost (0: none);
+``--deadband`` is d [N] (0: the plain absolute error). With q = 1, d = 0.1 and w = 6.25 k it is the
+APG learner's training objective with ``algo.tension_abs_weight=k`` in the LQR's weights (the
+reward's squared tension term is the LQR's 6.25 per N^2 there): the reward's own regulation
+inside the deadband, the absolute error outside it.
 The velocity, action and terminal terms are the tuned LQR's (conf/controller/lqr.yaml). The tool
 prints, per case, every section's MAE, the line MAE and the mean episode reward of both
 controllers on the case's own episodes, and the MPC's median solve time. It is a probe of what a causal controller with the
@@ -32,7 +36,8 @@ from r2r_toolkit.controllers.mpc_cvxpy import CvxpyMPCController, _sqrt_psd
 class _AbsProblem:
     """The MPC problem of one design model, DPP in z0 and the section weights."""
 
-    def __init__(self, m, H: int, n: int, T_range: float, weight: float, quadratic: float) -> None:
+    def __init__(self, m, H: int, n: int, T_range: float, weight: float, quadratic: float,
+                 deadband: float = 0.0) -> None:
         import cvxpy as cp
 
         nz = m.A.shape[0]
@@ -41,6 +46,8 @@ class _AbsProblem:
         self.Z, self.U = cp.Variable((nz, H + 1)), cp.Variable((n, H))
         Z, U = self.Z, self.U
         err = cp.abs(T_range * Z[:n, 1:])  # (n, H) [N]
+        if deadband > 0:
+            err = cp.pos(err - deadband)
         cost = weight * cp.sum(self.section_w @ err)
         if quadratic > 0:
             cost += quadratic * cp.sum_squares(_sqrt_psd(m.Q[:n, :n]) @ Z[:n, 1:H])
@@ -65,6 +72,8 @@ class AbsErrorMPC(CvxpyMPCController):
         s_i of a section whose reference has changed since the episode began.
     quadratic : float
         q: the share of the design model's quadratic tension cost kept.
+    deadband : float
+        d [N]: tension errors below it cost nothing in the absolute term.
     **kwargs
         As :class:`~r2r_toolkit.controllers.mpc.MPCBase` (``horizon``, the LQR weights).
     """
@@ -72,12 +81,13 @@ class AbsErrorMPC(CvxpyMPCController):
     name = "mpc_abs"
 
     def __init__(self, plant, spec, weight: float = 10.0, step_weight: float = 1.0, quadratic: float = 0.0,
-                 **kwargs) -> None:
+                 deadband: float = 0.0, **kwargs) -> None:
         self.weight, self.step_weight, self.quadratic = float(weight), float(step_weight), float(quadratic)
+        self.deadband = float(deadband)
         super().__init__(plant, spec, polish=False, tension_bounds=None, augment_ema=True, **kwargs)
 
     def build_solver(self, m) -> _AbsProblem:
-        return _AbsProblem(m, self.horizon, self.n, self.spec.T_range, self.weight, self.quadratic)
+        return _AbsProblem(m, self.horizon, self.n, self.spec.T_range, self.weight, self.quadratic, self.deadband)
 
     def reset(self) -> None:
         super().reset()
@@ -120,10 +130,12 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--weight", type=float, default=10.0, help="w, per N of tension error a step (default 10)")
     p.add_argument("--step-weight", type=float, default=1.05, help="s of the stepped sections (default 1.05)")
     p.add_argument("--quadratic", type=float, default=0.0, help="q, share of the quadratic tension cost (default 0)")
+    p.add_argument("--deadband", type=float, default=0.0, help="d [N], the absolute term's deadband (default 0)")
     p.add_argument("--cases", default="step", help="comma-separated conf/case names (default step)")
     p.add_argument("overrides", nargs="*", help="r2r eval overrides applied to every case")
     a = p.parse_args(argv)
-    print(f"mpc_abs: horizon {a.horizon}, w {a.weight:g}, step weight {a.step_weight:g}, quadratic {a.quadratic:g}")
+    print(f"mpc_abs: horizon {a.horizon}, w {a.weight:g}, step weight {a.step_weight:g}, quadratic {a.quadratic:g}, "
+          f"deadband {a.deadband:g} N")
     for i, case in enumerate(a.cases.split(",")):
         cfg = compose("eval", [f"case={case}", *a.overrides])
         plant, task = plant_from_cfg(cfg.plant), task_from_cfg(cfg.task)
@@ -132,7 +144,7 @@ def main(argv: list[str] | None = None) -> None:
             print("| case | controller | " + " | ".join(f"section {j + 1} MAE (N)" for j in range(n))
                   + " | line MAE (N) | episode reward |")
             print("|---|---|" + "---|" * (n + 2))
-        mpc = AbsErrorMPC(plant, task, a.weight, a.step_weight, a.quadratic, horizon=a.horizon,
+        mpc = AbsErrorMPC(plant, task, a.weight, a.step_weight, a.quadratic, a.deadband, horizon=a.horizon,
                           **tuned_lqr_weights())
         res = scores(cfg, {"lqr": tuned_lqr(cfg, plant, task), "mpc_abs": mpc})
         for name, (e, reward) in res.items():

@@ -108,6 +108,42 @@ class AnchoredActor(nn.Module):
         y = torch.tanh(z)
         return y if self.out_gain == 1.0 else (self.out_gain * y).clamp(-1.0, 1.0)
 
+    def load_numpy_weights(self, weights) -> None:
+        """Set the weights from the arrays of an ``actor.npz`` that :meth:`numpy_weights` wrote.
+
+        Raises ``ValueError`` (one line) when the arrays do not fit this actor: its layer sizes, its
+        linear path, its output gain or its observation transform."""
+        n_layers = int(np.asarray(weights.get("n_layers", -1)))
+        if n_layers != len(self.layers) or str(np.asarray(weights.get("activation", ""))) != "ELU":
+            raise ValueError(f"{n_layers} layers of {np.asarray(weights.get('activation', '?'))}, the actor has "
+                             f"{len(self.layers)} of ELU")
+        for i, lin in enumerate(self.layers):
+            W = np.asarray(weights[f"W{i}"])
+            if W.shape != tuple(lin.weight.shape[::-1]):
+                raise ValueError(f"layer {i} is {W.shape[0]} x {W.shape[1]}, the actor's is "
+                                 f"{lin.weight.shape[1]} x {lin.weight.shape[0]} (algo.net_arch)")
+        if ("W_linear" in weights) != (self.linear is not None):
+            raise ValueError(f"{'a' if 'W_linear' in weights else 'no'} linear path, the actor has "
+                             f"{'one' if self.linear is not None else 'none'} (algo.linear_path)")
+        gain = float(np.asarray(weights.get("out_gain", 1.0)))
+        if gain != self.out_gain:
+            raise ValueError(f"out_gain {gain:g}, the actor's is {self.out_gain:g} (algo.out_gain)")
+        mine = self.transform.arrays()
+        for k, v in mine.items():
+            if k not in weights or not np.array_equal(np.asarray(weights[k]), np.asarray(v)):
+                raise ValueError(f"observation transform {k} differs from the actor's (algo.obs_transform)")
+        with torch.no_grad():
+            for i, lin in enumerate(self.layers):
+                lin.weight.copy_(torch.as_tensor(np.asarray(weights[f"W{i}"]).T, dtype=lin.weight.dtype))
+                lin.bias.copy_(torch.as_tensor(np.asarray(weights[f"b{i}"]), dtype=lin.bias.dtype))
+            if self.linear is not None:
+                net = np.asarray(self.transform.scale, dtype=np.float64)
+                ratio = np.divide(self._scale.cpu().numpy().astype(np.float64), net, out=np.zeros_like(net),
+                                  where=net != 0)
+                W = np.asarray(weights["W_linear"], dtype=np.float64).T  # (N, obs) on the networks' multipliers
+                own = np.divide(W, ratio, out=np.zeros_like(W), where=ratio != 0)
+                self.linear.weight.copy_(torch.as_tensor(own, dtype=self.linear.weight.dtype))
+
     def numpy_weights(self) -> dict[str, np.ndarray]:
         """The arrays of an ``actor.npz`` (:class:`~r2r_toolkit.controllers.numpy_actor.NumpyActor`)."""
         out: dict[str, np.ndarray] = {"activation": np.asarray("ELU"), "n_layers": np.asarray(len(self.layers))}

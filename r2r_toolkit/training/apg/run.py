@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import math
+import zipfile
 from pathlib import Path
 from typing import Any, Optional
+
+import numpy as np
 
 from r2r_toolkit.config.build import finite_number as _finite
 from r2r_toolkit.config.build import int_at_least as _int_at_least
@@ -70,12 +73,53 @@ def validate(cfg: Any) -> None:
     keep = None if keep is None else [str(k) for k in keep]
     if keep is not None and not (keep and set(keep) <= set(OBS_BLOCKS)):
         raise ConfigError(f"algo.obs_transform.keep={keep}: must be null or one or more of {', '.join(OBS_BLOCKS)}")
+    _check_init_actor(cfg)
     try:
         from r2r_toolkit.config.build import task_from_cfg
 
         curriculum_from_cfg(cfg.curriculum, task_from_cfg(cfg.task).reward.tension_bounds)
     except CurriculumError as err:
         raise ConfigError(str(err)) from None
+
+
+def _check_init_actor(cfg: Any) -> None:
+    """``algo.init_actor``: null, or an actor .npz that fits the run's actor (one-line ``ConfigError``)."""
+    from r2r_toolkit.config import ConfigError
+
+    path = cfg.algo.get("init_actor")
+    if path is None:
+        return
+    p = Path(str(path))
+    if not p.is_file():
+        raise ConfigError(f"algo.init_actor={path}: must be null or an actor .npz file (no such file)")
+    import torch
+
+    from r2r_toolkit.training.apg.trainer import APGTrainer
+
+    try:
+        with np.load(p) as data:
+            weights = {k: data[k] for k in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        raise ConfigError(f"algo.init_actor={path}: must be an actor .npz file ({err})") from None
+    s = settings_from_cfg(cfg)
+    with torch.no_grad():
+        actor = APGTrainer.build_actor(s, _plant_n(cfg), _spec(cfg))
+        try:
+            actor.load_numpy_weights(weights)
+        except (KeyError, ValueError) as err:
+            raise ConfigError(f"algo.init_actor={path}: does not fit this run's actor: {err}") from None
+
+
+def _plant_n(cfg: Any) -> int:
+    from r2r_toolkit.config.build import plant_from_cfg
+
+    return plant_from_cfg(cfg.plant).n_sections
+
+
+def _spec(cfg: Any):
+    from r2r_toolkit.config.build import task_from_cfg
+
+    return task_from_cfg(cfg.task)
 
 
 def iterations(algo: Any, max_steps: int) -> int:
@@ -113,6 +157,7 @@ def settings_from_cfg(cfg: Any):
         tension_abs_deadband=float(a.get("tension_abs_deadband", 0.1)),
         tension_abs_step_weight=float(a.get("tension_abs_step_weight", 1.0)),
         polyak=float(a.get("polyak", 0.0)),
+        init_actor=None if a.get("init_actor") is None else str(a.init_actor),
         select_on=str(a.get("select_on", "return")),  # runs saved before the option selected on the return
         eval_every=int(a.eval_every), selection_episodes=int(a.selection_episodes),
         eval_seed=int(cfg.eval.seed), baselines=bool(cfg.eval.get("baselines", True)),

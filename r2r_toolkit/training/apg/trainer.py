@@ -123,6 +123,9 @@ class APGSettings:
     tension_abs_step_weight : float
         In that term, the sections whose tension reference changes during the episode count this
         many times (1: every section alike; the mean stays over the N sections).
+    init_actor : str or None
+        An actor ``.npz`` (:meth:`AnchoredActor.numpy_weights`, e.g. a run's ``last_actor.npz``) of
+        the same architecture: the first policy starts from it instead of the feed-forward.
     select_on : str
         What the best model maximises on the selection episodes: ``objective`` (the negated training
         objective, for ``log_cost`` each episode by its relative shortfall) or ``return`` (their
@@ -159,6 +162,7 @@ class APGSettings:
     tension_abs_deadband: float = _OPTIONS.tension_abs_deadband
     tension_abs_step_weight: float = _OPTIONS.tension_abs_step_weight
     polyak: float = _OPTIONS.polyak
+    init_actor: Optional[str] = _OPTIONS.init_actor
     select_on: str = _OPTIONS.select_on
     eval_every: int = _OPTIONS.eval_every
     selection_episodes: int = _OPTIONS.selection_episodes
@@ -260,17 +264,10 @@ class APGTrainer:
         n = plant.n_sections
         self.n = n
         self.steps_per_iteration = settings.num_envs * spec.max_steps
-        gen = torch.Generator().manual_seed(int(settings.seed))
-        transform = ObservationTransform.for_task(spec, n, settings.tension_error, settings.velocity_error,
-                                                 keep=settings.keep)
-        self.actor = AnchoredActor(7 * n + 1, n, settings.net_arch, transform, settings.out_scale, gen,
-                                   settings.out_gain, settings.linear_path)
-        if settings.linear_path:
-            s = settings  # the linear path's units: its own, or the networks'
-            lin = ObservationTransform.for_task(
-                spec, n, s.tension_error if s.linear_tension_error is None else s.linear_tension_error,
-                s.velocity_error if s.linear_velocity_error is None else s.linear_velocity_error, keep=s.keep)
-            self.actor.set_linear_units(lin.scale)
+        self.actor = self.build_actor(settings, n, spec)
+        if settings.init_actor is not None:
+            with np.load(settings.init_actor) as data:
+                self.actor.load_numpy_weights({k: data[k] for k in data.files})
         self.opt = torch.optim.Adam(self.actor.parameters(), lr=settings.learning_rate)
         # the deployed actor: a Polyak average of the iterates (the iterate itself when polyak = 0)
         self.deployed = copy.deepcopy(self.actor) if settings.polyak > 0 else self.actor
@@ -295,6 +292,20 @@ class APGTrainer:
         self._baselines: Optional[dict] = None
         self._line_phase: Optional[int] = None  # the phase whose reference the training line holds
         self.line_scales: Optional[list[dict]] = None  # the training episodes' line factors (None: the design line)
+
+    @staticmethod
+    def build_actor(settings: APGSettings, n: int, spec: TaskSpec) -> AnchoredActor:
+        """The run's first actor (the feed-forward), its weights drawn from the run's seed."""
+        s = settings
+        gen = torch.Generator().manual_seed(int(s.seed))
+        transform = ObservationTransform.for_task(spec, n, s.tension_error, s.velocity_error, keep=s.keep)
+        actor = AnchoredActor(7 * n + 1, n, s.net_arch, transform, s.out_scale, gen, s.out_gain, s.linear_path)
+        if s.linear_path:  # the linear path's units: its own, or the networks'
+            lin = ObservationTransform.for_task(
+                spec, n, s.tension_error if s.linear_tension_error is None else s.linear_tension_error,
+                s.velocity_error if s.linear_velocity_error is None else s.linear_velocity_error, keep=s.keep)
+            actor.set_linear_units(lin.scale)
+        return actor
 
     # ------------------------------------------------------------------ schedule
     @property

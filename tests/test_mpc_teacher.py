@@ -1,0 +1,95 @@
+"""tools/abs_mpc.py's deadband and tools/mpc_teacher.py: the teacher, the probe's replay, distillation."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("cvxpy")
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+
+from abs_mpc import AbsErrorMPC  # noqa: E402
+from mpc_teacher import BatchTeacher, Recorder, _Replay, distill  # noqa: E402
+from plan_track import tuned_lqr_weights  # noqa: E402
+
+from r2r_toolkit.controllers.mpc_cvxpy import CvxpyMPCController  # noqa: E402
+from r2r_toolkit.envs.torch_line import TorchLineTask  # noqa: E402
+from r2r_toolkit.plant import PlantParams  # noqa: E402
+from r2r_toolkit.task import TaskSpec  # noqa: E402
+from r2r_toolkit.task.references import ReferenceDistribution  # noqa: E402
+
+STEPPY = ReferenceDistribution((25.0, 35.0), (0.009, 0.011), 1.0)
+
+
+def _obs(spec: TaskSpec, seed: int = 0, rows: int = 3, off=(0.02, -0.03, 0.01)) -> torch.Tensor:
+    """Observations of ``rows`` episodes' first states, tensions moved by ``off`` x 40 N."""
+    line = TorchLineTask(PlantParams(), spec, STEPPY, num_envs=rows)
+    obs = line.reset(np.random.default_rng(seed))
+    obs[:, :3] += torch.tensor(off, dtype=obs.dtype)
+    return obs
+
+
+def test_a_deadband_above_every_error_leaves_the_quadratic_mpc():
+    """With q = 1 and a deadband wider than any error the absolute term is zero, so the MPC is the
+    quadratic cvxpy MPC of the same weights; with a narrow one it acts differently."""
+    spec = TaskSpec(max_steps=60)
+    w = tuned_lqr_weights()
+    x = _obs(spec, off=(0.002, -0.003, 0.001))[0].numpy().astype(np.float32)  # 0.04-0.12 N: no action saturates
+    quad = CvxpyMPCController(PlantParams(), spec, polish=False, tension_bounds=None, augment_ema=True, horizon=10, **w)
+    wide = AbsErrorMPC(PlantParams(), spec, weight=10.0, quadratic=1.0, deadband=1e3, horizon=10, **w)
+    narrow = AbsErrorMPC(PlantParams(), spec, weight=10.0, quadratic=1.0, deadband=0.1, horizon=10, **w)
+    for c in (quad, wide, narrow):
+        c.reset()
+    a_quad, a_wide, a_narrow = quad.act(x), wide.act(x), narrow.act(x)
+    assert np.abs(a_quad).max() < 1.0  # not at the bounds, where every cost gives the same action
+    np.testing.assert_allclose(a_wide, a_quad, atol=2e-4)
+    assert np.abs(a_narrow - a_quad).max() > 5e-2
+
+
+def test_the_batch_teacher_acts_as_one_mpc_per_row_and_the_replay_repeats_it():
+    spec = TaskSpec(max_steps=60)
+    w = tuned_lqr_weights()
+    obs = _obs(spec, rows=2)
+    teacher = BatchTeacher(PlantParams(), spec, 2, 10.0, 1.5, 0.0, 0.0, 8)
+    teacher.new_episodes()
+    got = teacher(obs)
+    for b in range(2):
+        one = AbsErrorMPC(PlantParams(), spec, weight=10.0, step_weight=1.5, horizon=8, **w)
+        one.reset()
+        np.testing.assert_allclose(got[b].numpy(), one.act(obs[b].numpy().astype(np.float32)), atol=1e-6)
+    assert len(teacher.history) == 1 and teacher.first[0] is not None
+    replay = _Replay(teacher.history)
+    assert torch.equal(replay(obs), got)
+
+
+def test_distillation_moves_the_actor_from_the_feed_forward_toward_the_teacher(tmp_path):
+    """Two DAgger rounds on a few short episodes: the fitted actor's error against the teacher's
+    actions, on states the teacher visits, is well below the feed-forward's (zero action)."""
+    import argparse
+
+    from mpc_teacher import _trainer
+
+    over = ["seed=3", "task.max_steps=40", "algo.selection_episodes=2"]
+    a = argparse.Namespace(out=str(tmp_path), rounds=1, episodes=3, epochs=40, batch=64, lr=3e-3, horizon=8,
+                           weight=10.0, step_weight=1.05, quadratic=0.0, deadband=0.0)
+    distill(a, over)
+    assert (tmp_path / "last_actor.npz").is_file() and (tmp_path / "distill.json").is_file()
+    from r2r_toolkit.controllers.numpy_actor import NumpyActor
+
+    actor = NumpyActor.load(tmp_path / "last_actor.npz")
+    cfg, tr = _trainer(over)
+    line = TorchLineTask(tr.plant, tr.spec, tr.curriculum.phases[-1].reference, num_envs=3)
+    teacher = BatchTeacher(tr.plant, tr.spec, 3, 10.0, 1.05, 0.0, 0.0, 8)
+    teacher.new_episodes()
+    rec = Recorder(teacher, line)
+    with torch.no_grad():
+        tr.rollout(line, np.random.default_rng(11), actor=rec)
+    x = torch.cat(rec.obs).numpy().astype(np.float32)
+    y = torch.cat(teacher.history).numpy()
+    fitted = float(np.mean((actor(x) - y) ** 2))
+    assert fitted < 0.5 * float(np.mean(y**2))
