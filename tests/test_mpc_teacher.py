@@ -34,21 +34,25 @@ def _obs(spec: TaskSpec, seed: int = 0, rows: int = 3, off=(0.02, -0.03, 0.01)) 
     return obs
 
 
-def test_a_deadband_above_every_error_leaves_the_quadratic_mpc():
-    """With q = 1 and a deadband wider than any error the absolute term is zero, so the MPC is the
-    quadratic cvxpy MPC of the same weights; with a narrow one it acts differently."""
+def test_a_deadband_or_a_band_above_every_error_leaves_the_quadratic_mpc():
+    """With q = 1 and a deadband, or a quadratic band, wider than any error the absolute term is
+    zero, so the MPC is the quadratic cvxpy MPC of the same weights; narrow ones act differently."""
     spec = TaskSpec(max_steps=60)
     w = tuned_lqr_weights()
     x = _obs(spec, off=(0.002, -0.003, 0.001))[0].numpy().astype(np.float32)  # 0.04-0.12 N: no action saturates
     quad = CvxpyMPCController(PlantParams(), spec, polish=False, tension_bounds=None, augment_ema=True, horizon=10, **w)
     wide = AbsErrorMPC(PlantParams(), spec, weight=10.0, quadratic=1.0, deadband=1e3, horizon=10, **w)
     narrow = AbsErrorMPC(PlantParams(), spec, weight=10.0, quadratic=1.0, deadband=0.1, horizon=10, **w)
-    for c in (quad, wide, narrow):
+    wide_band = AbsErrorMPC(PlantParams(), spec, weight=10.0, quadratic=1.0, band=1e3, horizon=10, **w)
+    narrow_band = AbsErrorMPC(PlantParams(), spec, weight=10.0, quadratic=1.0, band=0.01, horizon=10, **w)
+    for c in (quad, wide, narrow, wide_band, narrow_band):
         c.reset()
-    a_quad, a_wide, a_narrow = quad.act(x), wide.act(x), narrow.act(x)
+    a_quad = quad.act(x)
     assert np.abs(a_quad).max() < 1.0  # not at the bounds, where every cost gives the same action
-    np.testing.assert_allclose(a_wide, a_quad, atol=2e-4)
-    assert np.abs(a_narrow - a_quad).max() > 5e-2
+    np.testing.assert_allclose(wide.act(x), a_quad, atol=2e-4)
+    np.testing.assert_allclose(wide_band.act(x), a_quad, atol=2e-4)
+    assert np.abs(narrow.act(x) - a_quad).max() > 5e-2
+    assert np.abs(narrow_band.act(x) - a_quad).max() > 5e-2
 
 
 def test_the_batch_teacher_acts_as_one_mpc_per_row_and_the_replay_repeats_it():
@@ -76,7 +80,7 @@ def test_distillation_moves_the_actor_from_the_feed_forward_toward_the_teacher(t
 
     over = ["seed=3", "task.max_steps=40", "algo.selection_episodes=2"]
     a = argparse.Namespace(out=str(tmp_path), rounds=1, episodes=3, epochs=40, batch=64, lr=3e-3, horizon=8,
-                           weight=10.0, step_weight=1.05, quadratic=0.0, deadband=0.0)
+                           weight=10.0, step_weight=1.05, quadratic=0.0, deadband=0.0, case=None)
     distill(a, over)
     assert (tmp_path / "last_actor.npz").is_file() and (tmp_path / "distill.json").is_file()
     from r2r_toolkit.controllers.numpy_actor import NumpyActor

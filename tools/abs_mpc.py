@@ -1,6 +1,6 @@
 """An MPC whose stage cost is the line MAE's own (absolute tension errors), scored beside the tuned LQR.
 
-    python tools/abs_mpc.py [--horizon 50] [--weight 10] [--step-weight 1.05] [--quadratic 0] [--deadband 0]
+    python tools/abs_mpc.py [--horizon 50] [--weight 10] [--step-weight 1.05] [--quadratic 0] [--deadband 0] [--band 0]
                            [--cases step,mismatch_ea_high,...] [eval overrides ...]
 
 Every step it solves, on the linearisation at the reference in force (the tuned LQR's model, EMA
@@ -37,7 +37,7 @@ class _AbsProblem:
     """The MPC problem of one design model, DPP in z0 and the section weights."""
 
     def __init__(self, m, H: int, n: int, T_range: float, weight: float, quadratic: float,
-                 deadband: float = 0.0) -> None:
+                 deadband: float = 0.0, band: float = 0.0) -> None:
         import cvxpy as cp
 
         nz = m.A.shape[0]
@@ -45,15 +45,23 @@ class _AbsProblem:
         self.section_w = cp.Parameter(n, nonneg=True, name="section_w")
         self.Z, self.U = cp.Variable((nz, H + 1)), cp.Variable((n, H))
         Z, U = self.Z, self.U
-        err = cp.abs(T_range * Z[:n, 1:])  # (n, H) [N]
+        cons = []
+        if band > 0:  # e = s + r, |s| <= band: q |s|^2 + w |r|, the quadratic within the band alone
+            S = cp.Variable((n, H))
+            cons.append(cp.abs(T_range * S) <= band)
+            err = cp.abs(T_range * (Z[:n, 1:] - S))
+            quad_z = S[:, :H - 1]
+        else:
+            err = cp.abs(T_range * Z[:n, 1:])  # (n, H) [N]
+            quad_z = Z[:n, 1:H]
         if deadband > 0:
             err = cp.pos(err - deadband)
         cost = weight * cp.sum(self.section_w @ err)
         if quadratic > 0:
-            cost += quadratic * cp.sum_squares(_sqrt_psd(m.Q[:n, :n]) @ Z[:n, 1:H])
+            cost += quadratic * cp.sum_squares(_sqrt_psd(m.Q[:n, :n]) @ quad_z)
         cost += cp.sum_squares(_sqrt_psd(m.Q[n:2 * n, n:2 * n]) @ Z[n:2 * n, 1:H])
         cost += cp.sum_squares(_sqrt_psd(m.R) @ U) + cp.sum_squares(_sqrt_psd(m.P) @ Z[:, H])
-        cons = [Z[:, 0] == self.z0, Z[:, 1:] == m.A @ Z[:, :H] + m.B @ U, U <= 1.0, U >= -1.0]
+        cons += [Z[:, 0] == self.z0, Z[:, 1:] == m.A @ Z[:, :H] + m.B @ U, U <= 1.0, U >= -1.0]
         self.problem = cp.Problem(cp.Minimize(cost), cons)
         if not self.problem.is_dpp():
             raise RuntimeError("the absolute-error MPC problem is not DPP")
@@ -74,6 +82,11 @@ class AbsErrorMPC(CvxpyMPCController):
         q: the share of the design model's quadratic tension cost kept.
     deadband : float
         d [N]: tension errors below it cost nothing in the absolute term.
+    band : float
+        b [N] (0: off): the quadratic term prices only the part of an error within +-b and the
+        absolute term the rest, ``q e^2`` for ``|e| <= b`` and ``q b^2 + w (|e| - b)`` beyond (the
+        equivalent split when ``w > 2 q b``; convex), so the regulation of small errors is the
+        quadratic's and a transient's is the absolute error's.
     **kwargs
         As :class:`~r2r_toolkit.controllers.mpc.MPCBase` (``horizon``, the LQR weights).
     """
@@ -81,13 +94,14 @@ class AbsErrorMPC(CvxpyMPCController):
     name = "mpc_abs"
 
     def __init__(self, plant, spec, weight: float = 10.0, step_weight: float = 1.0, quadratic: float = 0.0,
-                 deadband: float = 0.0, **kwargs) -> None:
+                 deadband: float = 0.0, band: float = 0.0, **kwargs) -> None:
         self.weight, self.step_weight, self.quadratic = float(weight), float(step_weight), float(quadratic)
-        self.deadband = float(deadband)
+        self.deadband, self.band = float(deadband), float(band)
         super().__init__(plant, spec, polish=False, tension_bounds=None, augment_ema=True, **kwargs)
 
     def build_solver(self, m) -> _AbsProblem:
-        return _AbsProblem(m, self.horizon, self.n, self.spec.T_range, self.weight, self.quadratic, self.deadband)
+        return _AbsProblem(m, self.horizon, self.n, self.spec.T_range, self.weight, self.quadratic, self.deadband,
+                           self.band)
 
     def reset(self) -> None:
         super().reset()
@@ -131,11 +145,13 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--step-weight", type=float, default=1.05, help="s of the stepped sections (default 1.05)")
     p.add_argument("--quadratic", type=float, default=0.0, help="q, share of the quadratic tension cost (default 0)")
     p.add_argument("--deadband", type=float, default=0.0, help="d [N], the absolute term's deadband (default 0)")
+    p.add_argument("--band", type=float, default=0.0,
+                   help="b [N]: the quadratic prices only errors within +-b, the absolute term the rest (default 0: off)")
     p.add_argument("--cases", default="step", help="comma-separated conf/case names (default step)")
     p.add_argument("overrides", nargs="*", help="r2r eval overrides applied to every case")
     a = p.parse_args(argv)
     print(f"mpc_abs: horizon {a.horizon}, w {a.weight:g}, step weight {a.step_weight:g}, quadratic {a.quadratic:g}, "
-          f"deadband {a.deadband:g} N")
+          f"deadband {a.deadband:g} N, band {a.band:g} N")
     for i, case in enumerate(a.cases.split(",")):
         cfg = compose("eval", [f"case={case}", *a.overrides])
         plant, task = plant_from_cfg(cfg.plant), task_from_cfg(cfg.task)
@@ -144,7 +160,7 @@ def main(argv: list[str] | None = None) -> None:
             print("| case | controller | " + " | ".join(f"section {j + 1} MAE (N)" for j in range(n))
                   + " | line MAE (N) | episode reward |")
             print("|---|---|" + "---|" * (n + 2))
-        mpc = AbsErrorMPC(plant, task, a.weight, a.step_weight, a.quadratic, a.deadband, horizon=a.horizon,
+        mpc = AbsErrorMPC(plant, task, a.weight, a.step_weight, a.quadratic, a.deadband, a.band, horizon=a.horizon,
                           **tuned_lqr_weights())
         res = scores(cfg, {"lqr": tuned_lqr(cfg, plant, task), "mpc_abs": mpc})
         for name, (e, reward) in res.items():

@@ -1,7 +1,7 @@
 """The absolute-error MPC as a teacher: its score on the learner's own objective, and distilled into the actor.
 
     python tools/mpc_teacher.py probe [--actor NPZ ...] [train overrides ...]
-    python tools/mpc_teacher.py distill --out DIR [--rounds 3] [--episodes 24] [train overrides ...]
+    python tools/mpc_teacher.py distill --out DIR [--rounds 3] [--episodes 24] [--case step] [train overrides ...]
 
 ``probe`` rolls out, on the APG run's fixed selection episodes (the final curriculum phase, the
 stream ``seed + eval.seed``, the same for every controller), the feed-forward, the tuned LQR, the
@@ -15,7 +15,8 @@ optimisation is what falls short; if worse, its objective does not prefer that p
 ``distill`` trains the run's actor (the APG actor, from the feed-forward, with the run's
 architecture, linear path and output gain) to imitate the MPC by DAgger: round 0 rolls out the
 MPC on ``--episodes`` training episodes of the final phase and records its actions; every later
-round rolls out the actor and labels the states it visits with the MPC's actions; after each round
+round rolls out the actor and labels the states it visits with the MPC's actions (``--case``: on
+that case's reference schedule, with the distillation's own noise, instead); after each round
 the actor is fitted to all the labels so far (mean squared error on the clipped action, Adam). It
 writes ``best_actor.npz`` and ``last_actor.npz`` (the same actor), so ``r2r eval controller=sac
 checkpoint=DIR`` scores it and ``algo.init_actor=DIR/last_actor.npz`` fine-tunes it with APG. It
@@ -186,7 +187,12 @@ def distill(a, overrides: list[str]) -> None:
     tr.out = out
     from r2r_toolkit.envs.torch_line import TorchLineTask
 
-    line = TorchLineTask(tr.plant, tr.spec, tr.curriculum.phases[-1].reference, num_envs=a.episodes)
+    reference = tr.curriculum.phases[-1].reference
+    if a.case:  # a test case's reference schedule (its line and noise seeds are not used)
+        from r2r_toolkit.config import compose, reference_from_cfg
+
+        reference = reference_from_cfg(compose("eval", [f"case={a.case}"]).case.reference, tr.plant, tr.spec)
+    line = TorchLineTask(tr.plant, tr.spec, reference, num_envs=a.episodes)
     teacher = _teacher(tr, a.episodes, a)
     rng = np.random.default_rng(int(cfg.seed) + 7919)  # the distillation episodes' own stream
     X: list[torch.Tensor] = []
@@ -252,6 +258,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--out", help="distill: the folder to write the actor into")
     p.add_argument("--rounds", type=int, default=3, help="distill: DAgger rounds after the MPC's own (default 3)")
     p.add_argument("--episodes", type=int, default=24, help="distill: episodes a round (default 24)")
+    p.add_argument("--case", help="distill: episodes on this case's reference schedule, not the curriculum's")
     p.add_argument("--epochs", type=int, default=30, help="distill: passes over the labels after a round")
     p.add_argument("--batch", type=int, default=1024, help="distill: minibatch size")
     p.add_argument("--lr", type=float, default=1e-3, help="distill: Adam's step size")
