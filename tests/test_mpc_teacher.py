@@ -71,7 +71,7 @@ def test_the_batch_teacher_acts_as_one_mpc_per_row_and_the_replay_repeats_it():
     assert torch.equal(replay(obs), got)
 
 
-def test_distillation_moves_the_actor_from_the_feed_forward_toward_the_teacher(tmp_path):
+def test_distillation_moves_the_actor_from_the_feed_forward_toward_the_teacher(tmp_path, capsys):
     """Two DAgger rounds on a few short episodes: the fitted actor's error against the teacher's
     actions, on states the teacher visits, is well below the feed-forward's (zero action)."""
     import argparse
@@ -97,3 +97,34 @@ def test_distillation_moves_the_actor_from_the_feed_forward_toward_the_teacher(t
     y = torch.cat(teacher.history).numpy()
     fitted = float(np.mean((actor(x) - y) ** 2))
     assert fitted < 0.5 * float(np.mean(y**2))
+
+    # tools/score_actors.py scores it beside the tuned LQR on a case's own episodes
+    import score_actors
+
+    score_actors.main([str(tmp_path), "--cases", "nominal"])
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| nominal |")]
+    assert [r.split(" | ")[1] for r in rows] == ["lqr", tmp_path.name]
+    assert rows[0].split(" | ")[3] != rows[1].split(" | ")[3]  # its own line MAE, not the LQR's
+
+
+def test_a_window_prices_the_absolute_error_only_after_a_reference_change():
+    """``window=W``: the quadratic MPC while the reference holds, the absolute-error MPC for the W
+    steps after it changes."""
+    spec = TaskSpec(max_steps=60)
+    w = tuned_lqr_weights()
+    x = _obs(spec, off=(0.002, -0.003, 0.001))[0].numpy().astype(np.float32)
+    moved = x.copy()
+    moved[6:9] += np.float32(0.05)  # the tension reference block: every span's reference 2 N higher
+    quad = CvxpyMPCController(PlantParams(), spec, polish=False, tension_bounds=None, augment_ema=True, horizon=10, **w)
+    plain = AbsErrorMPC(PlantParams(), spec, weight=10.0, horizon=10, **w)
+    windowed = AbsErrorMPC(PlantParams(), spec, weight=10.0, window=2, horizon=10, **w)
+    for c in (quad, plain, windowed):
+        c.reset()
+    np.testing.assert_allclose(windowed.act(x), quad.act(x), atol=2e-4)  # no change yet
+    after = [windowed.act(moved) for _ in range(3)]  # the change, one step later, then outside the window
+    plain.act(moved)
+    quad.reset()
+    want_quad = quad.act(moved)
+    np.testing.assert_allclose(after[0], plain.act(moved), atol=2e-4)
+    assert np.abs(after[0] - want_quad).max() > 5e-2
+    np.testing.assert_allclose(after[2], want_quad, atol=2e-4)

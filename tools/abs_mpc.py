@@ -1,6 +1,7 @@
 """An MPC whose stage cost is the line MAE's own (absolute tension errors), scored beside the tuned LQR.
 
     python tools/abs_mpc.py [--horizon 50] [--weight 10] [--step-weight 1.05] [--quadratic 0] [--deadband 0] [--band 0]
+                           [--window 0]
                            [--cases step,mismatch_ea_high,...] [eval overrides ...]
 
 Every step it solves, on the linearisation at the reference in force (the tuned LQR's model, EMA
@@ -37,12 +38,13 @@ class _AbsProblem:
     """The MPC problem of one design model, DPP in z0 and the section weights."""
 
     def __init__(self, m, H: int, n: int, T_range: float, weight: float, quadratic: float,
-                 deadband: float = 0.0, band: float = 0.0) -> None:
+                 deadband: float = 0.0, band: float = 0.0) -> None:  # quadratic: the default of quad_w
         import cvxpy as cp
 
         nz = m.A.shape[0]
         self.z0 = cp.Parameter(nz, name="z0")
         self.section_w = cp.Parameter(n, nonneg=True, name="section_w")
+        self.quad_w = cp.Parameter(nonneg=True, name="quad_w", value=float(quadratic))
         self.Z, self.U = cp.Variable((nz, H + 1)), cp.Variable((n, H))
         Z, U = self.Z, self.U
         cons = []
@@ -57,8 +59,7 @@ class _AbsProblem:
         if deadband > 0:
             err = cp.pos(err - deadband)
         cost = weight * cp.sum(self.section_w @ err)
-        if quadratic > 0:
-            cost += quadratic * cp.sum_squares(_sqrt_psd(m.Q[:n, :n]) @ quad_z)
+        cost += self.quad_w * cp.sum_squares(_sqrt_psd(m.Q[:n, :n]) @ quad_z)
         cost += cp.sum_squares(_sqrt_psd(m.Q[n:2 * n, n:2 * n]) @ Z[n:2 * n, 1:H])
         cost += cp.sum_squares(_sqrt_psd(m.R) @ U) + cp.sum_squares(_sqrt_psd(m.P) @ Z[:, H])
         cons += [Z[:, 0] == self.z0, Z[:, 1:] == m.A @ Z[:, :H] + m.B @ U, U <= 1.0, U >= -1.0]
@@ -82,6 +83,10 @@ class AbsErrorMPC(CvxpyMPCController):
         q: the share of the design model's quadratic tension cost kept.
     deadband : float
         d [N]: tension errors below it cost nothing in the absolute term.
+    window : int
+        W [steps] (0: off): the cost above holds for W steps after each change of the tension
+        reference; at every other step the MPC is the quadratic one (the design model's Q, q = 1,
+        no absolute term), so only a reference change's transient is priced in absolute error.
     band : float
         b [N] (0: off): the quadratic term prices only the part of an error within +-b and the
         absolute term the rest, ``q e^2`` for ``|e| <= b`` and ``q b^2 + w (|e| - b)`` beyond (the
@@ -94,9 +99,9 @@ class AbsErrorMPC(CvxpyMPCController):
     name = "mpc_abs"
 
     def __init__(self, plant, spec, weight: float = 10.0, step_weight: float = 1.0, quadratic: float = 0.0,
-                 deadband: float = 0.0, band: float = 0.0, **kwargs) -> None:
+                 deadband: float = 0.0, band: float = 0.0, window: int = 0, **kwargs) -> None:
         self.weight, self.step_weight, self.quadratic = float(weight), float(step_weight), float(quadratic)
-        self.deadband, self.band = float(deadband), float(band)
+        self.deadband, self.band, self.window = float(deadband), float(band), int(window)
         super().__init__(plant, spec, polish=False, tension_bounds=None, augment_ema=True, **kwargs)
 
     def build_solver(self, m) -> _AbsProblem:
@@ -106,6 +111,8 @@ class AbsErrorMPC(CvxpyMPCController):
     def reset(self) -> None:
         super().reset()
         self.first_ref: np.ndarray | None = None
+        self.prev_ref: np.ndarray | None = None
+        self.since_change = np.inf  # steps since the tension reference last changed
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         import cvxpy as cp
@@ -117,7 +124,16 @@ class AbsErrorMPC(CvxpyMPCController):
         p = self.problem_for(m)
         z = self.state(obs, d)
         p.z0.value = z
-        p.section_w.value = np.where(np.abs(d.T_ref - self.first_ref) > 1e-9, self.step_weight, 1.0)
+        if self.prev_ref is not None and np.any(np.abs(d.T_ref - self.prev_ref) > 1e-9):
+            self.since_change = 0
+        elif self.prev_ref is not None:
+            self.since_change += 1
+        self.prev_ref = d.T_ref.copy()
+        section_w = np.where(np.abs(d.T_ref - self.first_ref) > 1e-9, self.step_weight, 1.0)
+        if self.window > 0 and not self.since_change < self.window:  # outside a transient: the quadratic MPC
+            p.section_w.value, p.quad_w.value = np.zeros(self.n), 1.0
+        else:
+            p.section_w.value, p.quad_w.value = section_w, self.quadratic
         t0 = time.perf_counter()
         try:
             p.problem.solve(solver=cp.CLARABEL, warm_start=True)
@@ -147,11 +163,13 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--deadband", type=float, default=0.0, help="d [N], the absolute term's deadband (default 0)")
     p.add_argument("--band", type=float, default=0.0,
                    help="b [N]: the quadratic prices only errors within +-b, the absolute term the rest (default 0: off)")
+    p.add_argument("--window", type=int, default=0,
+                   help="W [steps]: the absolute cost only for W steps after a reference change (default 0: always)")
     p.add_argument("--cases", default="step", help="comma-separated conf/case names (default step)")
     p.add_argument("overrides", nargs="*", help="r2r eval overrides applied to every case")
     a = p.parse_args(argv)
     print(f"mpc_abs: horizon {a.horizon}, w {a.weight:g}, step weight {a.step_weight:g}, quadratic {a.quadratic:g}, "
-          f"deadband {a.deadband:g} N, band {a.band:g} N")
+          f"deadband {a.deadband:g} N, band {a.band:g} N, window {a.window} steps")
     for i, case in enumerate(a.cases.split(",")):
         cfg = compose("eval", [f"case={case}", *a.overrides])
         plant, task = plant_from_cfg(cfg.plant), task_from_cfg(cfg.task)
@@ -160,7 +178,8 @@ def main(argv: list[str] | None = None) -> None:
             print("| case | controller | " + " | ".join(f"section {j + 1} MAE (N)" for j in range(n))
                   + " | line MAE (N) | episode reward |")
             print("|---|---|" + "---|" * (n + 2))
-        mpc = AbsErrorMPC(plant, task, a.weight, a.step_weight, a.quadratic, a.deadband, a.band, horizon=a.horizon,
+        mpc = AbsErrorMPC(plant, task, a.weight, a.step_weight, a.quadratic, a.deadband, a.band, a.window,
+                          horizon=a.horizon,
                           **tuned_lqr_weights())
         res = scores(cfg, {"lqr": tuned_lqr(cfg, plant, task), "mpc_abs": mpc})
         for name, (e, reward) in res.items():
