@@ -126,8 +126,9 @@ def test_a_run_starts_from_a_saved_actor_and_trains_on_from_it(tmp_path):
         want = trained.actor(obs)
         np.testing.assert_allclose(start.actor(obs).numpy(), want.numpy(), atol=1e-6)  # the saved policy, exactly
         assert float((fresh.actor(obs) - want).abs().max()) > 1e-3  # not the feed-forward a fresh run starts at
-    start.train()
+    summary = start.train()
     assert start.curve[0]["eval_mean_reward"] == pytest.approx(trained.curve[-1]["eval_mean_reward"], rel=1e-6)
+    assert summary["init_actor"] == str(path) and trained.train()["init_actor"] is None
     with pytest.raises(ValueError, match="layer 0 is"):
         _trainer(iters=2, linear_path=True, net_arch=(16, 16), init_actor=str(path))
     with pytest.raises(ValueError, match="linear path"):

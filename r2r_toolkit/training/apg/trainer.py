@@ -265,9 +265,11 @@ class APGTrainer:
         self.n = n
         self.steps_per_iteration = settings.num_envs * spec.max_steps
         self.actor = self.build_actor(settings, n, spec)
-        if settings.init_actor is not None:
+        if settings.init_actor is not None:  # a warm start: not a learner from the feed-forward (summary.json says so)
             with np.load(settings.init_actor) as data:
                 self.actor.load_numpy_weights({k: data[k] for k in data.files})
+            if verbose:
+                print(f"[apg] the first policy is {settings.init_actor}, not the feed-forward", flush=True)
         self.opt = torch.optim.Adam(self.actor.parameters(), lr=settings.learning_rate)
         # the deployed actor: a Polyak average of the iterates (the iterate itself when polyak = 0)
         self.deployed = copy.deepcopy(self.actor) if settings.polyak > 0 else self.actor
@@ -617,6 +619,7 @@ class APGTrainer:
                    "iterations": self.it, "best_timesteps": self.best_it * self.steps_per_iteration,
                    "best_eval_mean_reward": self.best_reward, "last_eval_mean_reward": last,
                    "select_on": self.s.select_on, "best_selection_score": self.best,
+                   "init_actor": self.s.init_actor,
                    "wall_time_s": self.wall_offset, "skipped_updates": self.skipped,
                    "undone_updates": self.undone if self.s.backtracking else None,
                    "mean_step_fraction": (float(np.mean(self.step_fractions))
