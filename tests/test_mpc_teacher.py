@@ -1,4 +1,5 @@
-"""tools/abs_mpc.py's deadband and tools/mpc_teacher.py: the teacher, the probe's replay, distillation."""
+"""The eighth round's probes: tools/abs_mpc.py's deadband, band and window; tools/mpc_teacher.py
+(the teacher, the probe's replay, distillation); tools/score_actors.py; tools/lqr_sweep.py."""
 
 from __future__ import annotations
 
@@ -128,3 +129,19 @@ def test_a_window_prices_the_absolute_error_only_after_a_reference_change():
     np.testing.assert_allclose(after[0], plain.act(moved), atol=2e-4)
     assert np.abs(after[0] - want_quad).max() > 5e-2
     np.testing.assert_allclose(after[2], want_quad, atol=2e-4)
+
+
+def test_the_lqr_sweep_marks_the_tuned_weight_and_scores_it_as_the_tuned_lqr(capsys):
+    """tools/lqr_sweep.py: the row of the tuned weight is the tuned LQR's own score; another
+    weight scores otherwise."""
+    import lqr_sweep
+    from plan_track import scores, tuned_lqr
+
+    from r2r_toolkit.config import compose, plant_from_cfg, task_from_cfg
+
+    lqr_sweep.main(["--values", "10000,40000", "--cases", "nominal"])
+    rows = [r.split(" | ") for r in capsys.readouterr().out.splitlines() if r.startswith("| nominal |")]
+    assert [r[1] for r in rows] == ["10000 (tuned)", "40000"]
+    cfg = compose("eval", ["case=nominal"])
+    e, _ = scores(cfg, {"lqr": tuned_lqr(cfg, plant_from_cfg(cfg.plant), task_from_cfg(cfg.task))})["lqr"]
+    assert rows[0][3] == f"{e.mean():.5f}" and rows[1][3] != rows[0][3]
