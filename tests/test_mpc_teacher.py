@@ -129,6 +129,8 @@ def test_a_window_prices_the_absolute_error_only_after_a_reference_change():
     np.testing.assert_allclose(after[0], plain.act(moved), atol=2e-4)
     assert np.abs(after[0] - want_quad).max() > 5e-2
     np.testing.assert_allclose(after[2], want_quad, atol=2e-4)
+    with pytest.raises(ValueError, match="window=2 with band"):  # outside the window large errors would go unpriced
+        AbsErrorMPC(PlantParams(), spec, window=2, band=0.01, horizon=10, **w)
 
 
 def test_the_lqr_sweep_marks_the_tuned_weight_and_scores_it_as_the_tuned_lqr(capsys):

@@ -102,6 +102,8 @@ class AbsErrorMPC(CvxpyMPCController):
                  deadband: float = 0.0, band: float = 0.0, window: int = 0, **kwargs) -> None:
         self.weight, self.step_weight, self.quadratic = float(weight), float(step_weight), float(quadratic)
         self.deadband, self.band, self.window = float(deadband), float(band), int(window)
+        if self.window > 0 and self.band > 0:  # outside the window the band would leave large errors unpriced
+            raise ValueError(f"window={self.window} with band={self.band:g}: use one or the other")
         super().__init__(plant, spec, polish=False, tension_bounds=None, augment_ema=True, **kwargs)
 
     def build_solver(self, m) -> _AbsProblem:
@@ -168,6 +170,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--cases", default="step", help="comma-separated conf/case names (default step)")
     p.add_argument("overrides", nargs="*", help="r2r eval overrides applied to every case")
     a = p.parse_args(argv)
+    if a.window > 0 and a.band > 0:
+        p.error(f"--window {a.window} with --band {a.band:g}: use one or the other")
     print(f"mpc_abs: horizon {a.horizon}, w {a.weight:g}, step weight {a.step_weight:g}, quadratic {a.quadratic:g}, "
           f"deadband {a.deadband:g} N, band {a.band:g} N, window {a.window} steps")
     for i, case in enumerate(a.cases.split(",")):

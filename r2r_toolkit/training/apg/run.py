@@ -101,25 +101,15 @@ def _check_init_actor(cfg: Any) -> None:
             weights = {k: data[k] for k in data.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
         raise ConfigError(f"algo.init_actor={path}: must be an actor .npz file ({err})") from None
-    s = settings_from_cfg(cfg)
+    from r2r_toolkit.config.build import plant_from_cfg, task_from_cfg
+
     with torch.no_grad():
-        actor = APGTrainer.build_actor(s, _plant_n(cfg), _spec(cfg))
+        actor = APGTrainer.build_actor(settings_from_cfg(cfg), plant_from_cfg(cfg.plant).n_sections,
+                                       task_from_cfg(cfg.task))
         try:
             actor.load_numpy_weights(weights)
         except (KeyError, ValueError) as err:
             raise ConfigError(f"algo.init_actor={path}: does not fit this run's actor: {err}") from None
-
-
-def _plant_n(cfg: Any) -> int:
-    from r2r_toolkit.config.build import plant_from_cfg
-
-    return plant_from_cfg(cfg.plant).n_sections
-
-
-def _spec(cfg: Any):
-    from r2r_toolkit.config.build import task_from_cfg
-
-    return task_from_cfg(cfg.task)
 
 
 def iterations(algo: Any, max_steps: int) -> int:
