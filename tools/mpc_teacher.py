@@ -87,7 +87,9 @@ class NumpyBatch:
 
 
 class Recorder:
-    """Wraps an actor: records every observation it sees (and its line's tension errors) in a rollout."""
+    """Wraps an actor: records every observation it sees in a rollout, and its line's absolute tension
+    errors [N] as the metrics count them: the state each step reached against that step's reference
+    (``abs_err[k]`` is step k - 1's; ``abs_err[0]``, the initial state, is not an error of any step)."""
 
     def __init__(self, actor, line) -> None:
         self.actor, self.line = actor, line
@@ -96,7 +98,7 @@ class Recorder:
 
     def __call__(self, obs: torch.Tensor) -> torch.Tensor:
         self.obs.append(obs.detach().clone())
-        k = self.line.k.clamp(max=self.line.spec.max_steps - 1)
+        k = (self.line.k - 1).clamp(min=0, max=self.line.spec.max_steps - 1)  # the step that led here
         rows = torch.arange(self.line.num_envs)
         self.abs_err.append((self.line.T - self.line.T_ref[rows, k]).abs().detach())
         return self.actor(obs)
@@ -149,7 +151,7 @@ def probe(a, overrides: list[str]) -> None:
             plain = tr.rollout(line, tr.selection_rng(), actor=rec)
             actions = [act_k for act_k in _replay(rec, act)]
             trained = tr.rollout(line, tr.selection_rng(), actor=_Replay(actions), training=True)
-        err = torch.stack(rec.abs_err[1:]).mean(dim=(0, 2))  # (B,), after the first action
+        err = torch.stack(rec.abs_err[1:]).mean(dim=(0, 2))  # (B,), every step but the last
         stepped = (line.T_ref.amax(1) - line.T_ref.amin(1) > 1e-9).any(1)
         obj = lambda r: float(episode_objective(r, tr.spec, s.objective)) if r.numel() else float("nan")  # noqa: E731
         print(f"| {name} | {float(plain.mean()):.4f} | {obj(plain):.5f} | {obj(trained):.5f} "
