@@ -187,6 +187,39 @@ def test_the_best_model_is_the_best_selection_score(tmp_path, select_on):
         np.testing.assert_allclose(best(obs.numpy()), again.actor(obs).numpy(), atol=1e-5)
 
 
+def test_the_log_cost_offset_moves_the_episode_weights_from_relative_gains_to_the_return():
+    """d loss / d R_e is -1 / (B (R_max + c - R_e)): with the default c two episodes pull by the
+    inverse of their shortfalls, with c far above both nearly alike, as the plain return's."""
+    spec = TaskSpec(max_steps=60)
+    R = torch.tensor([max_return(spec) - 0.01, max_return(spec) - 1000.0], dtype=torch.float64, requires_grad=True)
+    ratios = {}
+    for c in (1e-3, 10.0, 1e6):
+        (g,) = torch.autograd.grad(episode_objective(R, spec, "log_cost", c), R)
+        np.testing.assert_allclose(g.numpy(), -0.5 / (np.array([0.01, 1000.0]) + c), rtol=1e-9)
+        ratios[c] = float(g[0] / g[1])
+    assert ratios[1e-3] == pytest.approx(1000.001 / 0.011, rel=1e-9)
+    assert ratios[1e-3] > ratios[10.0] > ratios[1e6] and ratios[1e6] == pytest.approx(1.0, abs=1e-3)
+    with torch.no_grad():
+        assert float(episode_objective(R, spec, "log_cost")) == float(episode_objective(R, spec, "log_cost", 1e-3))
+
+
+def test_selection_on_the_training_objective_counts_the_absolute_term_and_the_curve_does_not():
+    """``select_on=training`` scores the selection episodes with the absolute tension term, as the
+    run trains; the curve's reward stays the paper's, equal to an evaluation without the term."""
+    kw = {"tension_abs_weight": 50.0, "tension_abs_deadband": 0.0, "objective": "return"}
+    tr = _trainer(iters=2, select_on="training", **kw)
+    plain = _trainer(iters=2, select_on="return", **kw)
+    for t in (tr, plain):
+        t.iteration()
+    mean, std = tr.evaluate()
+    want_mean, want_std = plain.evaluate()
+    assert (mean, std) == pytest.approx((want_mean, want_std), rel=1e-9)  # the curve: the paper's reward
+    with_term = tr._last_selection_returns
+    assert float((plain._last_selection_returns - with_term).min()) > 1e-3  # the term costs every episode
+    assert tr.selection_score(with_term) == pytest.approx(float(with_term.mean()), rel=1e-9)
+    assert tr.selection_score(with_term) < plain.selection_score(plain._last_selection_returns)
+
+
 @pytest.mark.parametrize("kw", [{}, {"polyak": 0.5}, {"backtracking": 3, "learning_rate": 0.1}],
                          ids=["plain", "polyak", "backtracking"])
 def test_resume_continues_the_same_run(tmp_path, kw):

@@ -238,6 +238,7 @@ class APGOptions:
     learning_rate: float = 1.0e-2  # Adam, at the first iteration (2e-2 diverged with 128-wide layers: docs/apg.md)
     final_learning_rate: float = 1.0e-3  # cosine decay to it at the last iteration (= learning_rate: constant)
     objective: str = "log_cost"  # log_cost: mean log(R_max - R) over episodes (each episode's relative gain) | return: mean R
+    log_cost_offset: float = 1.0e-3  # c > 0 of log_cost, mean log(R_max - R + c): episodes whose shortfall is well below c weigh alike, as in return
     grad_clip: float = 1.0  # global gradient-norm clip (0: none); a non-finite gradient is never applied
     bptt_window: Optional[int] = None  # steps per back-propagation window (truncated BPTT); None: the whole episode
     polyak: float = 0.0  # in [0, 1): the deployed actor is this Polyak average of the iterates (0: the iterate itself)
@@ -257,6 +258,6 @@ class APGOptions:
     obs_transform: ObsTransformOptions = field(
         default_factory=lambda: ObsTransformOptions(tension_error=1.0, velocity_error=1.0e-4))
     eval_every: int = 5  # iterations between evaluations on the selection episodes
-    select_on: str = "objective"  # best model: max of the negated training objective (objective) or of the mean return (return)
+    select_on: str = "objective"  # best model: max of the negated training objective (objective), of the mean return (return), or of the negated objective with the absolute term (training)
     selection_episodes: int = 20  # fixed selection episodes (seed + eval.seed; the final phase's references)
     checkpoint_every: int = 10  # iterations between checkpoints (the last is always written)

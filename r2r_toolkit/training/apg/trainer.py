@@ -12,7 +12,7 @@ enough to differentiate whole).
 The objective (``objective``):
 
 - ``return``: the mean episode return, the task's objective as it is;
-- ``log_cost`` (the default): the mean of ``log(R_max - R + 1e-3)`` over the episodes, ``R_max``
+- ``log_cost`` (the default): the mean of ``log(R_max - R + c)`` over the episodes (c: ``log_cost_offset``, 1e-3), ``R_max``
   the largest return an episode can have (every step a success, no penalty). Its gradient is each
   episode's gradient divided by that episode's own shortfall, so a reference-step episode
   (shortfall ~1e3) and a nominal one (~1e-2) pull with the weight of their relative gains; with the
@@ -56,7 +56,7 @@ from r2r_toolkit.training.checkpoint import (
 from r2r_toolkit.training.curriculum import Curriculum
 
 OBJECTIVES = ("log_cost", "return")
-SELECT_ON = ("objective", "return")
+SELECT_ON = ("objective", "return", "training")
 _OPTIONS = APGOptions()  # the defaults, stated once (r2r_toolkit/config/algos.py)
 
 
@@ -75,6 +75,9 @@ class APGSettings:
         Adam's step size at the first and the last iteration (cosine between them).
     objective : str
         One of :data:`OBJECTIVES`.
+    log_cost_offset : float
+        c of ``log_cost``, ``mean log(R_max - R + c)`` (:func:`episode_objective`): from the log of
+        each episode's shortfall (c small against every shortfall) toward the plain return (c large).
     grad_clip : float
         Global gradient-norm clip; 0: none.
     net_arch : tuple of int
@@ -128,8 +131,11 @@ class APGSettings:
         the same architecture: the first policy starts from it instead of the feed-forward.
     select_on : str
         What the best model maximises on the selection episodes: ``objective`` (the negated training
-        objective, for ``log_cost`` each episode by its relative shortfall) or ``return`` (their
-        mean return, dominated by the episodes with a reference step).
+        objective of their paper's-reward returns, for ``log_cost`` each episode by its relative
+        shortfall), ``return`` (their mean return, dominated by the episodes with a reference step)
+        or ``training`` (the negated training objective of their returns with the
+        ``tension_abs_weight`` term, the very objective the run descends). The curve's
+        ``eval_mean_reward`` is the paper's reward in every case.
     eval_every, selection_episodes, eval_seed : int
         Iterations between evaluations; fixed selection episodes; their stream's offset from ``seed``.
     baselines : bool
@@ -144,6 +150,7 @@ class APGSettings:
     learning_rate: float = _OPTIONS.learning_rate
     final_learning_rate: float = _OPTIONS.final_learning_rate
     objective: str = _OPTIONS.objective
+    log_cost_offset: float = _OPTIONS.log_cost_offset
     grad_clip: float = _OPTIONS.grad_clip
     net_arch: tuple[int, ...] = tuple(_OPTIONS.net_arch)
     out_scale: float = _OPTIONS.out_scale
@@ -172,11 +179,15 @@ class APGSettings:
     keep_checkpoints: int = 2
 
 
-def episode_objective(returns: torch.Tensor, spec: TaskSpec, objective: str) -> torch.Tensor:
-    """The loss one iteration descends: ``-mean(R)`` or ``mean(log(R_max - R + 1e-3))``."""
+def episode_objective(returns: torch.Tensor, spec: TaskSpec, objective: str, offset: float = 1e-3) -> torch.Tensor:
+    """The loss one iteration descends: ``-mean(R)`` or ``mean(log(R_max - R + c))``.
+
+    ``offset`` is c (``log_cost_offset``): each episode's gradient is divided by its shortfall plus c,
+    so episodes whose shortfall is well below c weigh alike, as in the plain return, and those well
+    above it by their relative gain."""
     if objective == "return":
         return -returns.mean()
-    return torch.log((max_return(spec) + 1e-3 - returns).clamp_min(1e-3)).mean()
+    return torch.log((max_return(spec) + offset - returns).clamp_min(offset)).mean()
 
 
 def stacked_coefficients(lines: list[PlantParams], like: torch.Tensor) -> Coefficients:
@@ -346,7 +357,8 @@ class APGTrainer:
                 training: bool = False) -> torch.Tensor:
         """Returns (B,) of one episode per line under ``actor`` (default: the iterate; differentiable
         when grad is enabled); rewards after a hard-limit termination are not counted. ``training``:
-        each step's reward carries the ``tension_abs_weight`` term."""
+        each step's reward carries the ``tension_abs_weight`` term. The paper's-reward returns of the
+        same episodes are kept as ``last_paper_returns`` (without gradient)."""
         actor = self.actor if actor is None else actor
         abs_w = self.s.tension_abs_weight if training else 0.0
         r_spec = self.spec.reward
@@ -357,6 +369,7 @@ class APGTrainer:
             stepped = (line.T_ref.amax(1) - line.T_ref.amin(1)) > 1e-9
             section_w = torch.where(stepped, self.s.tension_abs_step_weight, 1.0).to(line.dtype)
         ret = torch.zeros(line.num_envs, dtype=line.dtype)
+        paper = torch.zeros(line.num_envs, dtype=line.dtype)
         alive = torch.ones(line.num_envs, dtype=torch.bool)
         window = self.s.bptt_window
         for k in range(self.spec.max_steps):
@@ -371,6 +384,7 @@ class APGTrainer:
                 excess = (excess if section_w is None else excess * section_w).mean(-1)
                 reward = reward - r_spec.scale * r_spec.w_T * abs_w * excess
             ret = ret + torch.where(alive, reward, torch.zeros_like(reward))
+            paper = paper + torch.where(alive, res.reward.detach(), torch.zeros_like(paper))
             ended = alive & res.terminated
             alive = alive & ~res.terminated
             # the next steps see the state through gradient-shaping identities; the observation is
@@ -391,6 +405,7 @@ class APGTrainer:
             else:
                 obs = line.observation() if remapped else res.obs
         self.last_ended = int((~alive).sum())
+        self.last_paper_returns = paper
         return ret
 
     @staticmethod
@@ -417,7 +432,7 @@ class APGTrainer:
         self.state_grad_stats = {}
         episodes = copy.deepcopy(self.env_rng.bit_generator.state) if self.s.backtracking else None
         returns = self.rollout(self.line, self.env_rng, training=True)
-        loss = episode_objective(returns, self.spec, self.s.objective)
+        loss = episode_objective(returns, self.spec, self.s.objective, self.s.log_cost_offset)
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         params = list(self.actor.parameters())
@@ -459,7 +474,7 @@ class APGTrainer:
             rng.bit_generator.state = episodes
             with torch.no_grad():
                 ret = self.rollout(self.line, rng, training=True)
-            if float(episode_objective(ret, self.spec, self.s.objective)) <= loss:
+            if float(episode_objective(ret, self.spec, self.s.objective, self.s.log_cost_offset)) <= loss:
                 self.step_fractions.append(fraction)
                 return fraction
         with torch.no_grad():
@@ -482,19 +497,23 @@ class APGTrainer:
                 avg.mul_(self.s.polyak).add_(p, alpha=1.0 - self.s.polyak)
 
     def evaluate(self) -> tuple[float, float]:
-        """Mean and std of the deployed actor's return on the fixed selection episodes."""
+        """Mean and std of the deployed actor's return (the paper's reward) on the fixed selection
+        episodes; the returns the selection scores are kept (with the absolute term for ``training``)."""
         with torch.no_grad():
-            ret = self.rollout(self.selection, self.selection_rng(), self.deployed)
+            ret = self.rollout(self.selection, self.selection_rng(), self.deployed,
+                               training=self.s.select_on == "training")
         self._last_selection_returns = ret
-        return float(ret.mean()), float(ret.std())
+        paper = self.last_paper_returns
+        return float(paper.mean()), float(paper.std())
 
     def selection_score(self, returns: torch.Tensor) -> float:
         """What the best model maximises over the selection episodes' returns (``select_on``): the
         mean return, or the negated training objective (for ``log_cost``, each episode by its own
-        relative shortfall, so the episodes without a step count as much as those with one)."""
+        relative shortfall, so the episodes without a step count as much as those with one); for
+        ``training`` the returns carry the absolute term, as in training."""
         if self.s.select_on == "return":
             return float(returns.mean())
-        return -float(episode_objective(returns, self.spec, self.s.objective))
+        return -float(episode_objective(returns, self.spec, self.s.objective, self.s.log_cost_offset))
 
     def selection_rng(self) -> np.random.Generator:
         """The selection episodes' generator: the same at every evaluation (``seed + eval_seed``)."""
