@@ -285,6 +285,18 @@ def test_the_learner_is_one_module_and_a_conf_entry():
     assert iterations(cfg.algo, 500) == 100
     tr = trainer_from_cfg(cfg, None)
     assert tr.s.iterations == 100 and tr.s.num_envs == 64 and tr.s.objective == "log_cost"
+    assert tr.s.log_cost_offset == 1e-3 and tr.s.select_on == "objective" and tr.s.tension_abs_weight == 0
+
+
+def test_the_line_mae_variant_is_apg_with_its_stated_objective():
+    """``algo=apg_line_mae`` is the same learner with the options its conf file states."""
+    cfg = compose("train", ["algo=apg_line_mae"])
+    assert learner_for(cfg.algo) is APG and cfg.algo.label == "apg_line_mae"
+    APG.validate(cfg)
+    s = trainer_from_cfg(cfg, None).s
+    assert (s.objective, s.log_cost_offset, s.backtracking, s.select_on) == ("log_cost", 3000.0, 4, "training")
+    assert (s.tension_abs_weight, s.tension_abs_deadband, s.tension_abs_step_weight) == (1e4, 0.01, 1.05)
+    assert (s.net_arch, s.linear_path, s.iterations) == ((64, 64), True, 100)  # the rest is apg's
 
 
 @pytest.mark.slow
