@@ -203,6 +203,14 @@ def test_the_log_cost_offset_moves_the_episode_weights_from_relative_gains_to_th
         assert float(episode_objective(R, spec, "log_cost")) == float(episode_objective(R, spec, "log_cost", 1e-3))
 
 
+def test_a_log_cost_offset_schedule_is_geometric_and_the_selection_uses_its_end():
+    tr = _trainer(iters=5, log_cost_offset=1.0, log_cost_offset_final=1e4)
+    np.testing.assert_allclose([tr.log_cost_offset(i) for i in range(5)], [1.0, 10.0, 100.0, 1e3, 1e4], rtol=1e-12)
+    assert _trainer(iters=5, log_cost_offset=3.0).log_cost_offset(4) == 3.0  # no schedule: constant
+    R = torch.tensor([max_return(tr.spec) - 0.5, max_return(tr.spec) - 2000.0])
+    assert tr.selection_score(R) == pytest.approx(-float(episode_objective(R, tr.spec, "log_cost", 1e4)), rel=1e-12)
+
+
 def test_selection_on_the_training_objective_counts_the_absolute_term_and_the_curve_does_not():
     """``select_on=training`` scores the selection episodes with the absolute tension term, as the
     run trains; the curve's reward stays the paper's, equal to an evaluation without the term."""

@@ -91,6 +91,7 @@ CASES = [
     ("train algo=apg algo.linear_path=maybe", "algo.linear_path"),
     ("train algo=apg algo.select_on=best", "algo.select_on=best"),
     ("train algo=apg algo.log_cost_offset=0", "algo.log_cost_offset=0"),
+    ("train algo=apg algo.log_cost_offset_final=-1", "algo.log_cost_offset_final=-1"),
     ("train algo=apg_line_mae algo.tension_abs_deadband=-0.01", "algo.tension_abs_deadband=-0.01"),
     ("train algo=apg algo.state_grad_clip=0", "algo.state_grad_clip=0"),
     ("train algo=apg algo.backtracking=-1", "algo.backtracking=-1"),

@@ -153,7 +153,7 @@ def probe(a, overrides: list[str]) -> None:
             trained = tr.rollout(line, tr.selection_rng(), actor=_Replay(actions), training=True)
         err = torch.stack(rec.abs_err[1:]).mean(dim=(0, 2))  # (B,), every step but the last
         stepped = (line.T_ref.amax(1) - line.T_ref.amin(1) > 1e-9).any(1)
-        obj = lambda r: float(episode_objective(r, tr.spec, s.objective, s.log_cost_offset)) if r.numel() else float("nan")  # noqa: E731
+        obj = lambda r: float(episode_objective(r, tr.spec, s.objective, tr.log_cost_offset(s.iterations - 1))) if r.numel() else float("nan")  # noqa: E731
         print(f"| {name} | {float(plain.mean()):.4f} | {obj(plain):.5f} | {obj(trained):.5f} "
               f"({obj(trained[stepped]):.5f} / {obj(trained[~stepped]):.5f}) | {float(err.mean()):.5f} | "
               f"{float(err[stepped].mean()) if bool(stepped.any()) else float('nan'):.5f} |", flush=True)

@@ -239,6 +239,7 @@ class APGOptions:
     final_learning_rate: float = 1.0e-3  # cosine decay to it at the last iteration (= learning_rate: constant)
     objective: str = "log_cost"  # log_cost: mean log(R_max - R) over episodes (each episode's relative gain) | return: mean R
     log_cost_offset: float = 1.0e-3  # c > 0 of log_cost, mean log(R_max - R + c): episodes whose shortfall is well below c weigh alike, as in return
+    log_cost_offset_final: Optional[float] = None  # c at the last iteration (geometric from log_cost_offset; the selection uses it); None: constant
     grad_clip: float = 1.0  # global gradient-norm clip (0: none); a non-finite gradient is never applied
     bptt_window: Optional[int] = None  # steps per back-propagation window (truncated BPTT); None: the whole episode
     polyak: float = 0.0  # in [0, 1): the deployed actor is this Polyak average of the iterates (0: the iterate itself)

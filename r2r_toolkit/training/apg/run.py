@@ -32,6 +32,7 @@ def validate(cfg: Any) -> None:
     abs_sw = a.get("tension_abs_step_weight", 1.0)
     select_on = a.get("select_on", "return")
     offset = a.get("log_cost_offset", 1e-3)
+    offset_final = a.get("log_cost_offset_final")
     checks = [
         ("algo.total_timesteps", a.total_timesteps, _int_at_least(a.total_timesteps, 1), "an integer >= 1"),
         ("algo.num_envs", a.num_envs, _int_at_least(a.num_envs, 1), "an integer >= 1"),
@@ -39,6 +40,8 @@ def validate(cfg: Any) -> None:
         ("algo.final_learning_rate", a.final_learning_rate, _positive(a.final_learning_rate), "a positive number"),
         ("algo.objective", a.objective, a.objective in OBJECTIVES, " or ".join(OBJECTIVES)),
         ("algo.log_cost_offset", offset, _positive(offset), "a positive number (the c of log(R_max - R + c))"),
+        ("algo.log_cost_offset_final", offset_final, offset_final is None or _positive(offset_final),
+         "null (c constant) or a positive number (c at the last iteration)"),
         ("algo.select_on", select_on, select_on in SELECT_ON, " or ".join(SELECT_ON)),
         ("algo.grad_clip", gc, _finite(gc) and float(gc) >= 0, "a number >= 0 (0: no clip)"),
         ("algo.net_arch", list(a.net_arch), len(a.net_arch) > 0 and all(_int_at_least(h, 1) for h in a.net_arch),
@@ -133,7 +136,8 @@ def settings_from_cfg(cfg: Any):
     return APGSettings(
         seed=int(cfg.seed), iterations=iterations(a, spec.max_steps), num_envs=int(a.num_envs),
         learning_rate=float(a.learning_rate), final_learning_rate=float(a.final_learning_rate),
-        objective=str(a.objective), log_cost_offset=float(a.get("log_cost_offset", 1e-3)), grad_clip=float(a.grad_clip), net_arch=tuple(int(h) for h in a.net_arch),
+        objective=str(a.objective), log_cost_offset=float(a.get("log_cost_offset", 1e-3)),
+        log_cost_offset_final=None if a.get("log_cost_offset_final") is None else float(a.log_cost_offset_final), grad_clip=float(a.grad_clip), net_arch=tuple(int(h) for h in a.net_arch),
         out_scale=float(a.out_scale), out_gain=float(a.out_gain),
         linear_path=bool(a.get("linear_path", False)),  # runs before the option: none
         linear_tension_error=_unit((a.get("linear_units") or {}).get("tension_error")),

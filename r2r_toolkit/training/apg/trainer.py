@@ -78,6 +78,9 @@ class APGSettings:
     log_cost_offset : float
         c of ``log_cost``, ``mean log(R_max - R + c)`` (:func:`episode_objective`): from the log of
         each episode's shortfall (c small against every shortfall) toward the plain return (c large).
+    log_cost_offset_final : float or None
+        c at the last iteration: c moves geometrically from ``log_cost_offset`` (iteration 0) to it,
+        and the selection scores every evaluation with it; None: c stays ``log_cost_offset``.
     grad_clip : float
         Global gradient-norm clip; 0: none.
     net_arch : tuple of int
@@ -151,6 +154,7 @@ class APGSettings:
     final_learning_rate: float = _OPTIONS.final_learning_rate
     objective: str = _OPTIONS.objective
     log_cost_offset: float = _OPTIONS.log_cost_offset
+    log_cost_offset_final: Optional[float] = _OPTIONS.log_cost_offset_final
     grad_clip: float = _OPTIONS.grad_clip
     net_arch: tuple[int, ...] = tuple(_OPTIONS.net_arch)
     out_scale: float = _OPTIONS.out_scale
@@ -332,6 +336,14 @@ class APGTrainer:
         frac = it / max(s.iterations - 1, 1)
         return s.final_learning_rate + 0.5 * (s.learning_rate - s.final_learning_rate) * (1 + math.cos(math.pi * frac))
 
+    def log_cost_offset(self, it: int) -> float:
+        """c of iteration ``it``: geometric from ``log_cost_offset`` to ``log_cost_offset_final``."""
+        s = self.s
+        if s.log_cost_offset_final is None:
+            return s.log_cost_offset
+        frac = it / max(s.iterations - 1, 1)
+        return s.log_cost_offset * (s.log_cost_offset_final / s.log_cost_offset) ** frac
+
     def _set_phase(self) -> None:
         i = self.curriculum.phase_index(self.it / self.s.iterations)
         if i == self._line_phase:
@@ -432,7 +444,7 @@ class APGTrainer:
         self.state_grad_stats = {}
         episodes = copy.deepcopy(self.env_rng.bit_generator.state) if self.s.backtracking else None
         returns = self.rollout(self.line, self.env_rng, training=True)
-        loss = episode_objective(returns, self.spec, self.s.objective, self.s.log_cost_offset)
+        loss = episode_objective(returns, self.spec, self.s.objective, self.log_cost_offset(self.it))
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         params = list(self.actor.parameters())
@@ -474,7 +486,7 @@ class APGTrainer:
             rng.bit_generator.state = episodes
             with torch.no_grad():
                 ret = self.rollout(self.line, rng, training=True)
-            if float(episode_objective(ret, self.spec, self.s.objective, self.s.log_cost_offset)) <= loss:
+            if float(episode_objective(ret, self.spec, self.s.objective, self.log_cost_offset(self.it))) <= loss:
                 self.step_fractions.append(fraction)
                 return fraction
         with torch.no_grad():
@@ -513,7 +525,7 @@ class APGTrainer:
         ``training`` the returns carry the absolute term, as in training."""
         if self.s.select_on == "return":
             return float(returns.mean())
-        return -float(episode_objective(returns, self.spec, self.s.objective, self.s.log_cost_offset))
+        return -float(episode_objective(returns, self.spec, self.s.objective, self.log_cost_offset(self.s.iterations - 1)))
 
     def selection_rng(self) -> np.random.Generator:
         """The selection episodes' generator: the same at every evaluation (``seed + eval_seed``)."""
