@@ -136,8 +136,9 @@ def settings_from_cfg(cfg: Any):
     return APGSettings(
         seed=int(cfg.seed), iterations=iterations(a, spec.max_steps), num_envs=int(a.num_envs),
         learning_rate=float(a.learning_rate), final_learning_rate=float(a.final_learning_rate),
-        objective=str(a.objective), log_cost_offset=float(a.get("log_cost_offset", 1e-3)),
-        log_cost_offset_final=None if a.get("log_cost_offset_final") is None else float(a.log_cost_offset_final), grad_clip=float(a.grad_clip), net_arch=tuple(int(h) for h in a.net_arch),
+        objective=str(a.objective), log_cost_offset=float(a.get("log_cost_offset", 1e-3)),  # before it: 1e-3
+        log_cost_offset_final=None if a.get("log_cost_offset_final") is None else float(a.log_cost_offset_final),
+        grad_clip=float(a.grad_clip), net_arch=tuple(int(h) for h in a.net_arch),
         out_scale=float(a.out_scale), out_gain=float(a.out_gain),
         linear_path=bool(a.get("linear_path", False)),  # runs before the option: none
         linear_tension_error=_unit((a.get("linear_units") or {}).get("tension_error")),

@@ -183,7 +183,8 @@ class APGSettings:
     keep_checkpoints: int = 2
 
 
-def episode_objective(returns: torch.Tensor, spec: TaskSpec, objective: str, offset: float = 1e-3) -> torch.Tensor:
+def episode_objective(returns: torch.Tensor, spec: TaskSpec, objective: str,
+                      offset: float = _OPTIONS.log_cost_offset) -> torch.Tensor:
     """The loss one iteration descends: ``-mean(R)`` or ``mean(log(R_max - R + c))``.
 
     ``offset`` is c (``log_cost_offset``): each episode's gradient is divided by its shortfall plus c,
@@ -396,7 +397,8 @@ class APGTrainer:
                 excess = (excess if section_w is None else excess * section_w).mean(-1)
                 reward = reward - r_spec.scale * r_spec.w_T * abs_w * excess
             ret = ret + torch.where(alive, reward, torch.zeros_like(reward))
-            paper = paper + torch.where(alive, res.reward.detach(), torch.zeros_like(paper))
+            if abs_w > 0:  # the paper's reward apart from the term (else it is ret itself)
+                paper = paper + torch.where(alive, res.reward.detach(), torch.zeros_like(paper))
             ended = alive & res.terminated
             alive = alive & ~res.terminated
             # the next steps see the state through gradient-shaping identities; the observation is
@@ -417,7 +419,7 @@ class APGTrainer:
             else:
                 obs = line.observation() if remapped else res.obs
         self.last_ended = int((~alive).sum())
-        self.last_paper_returns = paper
+        self.last_paper_returns = paper if abs_w > 0 else ret.detach()
         return ret
 
     @staticmethod
