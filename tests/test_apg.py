@@ -303,6 +303,7 @@ def test_the_line_mae_variant_is_apg_with_its_stated_objective():
     APG.validate(cfg)
     s = trainer_from_cfg(cfg, None).s
     assert (s.objective, s.log_cost_offset, s.backtracking, s.select_on) == ("log_cost", 3000.0, 4, "training")
+    assert (s.log_cost_offset_final, s.learning_rate, s.final_learning_rate) == (1e6, 1e-2, 1e-2)
     assert (s.tension_abs_weight, s.tension_abs_deadband, s.tension_abs_step_weight) == (1e4, 0.01, 1.05)
     assert (s.net_arch, s.linear_path, s.iterations) == ((64, 64), True, 100)  # the rest is apg's
 
