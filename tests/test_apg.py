@@ -303,7 +303,7 @@ def test_the_line_mae_variant_is_apg_with_its_stated_objective():
     APG.validate(cfg)
     s = trainer_from_cfg(cfg, None).s
     assert (s.objective, s.log_cost_offset, s.backtracking, s.select_on) == ("log_cost", 3000.0, 4, "training")
-    assert (s.log_cost_offset_final, s.learning_rate, s.final_learning_rate) == (1e6, 1e-2, 1e-2)
+    assert (s.log_cost_offset_final, s.learning_rate, s.final_learning_rate, s.polyak) == (1e6, 1e-2, 1e-2, 0.9)
     assert (s.tension_abs_weight, s.tension_abs_deadband, s.tension_abs_step_weight) == (1e4, 0.01, 1.05)
     assert (s.net_arch, s.linear_path, s.iterations) == ((64, 64), True, 100)  # the rest is apg's
 
@@ -590,3 +590,30 @@ def test_the_mismatch_table_counts_the_cases_against_the_lqr(tmp_path):
     bad = subprocess.run([sys.executable, str(ROOT / "tools" / "mismatch_scores.py"), str(tmp_path / "empty")],
                          capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert bad.returncode != 0 and "no final scores" in bad.stderr
+
+
+def test_the_mismatch_intervals_judge_the_iqm_interval_against_the_lqr(tmp_path):
+    """``tools/mismatch_scores.py --intervals``: one row per case and metric over the runs, the IQM
+    against the LQR in percent, the interval judged whole, the runs at or below counted."""
+    def summary(s2, line):
+        return {"tension_mae_s2": {"mean": s2}, "step_mae": {"mean": s2}, "tension_mae": {"mean": line},
+                "episode_reward": {"mean": 1.0}}
+
+    lqr = summary(1.0, 1.0)
+    runs = []
+    for i, (s2, line) in enumerate([(0.90, 0.99), (0.91, 0.995), (0.92, 1.01), (0.93, 0.98), (0.94, 0.985)]):
+        fs = {c: {"models": {"last": {"summary": summary(s2, line)}, "best": {"summary": summary(s2, line)}},
+                  "baselines": {"lqr": lqr}} for c in ("nominal", "step", "mismatch_a")}
+        run = tmp_path / f"s{i}"
+        run.mkdir()
+        (run / "final_scores.json").write_text(json.dumps(fs))
+        runs.append(str(run))
+    out = subprocess.run([sys.executable, str(ROOT / "tools" / "mismatch_scores.py"), "--intervals", *runs],
+                         capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    rows = {tuple(c.strip() for c in line.strip("|").split("|")[:2]): [c.strip() for c in line.strip("|").split("|")]
+            for line in out.stdout.splitlines() if line.startswith("| mismatch_a ")}
+    s2, line = rows[("mismatch_a", "section 2")], rows[("mismatch_a", "line")]
+    assert s2[3] == "1.00000" and s2[5] == "yes" and s2[6] == "5/5"
+    assert float(s2[4].split()[0]) == pytest.approx(-8.0, abs=0.01)  # the IQM of 0.91-0.93: 0.92
+    assert line[6] == "4/5" and line[5] == "no"  # the run at 1.01 puts the interval's top above 1

@@ -7,12 +7,17 @@
 # moving geometrically from 3000 at the first iteration to 1e6 at the last: those with a reference
 # step lead (as in the plain return) while those without keep some tenth of their weight at first;
 # the step size stays 1e-2 throughout, and backtracking keeps the steps that would lose the nominal
-# point from being taken. The best model is selected on that same objective (with the last c). It
+# point from being taken. The deployed actor is the Polyak average 0.9 avg + 0.1 iterate of the
+# iterates (it is what is evaluated, selected and saved), so the constant step size's jitter at the
+# nominal point is averaged out. The best model is selected on that same objective (with the last c). It
 # starts from the feed-forward as apg does. On 4 development seeds (7, 8, 206130, 87156): section 2
 # and the line MAE at or below the tuned LQR on all 8 mismatch and disturbance cases, the nominal
 # reward 4.945-4.972 (the LQR's 4.98867).
-# algo.log_cost_offset_final=null algo.final_learning_rate=0.001 is its earlier form (c = 3000
-# throughout, the cosine step size): the line MAE on 6-8 of the 8 cases.
+# On 10 fresh seeds without the averaging (algo.polyak=0, conf/experiment/apg_line_mae_fresh_seeds.yaml)
+# the last models met it in the IQM's interval, the selected ones did not; the study of the variant
+# as it stands is conf/experiment/apg_line_mae_avg_fresh_seeds.yaml.
+# algo.polyak=0 algo.log_cost_offset_final=null algo.final_learning_rate=0.001 is its earlier form
+# (c = 3000 throughout, the cosine step size): the line MAE on 6-8 of the 8 cases.
 #   r2r train algo=apg_line_mae seed=43
 defaults:
   - apg
@@ -23,6 +28,7 @@ objective: log_cost
 log_cost_offset: 3000.0
 log_cost_offset_final: 1000000.0
 final_learning_rate: 0.01
+polyak: 0.9
 backtracking: 4
 tension_abs_weight: 10000.0
 tension_abs_deadband: 0.01

@@ -1,4 +1,5 @@
-# The line-MAE variant, `r2r train algo=apg_line_mae seed=S` (conf/algo/apg_line_mae.yaml: the default
+# The line-MAE variant as it stood before its Polyak averaging, `r2r train algo=apg_line_mae
+# algo.polyak=0 seed=S` (conf/algo/apg_line_mae.yaml: the default
 # learner apg with an absolute tension term of 1e4 beyond a 0.01 N deadband, stepped sections x 1.05;
 # episodes weighed by 1 / (shortfall + c), c geometric from 3000 to 1e6; constant step size 1e-2;
 # backtracking 4; the best model selected on that training objective over 20 fixed episodes of the
@@ -12,10 +13,10 @@
 # intervals.
 #   R2R_RUNS=/data/r2r r2r reproduce apg_line_mae_fresh_seeds --jobs 2
 seeds: [44314, 274657, 293044, 473469, 536688, 564387, 578702, 647067, 688098, 927941]
-title: "The line-MAE variant (apg_line_mae) on 10 fresh seeds: `r2r train algo=apg_line_mae seed=S`, 3.2M env steps (100 iterations) per seed"
+title: "The line-MAE variant without averaging (apg_line_mae, polyak 0) on 10 fresh seeds: `r2r train algo=apg_line_mae algo.polyak=0 seed=S`, 3.2M env steps (100 iterations) per seed"
 description: >
   Seeds 44314, 274657, 293044, 473469, 536688, 564387, 578702, 647067, 688098 and 927941, drawn at random after development (development seeds: 7, 8, 206130 and 87156).
-  Each seed is `r2r train algo=apg_line_mae seed=S`, the labelled line-MAE variant of the default
+  Each seed is `r2r train algo=apg_line_mae algo.polyak=0 seed=S`, the labelled line-MAE variant of the default
   learner (apg with an absolute tension term beyond a 0.01 N deadband; episodes weighed by
   1 / (shortfall + c), c moving geometrically from 3000 to 1e6; constant step size 1e-2;
   backtracking; the best model is the one of highest negated training objective on 20 fixed
@@ -26,7 +27,7 @@ description: >
 runs:
   - name: "s{seed}"
     command: >-
-      OMP_NUM_THREADS=1 r2r train algo=apg_line_mae seed={seed} progress_bar=false
+      OMP_NUM_THREADS=1 r2r train algo=apg_line_mae algo.polyak=0 seed={seed} progress_bar=false
       final_eval.baselines=[lqr,lqr_reward,mpc,pi,feedforward]
       final_eval.cases=[nominal,step,mismatch_ea_low,mismatch_ea_high,mismatch_fb_low,mismatch_fb_high,mismatch_j_low,mismatch_j_high,mismatch_per_roller,load_disturbance]
     done: ["final_scores.json"]
