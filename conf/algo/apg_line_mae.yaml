@@ -1,6 +1,6 @@
 # The default learner (algo=apg) trained for the line MAE: a labelled variant, not the default
-# (docs/apg.md, "The line-MAE variant (ninth round)"; its fresh-seed study: conf/experiment/
-# apg_line_mae_fresh_seeds.yaml).
+# (docs/apg.md, ninth and tenth rounds; its fresh-seed studies: conf/experiment/
+# apg_line_mae_fresh_seeds.yaml and apg_line_mae_avg_fresh_seeds.yaml).
 # Its objective adds to the paper's reward an absolute tension term, 1e4 times the squared one at a
 # 1 N error, beyond a deadband of 0.01 N, the stepped sections weighing 1.05 times (the
 # absolute-error MPC's cost, tools/abs_mpc.py). Episodes are weighed by 1 / (shortfall + c), c
@@ -12,10 +12,12 @@
 # nominal point is averaged out. The best model is selected on that same objective (with the last c). It
 # starts from the feed-forward as apg does. On 4 development seeds (7, 8, 206130, 87156): section 2
 # and the line MAE at or below the tuned LQR on all 8 mismatch and disturbance cases, the nominal
-# reward 4.945-4.972 (the LQR's 4.98867).
-# On 10 fresh seeds without the averaging (algo.polyak=0, conf/experiment/apg_line_mae_fresh_seeds.yaml)
-# the last models met it in the IQM's interval, the selected ones did not; the study of the variant
-# as it stands is conf/experiment/apg_line_mae_avg_fresh_seeds.yaml.
+# reward 4.950-4.973 (the LQR's 4.98867).
+# On 10 fresh seeds (apg_line_mae_avg_fresh_seeds): section 2 below the LQR on all 8 cases on every
+# seed; the line MAE at or below it on every case on 8 of 10 seeds, its mismatch_ea_high interval
+# reaching the LQR's; the nominal reward below the LQR's (IQM 4.965). Without the averaging
+# (algo.polyak=0, apg_line_mae_fresh_seeds, 10 other seeds) the last models' intervals were below
+# the LQR on every case and the selected models missed mismatch_ea_high.
 # algo.polyak=0 algo.log_cost_offset_final=null algo.final_learning_rate=0.001 is its earlier form
 # (c = 3000 throughout, the cosine step size): the line MAE on 6-8 of the 8 cases.
 #   r2r train algo=apg_line_mae seed=43

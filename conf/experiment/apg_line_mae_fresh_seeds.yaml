@@ -6,7 +6,7 @@
 # final phase) on fresh seeds, drawn at random once its development was done
 # (python3 -c "import secrets; print(sorted(secrets.randbelow(10**6) for _ in range(10)))" on
 # 2026-12-18 at 15:09 UTC; its development seeds were 7, 8, 206130 and 87156; none of the earlier
-# studies' seeds). Each seed is one `r2r train algo=apg_line_mae seed=S`, its best and last models
+# studies' seeds). Each seed is one `r2r train algo=apg_line_mae algo.polyak=0 seed=S`, its best and last models
 # scored at the end beside LQR, the reward-weighted LQR (lqr_reward), MPC, PI and the feed-forward in
 # the same evaluations (the same seeded episodes), on both test cases and on every mismatch and
 # disturbance case; the table is IQM and mean over the seeds with rliable's 95 % stratified-bootstrap
