@@ -491,6 +491,30 @@ def test_the_absolute_tension_term_shapes_the_training_return_only():
     torch.testing.assert_close(returns(False, tension_abs_weight=2.0, tension_abs_deadband=0.0), plain)
 
 
+def test_the_velocity_weight_scale_shapes_the_training_return_by_the_velocity_term_alone():
+    """velocity_weight_scale m adds (m - 1) times the reward's velocity term to the training return:
+    affine in m through the reward at m = 1, the paper's returns kept beside it, never in the
+    selection's rollouts."""
+    spec = TaskSpec(max_steps=40)
+
+    def returns(training, **kw):
+        tr = _trainer(spec=spec, out_scale=0.05, **kw)
+        tr.line.set_reference(STEPPY)
+        with torch.no_grad():
+            ret = tr.rollout(tr.line, np.random.default_rng(2), training=training).double()
+        return ret, tr.last_paper_returns.double()
+
+    plain, _ = returns(False)
+    big, paper_big = returns(True, velocity_weight_scale=1001.0)  # the term is small: scaled to stand out
+    bigger, paper_bigger = returns(True, velocity_weight_scale=2001.0)
+    torch.testing.assert_close(returns(True, velocity_weight_scale=1.0)[0], plain)
+    assert bool((big < plain).all())
+    torch.testing.assert_close(plain - bigger, 2 * (plain - big), rtol=1e-3, atol=1e-4)
+    torch.testing.assert_close(paper_big, plain)
+    torch.testing.assert_close(paper_bigger, plain)
+    torch.testing.assert_close(returns(False, velocity_weight_scale=2001.0)[0], plain)
+
+
 def test_the_absolute_term_weighs_the_stepped_sections_by_the_step_weight():
     """tension_abs_step_weight multiplies the absolute term of the sections whose reference steps in
     the episode: episodes without a step keep their return, stepped ones lose more, and the added

@@ -98,6 +98,8 @@ CASES = [
     ("train algo=apg algo.tension_abs_weight=-1", "algo.tension_abs_weight=-1"),
     ("train algo=apg algo.tension_abs_deadband=nan", "algo.tension_abs_deadband=nan"),
     ("train algo=apg algo.tension_abs_step_weight=0", "algo.tension_abs_step_weight=0"),
+    ("train algo=apg algo.velocity_weight_scale=0", "algo.velocity_weight_scale=0"),
+    ("train algo=apg algo.velocity_weight_scale=-2", "algo.velocity_weight_scale=-2"),
     ("train algo=apg algo.init_actor=/nonexistent/actor.npz", "algo.init_actor=/nonexistent/actor.npz"),
     ("train algo=apg algo.init_actor={d}/narrow_actor.npz", "algo.init_actor="),
     ("train algo=apg algo.init_actor={d}/random.zip", "algo.init_actor="),

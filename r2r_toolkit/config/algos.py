@@ -249,6 +249,7 @@ class APGOptions:
     tension_abs_weight: float = 0.0  # N, >= 0: the training objective adds -scale w_T k mean_i max(|T_i - T_ref,i| - deadband, 0) a step (0: the reward alone)
     tension_abs_deadband: float = 0.1  # N: tension errors below it add nothing to that term
     tension_abs_step_weight: float = 1.0  # > 0: that term weighs the sections whose reference steps in the episode by it
+    velocity_weight_scale: float = 1.0  # > 0: the training objective weighs the reward's velocity term w_v by it (1: the reward's own)
     init_actor: Optional[str] = None  # an actor .npz of the same shape (a run's last_actor.npz) to start from; None: the feed-forward
     net_arch: List[int] = field(default_factory=lambda: [64, 64])  # hidden widths (ELU)
     out_gain: float = 1.5  # actions clip(out_gain tanh(z), -1, 1); above 1 the actor reaches the torque bounds

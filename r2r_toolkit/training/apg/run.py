@@ -30,6 +30,7 @@ def validate(cfg: Any) -> None:
     backtracking = a.get("backtracking", 0)
     abs_w, abs_db = a.get("tension_abs_weight", 0.0), a.get("tension_abs_deadband", 0.1)
     abs_sw = a.get("tension_abs_step_weight", 1.0)
+    vel_scale = a.get("velocity_weight_scale", 1.0)
     select_on = a.get("select_on", "return")
     offset = a.get("log_cost_offset", 1e-3)
     offset_final = a.get("log_cost_offset_final")
@@ -57,6 +58,7 @@ def validate(cfg: Any) -> None:
         ("algo.tension_abs_weight", abs_w, _finite(abs_w) and float(abs_w) >= 0, "a number >= 0 [N] (0: the reward alone)"),
         ("algo.tension_abs_deadband", abs_db, _finite(abs_db) and float(abs_db) >= 0, "a number >= 0 [N]"),
         ("algo.tension_abs_step_weight", abs_sw, _positive(abs_sw), "a positive number (1: every section alike)"),
+        ("algo.velocity_weight_scale", vel_scale, _positive(vel_scale), "a positive number (1: the reward's own velocity weight)"),
         ("algo.out_gain", a.out_gain, _positive(a.out_gain) and a.out_gain >= 1, "a number >= 1"),
         ("algo.eval_every", a.eval_every, _int_at_least(a.eval_every, 1), "an integer >= 1 [iterations]"),
         ("algo.selection_episodes", a.selection_episodes, _int_at_least(a.selection_episodes, 2), "an integer >= 2"),
@@ -153,6 +155,7 @@ def settings_from_cfg(cfg: Any):
         tension_abs_weight=float(a.get("tension_abs_weight", 0.0)),
         tension_abs_deadband=float(a.get("tension_abs_deadband", 0.1)),
         tension_abs_step_weight=float(a.get("tension_abs_step_weight", 1.0)),
+        velocity_weight_scale=float(a.get("velocity_weight_scale", 1.0)),
         polyak=float(a.get("polyak", 0.0)),
         init_actor=None if a.get("init_actor") is None else str(a.init_actor),
         select_on=str(a.get("select_on", "return")),  # runs saved before the option selected on the return

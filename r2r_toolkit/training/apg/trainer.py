@@ -129,6 +129,12 @@ class APGSettings:
     tension_abs_step_weight : float
         In that term, the sections whose tension reference changes during the episode count this
         many times (1: every section alike; the mean stays over the N sections).
+    velocity_weight_scale : float
+        m > 0: the training rollouts (as for the absolute term, not the curve's) weigh the reward's
+        velocity term ``scale w_v mean_i (v_i - v_ref,i)^2`` m times; 1: the reward's own. A damping
+        of the rollers' speeds that the LQ analysis of the mismatched lines asks for (docs/apg.md,
+        eleventh round): on the reward-weighted LQR, m = 64 lowers the line MAE on every mismatch
+        case while the nominal reward stays above the tuned LQR's.
     init_actor : str or None
         An actor ``.npz`` (:meth:`AnchoredActor.numpy_weights`, e.g. a run's ``last_actor.npz``) of
         the same architecture: the first policy starts from it instead of the feed-forward.
@@ -137,7 +143,7 @@ class APGSettings:
         objective of their paper's-reward returns, for ``log_cost`` each episode by its relative
         shortfall), ``return`` (their mean return, dominated by the episodes with a reference step)
         or ``training`` (the negated training objective of their returns with the
-        ``tension_abs_weight`` term, the very objective the run descends). The curve's
+        ``tension_abs_weight`` and ``velocity_weight_scale`` terms, the very objective the run descends). The curve's
         ``eval_mean_reward`` is the paper's reward in every case.
     eval_every, selection_episodes, eval_seed : int
         Iterations between evaluations; fixed selection episodes; their stream's offset from ``seed``.
@@ -172,6 +178,7 @@ class APGSettings:
     tension_abs_weight: float = _OPTIONS.tension_abs_weight
     tension_abs_deadband: float = _OPTIONS.tension_abs_deadband
     tension_abs_step_weight: float = _OPTIONS.tension_abs_step_weight
+    velocity_weight_scale: float = _OPTIONS.velocity_weight_scale
     polyak: float = _OPTIONS.polyak
     init_actor: Optional[str] = _OPTIONS.init_actor
     select_on: str = _OPTIONS.select_on
@@ -374,6 +381,8 @@ class APGTrainer:
         same episodes are kept as ``last_paper_returns`` (without gradient)."""
         actor = self.actor if actor is None else actor
         abs_w = self.s.tension_abs_weight if training else 0.0
+        extra_v = (self.s.velocity_weight_scale - 1.0) if training else 0.0  # the velocity term's added share
+        shaped = abs_w > 0 or extra_v != 0.0
         r_spec = self.spec.reward
         _map_state(line, torch.Tensor.detach)  # a new graph per episode
         obs = line.reset(rng)
@@ -396,8 +405,10 @@ class APGTrainer:
                 excess = (err - self.s.tension_abs_deadband).clamp_min(0.0)
                 excess = (excess if section_w is None else excess * section_w).mean(-1)
                 reward = reward - r_spec.scale * r_spec.w_T * abs_w * excess
+            if extra_v != 0.0:
+                reward = reward - r_spec.scale * r_spec.w_v * extra_v * res.terms.sq_velocity_error.mean(-1)
             ret = ret + torch.where(alive, reward, torch.zeros_like(reward))
-            if abs_w > 0:  # the paper's reward apart from the term (else it is ret itself)
+            if shaped:  # the paper's reward apart from the terms (else it is ret itself)
                 paper = paper + torch.where(alive, res.reward.detach(), torch.zeros_like(paper))
             ended = alive & res.terminated
             alive = alive & ~res.terminated
@@ -419,7 +430,7 @@ class APGTrainer:
             else:
                 obs = line.observation() if remapped else res.obs
         self.last_ended = int((~alive).sum())
-        self.last_paper_returns = paper if abs_w > 0 else ret.detach()
+        self.last_paper_returns = paper if shaped else ret.detach()
         return ret
 
     @staticmethod
