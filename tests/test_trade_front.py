@@ -57,6 +57,9 @@ def test_the_tuned_row_is_the_harness_lqr_and_every_point_lands_in_the_csv(tmp_p
         point = {k: float(r[k]) for k in ("nominal_reward", "line_mae")}
         assert (r["corner"] == "True") == in_corner(point, tuned)
     assert "linear designs in the corner on all 1 case(s)" in printed
+    png = tmp_path / "front.png"
+    main(["--replot", str(out), "--figure", str(png)])  # redrawn from the CSV alone
+    assert png.stat().st_size > 10_000 and not list(tmp_path.glob("*.tmp*"))
 
 
 @pytest.mark.parametrize("args, message", [
@@ -66,6 +69,8 @@ def test_the_tuned_row_is_the_harness_lqr_and_every_point_lands_in_the_csv(tmp_p
     (["--r", "0.1,x"], "--r='0.1,x': must be comma-separated positive numbers"),
     (["--q-tension", "-5"], "--q-tension='-5'"),
     (["--jobs", "0"], "--jobs=0: must be an integer >= 1"),
+    (["--replot", "x.csv"], "--replot needs --figure"),
+    (["--replot", "/nonexistent/x.csv", "--figure", "f.png"], "--replot /nonexistent/x.csv: no such file"),
 ])
 def test_bad_options_are_one_line_errors(args, message):
     with pytest.raises(SystemExit) as exc:

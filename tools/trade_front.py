@@ -183,7 +183,7 @@ def draw(per_case: dict[str, list[dict]], path: Path) -> None:
     n = len(per_case)
     cols = min(n, 4)
     nrows = (n + cols - 1) // cols
-    fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
+    fig, axes = plt.subplots(nrows, cols, figsize=(max(4.2 * cols, 7.0), 3.4 * nrows + 0.6), squeeze=False)
     for ax, (case, rows) in zip(axes.flat, per_case.items(), strict=False):
         ref = rows[0]
         lo_x = ref["nominal_reward"] - 0.004
@@ -215,11 +215,29 @@ def draw(per_case: dict[str, list[dict]], path: Path) -> None:
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=6, loc="best")
-    fig.suptitle("items 3 and 4 together ask for the lower right of the tuned LQR (star)", fontsize=10)
+    fig.suptitle("items 3 and 4 together ask for the lower right of the tuned LQR (star)", fontsize=9)
     fig.tight_layout()
     tmp = path.with_suffix(".tmp" + path.suffix)
     fig.savefig(tmp, dpi=140)
     tmp.replace(path)
+
+
+def read_csv(path: Path) -> dict[str, list[dict]]:
+    """A ``--csv`` file back as :func:`draw`'s input (one list of rows per case, the tuned LQR first)."""
+    import csv
+
+    per_case: dict[str, list[dict]] = {}
+    with path.open() as f:
+        for r in csv.DictReader(f):
+            row = {k: v for k, v in r.items()}
+            for k in ("nominal_reward", "nominal_mae", "line_mae", "s2_mae"):
+                row[k] = float(row[k])
+            row["front"] = row["front"] == "True"
+            row["corner"] = row["corner"] == "True"
+            per_case.setdefault(row["case"], []).append(row)
+    if not per_case or any(rows[0]["family"] != "tuned" for rows in per_case.values()):
+        raise SystemExit(f"--replot {path}: not a tools/trade_front.py --csv file")
+    return per_case
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -240,7 +258,16 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--runs", nargs="*", type=Path, default=[], help="r2r train run folders to place beside them")
     p.add_argument("--csv", type=Path, help="write one row per design and case here")
     p.add_argument("--figure", type=Path, help="draw one panel per case here (png)")
+    p.add_argument("--replot", type=Path, help="draw --figure from an earlier --csv file, scoring nothing")
     a = p.parse_args(argv)
+    if a.replot:
+        if not a.figure:
+            raise SystemExit("--replot needs --figure")
+        if not a.replot.exists():
+            raise SystemExit(f"--replot {a.replot}: no such file")
+        draw(read_csv(a.replot), a.figure)
+        print(f"wrote {a.figure}")
+        return
     cases = [c for c in a.cases.split(",") if c]
     valid = group_options("case")
     for c in cases:
