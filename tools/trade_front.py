@@ -52,16 +52,19 @@ def _floats(text: str, flag: str) -> list[float]:
 
 
 def _controller(p: dict, cfg, plant, task):
-    from r2r_toolkit.controllers.factory import build_controller, load_controller_node
-    from r2r_toolkit.controllers.lqr import LQRController
+    """The design of point ``p``, built from its conf/controller entry as the harness builds it."""
+    from omegaconf import OmegaConf
 
-    if "named" in p:
-        return build_controller(load_controller_node(cfg, p["named"]), plant, task, p["named"])
+    from r2r_toolkit.controllers.factory import build_controller, load_controller_node
+
+    name = p.get("named") or ("lqr_reward" if "reward_velocity" in p else "lqr")
+    node = load_controller_node(cfg, name)
+    design = task
     if "reward_velocity" in p:  # the reward's LQ weights with w_v scaled, in the design only
         design = dataclasses.replace(task, reward=dataclasses.replace(task.reward, w_v=task.reward.w_v * p["reward_velocity"]))
-        return LQRController(plant, design, augment_ema=True, cost="reward")
-    return LQRController(plant, task, q_tension=p["q_tension"], q_velocity=p["q_velocity"], r=p["r"],
-                         augment_ema=p["augment_ema"])
+    elif name == "lqr":  # controller=lqr with the point's weights and design model
+        node = OmegaConf.merge(node, {k: p[k] for k in ("q_tension", "q_velocity", "r", "augment_ema")})
+    return build_controller(node, plant, design, name)
 
 
 def score_points(cases: list[str], points: list[dict]) -> list[dict]:
@@ -109,24 +112,17 @@ def _score_all(cases: list[str], points: list[dict], jobs: int, chunk: int = 8) 
     return [row for part in done for row in part]
 
 
-def pareto_front(rows: list[dict], key: str = "line_mae") -> list[int]:
-    """Indices of the rows no other row beats on both (higher ``nominal_reward``, lower ``key``),
-    in order of the nominal reward."""
-    front = []
-    for i, a in enumerate(rows):
-        dominated = any(
-            b["nominal_reward"] >= a["nominal_reward"] and b[key] <= a[key]
-            and (b["nominal_reward"] > a["nominal_reward"] or b[key] < a[key])
-            for j, b in enumerate(rows) if j != i)
-        if not dominated:
-            front.append(i)
-    return sorted(front, key=lambda i: rows[i]["nominal_reward"])
-
-
 def in_corner(row: dict, ref: dict, key: str = "line_mae") -> bool:
     """At or above ``ref``'s nominal reward and at or below its ``key``, one of them strictly."""
     ge = row["nominal_reward"] >= ref["nominal_reward"] and row[key] <= ref[key]
     return ge and (row["nominal_reward"] > ref["nominal_reward"] or row[key] < ref[key])
+
+
+def pareto_front(rows: list[dict], key: str = "line_mae") -> list[int]:
+    """Indices of the rows no other row beats on both (higher ``nominal_reward``, lower ``key``),
+    in order of the nominal reward."""
+    front = [i for i, a in enumerate(rows) if not any(in_corner(b, a, key) for j, b in enumerate(rows) if j != i)]
+    return sorted(front, key=lambda i: rows[i]["nominal_reward"])
 
 
 def learner_rows(runs: list[Path], cases: list[str]) -> list[dict]:
